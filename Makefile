@@ -1,0 +1,36 @@
+# grasplab: `make help` lists the targets.
+SHELL := bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+PY := .venv/bin/python
+STAMP := .venv/.setup-done
+DATA ?= data
+WORKERS ?= 2
+
+help: ## list the targets
+	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-18s %s\n", $$1, $$2}'
+
+setup: $(STAMP) ## create .venv, install the four packages (editable), torch 2.13.0 CPU and Debian deps
+
+$(STAMP): scripts/setup.sh requirements-dev.txt packages/*/pyproject.toml
+	bash scripts/setup.sh
+	touch $(STAMP)
+
+test: setup ## set up, then run the test suite (imports contract included)
+	.venv/bin/lint-imports --no-cache
+	$(PY) -m pytest -q tests
+
+demo: setup ## set up, then run the main job on the embedded pybullet_data objects
+	bash pipelines/demo.sh "$(DATA)" "$(WORKERS)"
+
+library: setup ## build the full embedded object library into $(DATA)/library
+	.venv/bin/datagen objects --source pybullet --out $(DATA)/library --workers $(WORKERS)
+
+docs: setup ## regenerate docs/schema.md from the schema definition
+	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"
+
+clean: ## remove the venv and generated data
+	rm -rf .venv $(DATA) .pytest_cache
+
+.PHONY: help setup test demo library docs clean

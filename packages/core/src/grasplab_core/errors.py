@@ -1,0 +1,19 @@
+"""Errors with messages that say what went wrong, where, and what to do about it."""
+
+from __future__ import annotations
+
+
+class GrasplabError(Exception):
+    """Base class of every error grasplab raises on purpose (never a library traceback)."""
+
+
+class SchemaVersionError(GrasplabError):
+    """A store was written with a schema major this reader cannot read."""
+
+
+class StoreError(GrasplabError):
+    """A store is missing, incomplete, of the wrong kind or malformed."""
+
+
+class InputError(GrasplabError):
+    """A user-supplied file or argument is unusable."""

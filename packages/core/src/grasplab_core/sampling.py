@@ -1,0 +1,57 @@
+"""Seeded random helpers and farthest point sampling (numpy, vectorised per iteration)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rng_from(seed: int | np.random.Generator | np.random.SeedSequence | None) -> np.random.Generator:
+    """A ``numpy.random.Generator`` from an int, a SeedSequence, a Generator (returned as is) or None (seed 0)."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    return np.random.default_rng(0 if seed is None else seed)
+
+
+def farthest_point_sampling(points: np.ndarray, k: int, seed: int | np.random.Generator | None = 0,
+                            start: int | None = None) -> np.ndarray:
+    """Indices of ``k`` points chosen by iterative farthest point sampling.
+
+    Args:
+        points: (n, d) coordinates.
+        k: number of indices (``k >= n`` returns ``arange(n)``).
+        seed: seed or generator picking the first point when ``start`` is None.
+        start: index of the first point.
+
+    Returns:
+        (min(k, n),) int64 indices; each next point maximises the distance to those chosen.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = len(pts)
+    if k >= n:
+        return np.arange(n)
+    first = int(rng_from(seed).integers(n)) if start is None else int(start)
+    out = np.zeros(k, dtype=np.int64)
+    out[0] = first
+    dist = np.sum((pts - pts[first]) ** 2, axis=1)
+    for i in range(1, k):
+        nxt = int(np.argmax(dist))
+        out[i] = nxt
+        np.minimum(dist, np.sum((pts - pts[nxt]) ** 2, axis=1), out=dist)
+    return out
+
+
+def random_rotations(n: int, max_angle: float, rng: np.random.Generator) -> np.ndarray:
+    """Rotations about uniformly random axes by angles uniform in ``[0, max_angle]``.
+
+    Returns:
+        (n, 3, 3) rotation matrices (Rodrigues' formula).
+    """
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+    ang = rng.uniform(0.0, max_angle, size=n)
+    k = np.zeros((n, 3, 3))
+    k[:, 0, 1], k[:, 0, 2] = -axis[:, 2], axis[:, 1]
+    k[:, 1, 0], k[:, 1, 2] = axis[:, 2], -axis[:, 0]
+    k[:, 2, 0], k[:, 2, 1] = -axis[:, 1], axis[:, 0]
+    s, c = np.sin(ang)[:, None, None], np.cos(ang)[:, None, None]
+    return np.eye(3) + s * k + (1 - c) * (k @ k)

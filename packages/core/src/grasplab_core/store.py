@@ -1,0 +1,435 @@
+"""Write, open and validate grasplab stores (Zarr v3 groups laid out as in :mod:`grasplab_core.spec`).
+
+Writing is atomic: a :class:`StoreWriter` writes under a hidden temporary name next to the target
+and renames it into place on :meth:`StoreWriter.commit`, after validating it. A store that exists
+under its final name is therefore always complete.
+
+Example:
+    >>> with StoreWriter(path, "library") as w:          # doctest: +SKIP
+    ...     w.append("objects", name=[...], ...)
+    ...     w.commit()
+    >>> store = open_store(path, kind="library")         # doctest: +SKIP
+    >>> store["objects"]["mass"][:]                       # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import uuid
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import zarr
+
+from grasplab_core.errors import StoreError
+from grasplab_core.spec import GROUPS, KINDS, RAGGED, ArraySpec
+from grasplab_core.version import SCHEMA_VERSION, check_compatible
+
+ATTR = "grasplab"
+"""Root attribute holding the store header."""
+
+
+def _coerce(spec: ArraySpec, value: Any, group: str) -> np.ndarray:
+    if spec.dtype == "str":
+        arr = np.asarray(value, dtype=np.dtypes.StringDType())
+    else:
+        arr = np.asarray(value)
+        if arr.dtype.kind == "f" and spec.np_dtype.kind in "iub":
+            raise StoreError(f"{group}/{spec.name}: got floats for a {spec.dtype} array")
+        arr = arr.astype(spec.np_dtype, copy=False)
+    return arr
+
+
+class StoreWriter:
+    """Build a store of one kind, then commit it atomically.
+
+    Args:
+        path: final path of the store (a ``.zarr`` folder).
+        kind: one of :data:`grasplab_core.spec.KINDS`.
+        dims: values of the letter dimensions (``{"H": 480, "W": 640, "N": 20000}``).
+        attrs: extra JSON-serialisable metadata (config, provenance, reports) kept in the header.
+        overwrite: replace an existing complete store at ``path`` on commit.
+
+    Raises:
+        StoreError: when ``path`` holds a complete store and ``overwrite`` is false, or when the
+            parent folder cannot be written.
+    """
+
+    def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int] | None = None,
+                 attrs: Mapping[str, Any] | None = None, overwrite: bool = False) -> None:
+        if kind not in KINDS:
+            raise StoreError(f"unknown store kind {kind!r}; expected one of {sorted(KINDS)}")
+        self.path = Path(path)
+        self.kind = kind
+        self.dims = {k: int(v) for k, v in (dims or {}).items()}
+        self.attrs = dict(attrs or {})
+        self.overwrite = overwrite
+        if self.path.exists() and not overwrite:
+            raise StoreError(f"{self.path} already exists; pass overwrite (--overwrite) or remove it")
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.tmp = self.path.with_name(f".tmp-{self.path.name}-{uuid.uuid4().hex[:8]}")
+            self.root = zarr.open_group(str(self.tmp), mode="w", zarr_format=3)
+        except OSError as e:
+            raise StoreError(f"cannot write {self.path}: {e.strerror or e}; choose a writable --out") from None
+        self._buffers: dict[str, dict[str, list[np.ndarray]]] = {g: {} for g in KINDS[kind]}
+        self._rows: dict[str, int] = dict.fromkeys(KINDS[kind], 0)
+        self._buffered: dict[str, int] = dict.fromkeys(KINDS[kind], 0)
+        self._arrays: dict[str, dict[str, zarr.Array]] = {g: {} for g in KINDS[kind]}
+        self._optional_seen: dict[str, set[str] | None] = dict.fromkeys(KINDS[kind])
+        self._committed = False
+        for g in KINDS[kind]:
+            self.root.create_group(g)
+
+    def __enter__(self) -> StoreWriter:
+        return self
+
+    def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
+        if not self._committed:
+            self.abort()
+
+    def rows(self, group: str) -> int:
+        """Rows appended so far to ``group``."""
+        return self._rows[group] + self._buffered[group]
+
+    def append(self, group: str, **arrays: Any) -> None:
+        """Append rows to ``group``; every required array must be given, all with the same length.
+
+        Raises:
+            StoreError: on an unknown group or array, a missing required array, a wrong trailing
+                shape or unequal lengths.
+        """
+        if group not in self._buffers:
+            raise StoreError(f"group {group!r} is not part of a {self.kind!r} store ({KINDS[self.kind]})")
+        gspec = GROUPS[group]
+        unknown = set(arrays) - set(gspec.by_name)
+        if unknown:
+            raise StoreError(f"{group}: unknown arrays {sorted(unknown)}; known: {sorted(gspec.by_name)}")
+        missing = [a.name for a in gspec.arrays if a.required and a.name not in arrays]
+        if missing:
+            raise StoreError(f"{group}: missing required arrays {missing}")
+        optional = {n for n in arrays if not gspec.by_name[n].required}
+        seen = self._optional_seen[group]
+        if seen is None:
+            self._optional_seen[group] = optional
+        elif seen != optional:
+            raise StoreError(f"{group}: optional arrays must be given on every append ({sorted(seen)} vs {sorted(optional)})")
+        n = None
+        coerced = {}
+        for name, value in arrays.items():
+            spec = gspec.by_name[name]
+            arr = _coerce(spec, value, group)
+            try:
+                trailing = spec.trailing_shape(self.dims)
+            except KeyError as e:
+                raise StoreError(f"{group}/{name}: dimension {e.args[0]!r} not given in dims") from None
+            if arr.shape[1:] != trailing:
+                raise StoreError(f"{group}/{name}: rows have shape {arr.shape[1:]}, expected {trailing}")
+            if n is None:
+                n = arr.shape[0]
+            elif arr.shape[0] != n:
+                raise StoreError(f"{group}: arrays have different lengths ({name} has {arr.shape[0]}, others {n})")
+            coerced[name] = arr
+        for name, arr in coerced.items():
+            self._buffers[group].setdefault(name, []).append(arr)
+        self._buffered[group] += int(n or 0)
+        if self._buffered[group] >= gspec.chunk_rows:
+            self._flush(group)
+
+    def _flush(self, group: str) -> None:
+        gspec = GROUPS[group]
+        bufs = self._buffers[group]
+        if not bufs or self._buffered[group] == 0:
+            return
+        for name, parts in bufs.items():
+            data = np.concatenate(parts, axis=0) if len(parts) > 1 else parts[0]
+            arr = self._arrays[group].get(name)
+            if arr is None:
+                spec = gspec.by_name[name]
+                chunks = (gspec.chunk_rows, *data.shape[1:])
+                arr = self.root[group].create_array(
+                    name, shape=(0, *data.shape[1:]), dtype=spec.np_dtype if spec.dtype == "str" else data.dtype,
+                    chunks=chunks, attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+                self._arrays[group][name] = arr
+            arr.append(data, axis=0)
+        self._rows[group] += self._buffered[group]
+        self._buffered[group] = 0
+        self._buffers[group] = {}
+
+    def _ensure_arrays(self, group: str) -> None:
+        """Create empty arrays for a group that received no rows."""
+        gspec = GROUPS[group]
+        for spec in gspec.arrays:
+            if spec.name in self._arrays[group] or not spec.required:
+                continue
+            trailing = spec.trailing_shape(self.dims) if all(
+                not isinstance(d, str) or d in self.dims for d in spec.shape) else tuple(0 for _ in spec.shape)
+            self._arrays[group][spec.name] = self.root[group].create_array(
+                spec.name, shape=(0, *trailing), dtype=spec.np_dtype,
+                chunks=(gspec.chunk_rows, *[max(1, t) for t in trailing]),
+                attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+
+    def commit(self) -> Path:
+        """Flush, validate, mark complete and move the store to its final path.
+
+        Returns:
+            The final path.
+
+        Raises:
+            StoreError: when validation finds problems (the temporary store is removed).
+        """
+        for g in self._buffers:
+            self._flush(g)
+            self._ensure_arrays(g)
+        header = {
+            "schema_version": SCHEMA_VERSION,
+            "kind": self.kind,
+            "dims": self.dims,
+            "complete": False,
+            "counts": dict(self._rows),
+            **self.attrs,
+        }
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        problems = validate_store(self.tmp, allow_incomplete=True)
+        if problems:
+            self.abort()
+            raise StoreError(f"refusing to write {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
+        header["complete"] = True
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        if self.path.exists():
+            shutil.rmtree(self.path)
+        self.tmp.rename(self.path)
+        self._committed = True
+        return self.path
+
+    def abort(self) -> None:
+        """Remove the temporary store (nothing is left half-written)."""
+        shutil.rmtree(self.tmp, ignore_errors=True)
+        self._committed = True
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(f"not JSON serialisable: {type(o)}")
+
+
+class Group(Mapping[str, zarr.Array]):
+    """Read-only view of one group: a mapping array name -> lazy zarr array."""
+
+    def __init__(self, zgroup: zarr.Group, name: str) -> None:
+        self._g = zgroup
+        self.name = name
+        self._names = sorted(k for k, _ in zgroup.arrays())
+
+    def __getitem__(self, key: str) -> zarr.Array:
+        if key not in self._names:
+            raise KeyError(f"{self.name}/{key} is not in this store (has {self._names})")
+        return self._g[key]  # type: ignore[return-value]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._names)
+
+    def __len__(self) -> int:
+        return len(self._names)
+
+    def strings(self, key: str) -> list[str]:
+        """A ``str`` array as a list of Python strings."""
+        return [str(x) for x in self[key][:].tolist()]
+
+    @property
+    def n_rows(self) -> int:
+        """Length of the leading axis."""
+        return int(self._g[self._names[0]].shape[0]) if self._names else 0
+
+
+class Store:
+    """An opened, version-checked, complete store.
+
+    Attributes:
+        path: store folder.
+        kind: store kind.
+        header: the root ``grasplab`` attribute (schema version, dims, counts, config, ...).
+    """
+
+    def __init__(self, path: Path, root: zarr.Group, header: dict[str, Any]) -> None:
+        self.path = path
+        self.root = root
+        self.header = header
+        self.kind: str = header["kind"]
+        self.dims: dict[str, int] = header.get("dims", {})
+
+    def __getitem__(self, group: str) -> Group:
+        if group not in self.root:
+            raise KeyError(f"group {group!r} is not in {self.path} (kind {self.kind!r})")
+        return Group(self.root[group], group)  # type: ignore[arg-type]
+
+    def __contains__(self, group: str) -> bool:
+        return group in self.root
+
+    def n(self, group: str) -> int:
+        """Rows in ``group``."""
+        return self[group].n_rows
+
+    def ends(self, parent: str, ends: str) -> np.ndarray:
+        """The ``(n_parent,) int64`` end offsets of a ragged relation."""
+        return np.asarray(self[parent][ends][:], dtype=np.int64)
+
+    def child_slice(self, parent: str, ends: str, i: int) -> slice:
+        """Rows of the child group that belong to parent row ``i``."""
+        e = self[parent][ends]
+        stop = int(e[i])
+        start = int(e[i - 1]) if i > 0 else 0
+        return slice(start, stop)
+
+
+def read_header(path: str | Path) -> dict[str, Any]:
+    """Read the root header of a store without any checks beyond it being a grasplab store.
+
+    Raises:
+        StoreError: when the path is missing or not a grasplab store.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise StoreError(f"{path} does not exist")
+    try:
+        root = zarr.open_group(str(path), mode="r")
+    except Exception:  # zarr raises several types for a non-store folder
+        raise StoreError(f"{path} is not a Zarr store; expected a folder written by `datagen`") from None
+    header = root.attrs.get(ATTR)
+    if not isinstance(header, dict) or "schema_version" not in header:
+        raise StoreError(f"{path} is a Zarr store but not a grasplab store (no '{ATTR}' header)")
+    return dict(header)
+
+
+def open_store(path: str | Path, kind: str | None = None) -> Store:
+    """Open a store for reading after checking its schema version, completeness and kind.
+
+    Args:
+        path: the store folder.
+        kind: the expected kind, or None for any.
+
+    Raises:
+        StoreError: missing, not a store, incomplete, or of another kind.
+        SchemaVersionError: written with another schema major.
+    """
+    path = Path(path)
+    header = read_header(path)
+    check_compatible(str(header["schema_version"]), str(path))
+    if not header.get("complete", False):
+        raise StoreError(f"{path} is incomplete (an interrupted write); rerun the command that makes it")
+    if kind is not None and header.get("kind") != kind:
+        raise StoreError(f"{path} is a {header.get('kind')!r} store, expected a {kind!r} store")
+    return Store(path, zarr.open_group(str(path), mode="r"), header)
+
+
+def validate_store(path: str | Path, allow_incomplete: bool = False, read_data: bool = True) -> list[str]:
+    """Check a store against the schema and return every problem found (empty list = valid).
+
+    Checks: header and version, kind and required groups/arrays, dtypes and trailing shapes,
+    equal leading lengths per group, ragged ``*_ends`` (non-decreasing, ending at the child's
+    length), and, with ``read_data``, that every chunk decodes and float arrays hold no NaN and
+    that every ``*_from_*`` transform is rigid.
+    """
+    path = Path(path)
+    problems: list[str] = []
+    try:
+        header = read_header(path)
+    except StoreError as e:
+        return [str(e)]
+    try:
+        check_compatible(str(header["schema_version"]), str(path))
+    except Exception as e:  # SchemaVersionError
+        return [str(e)]
+    if not allow_incomplete and not header.get("complete", False):
+        problems.append(f"{path}: incomplete (interrupted write)")
+    kind = header.get("kind")
+    if kind not in KINDS:
+        return [*problems, f"{path}: unknown kind {kind!r}"]
+    dims = header.get("dims", {})
+    root = zarr.open_group(str(path), mode="r")
+    lengths: dict[str, int] = {}
+    for gname in KINDS[kind]:
+        if gname not in root:
+            problems.append(f"{gname}: group missing")
+            continue
+        zg = root[gname]
+        present = {k: v for k, v in zg.arrays()}  # type: ignore[union-attr]
+        gspec = GROUPS[gname]
+        glen = None
+        for spec in gspec.arrays:
+            if spec.name not in present:
+                if spec.required:
+                    problems.append(f"{gname}/{spec.name}: required array missing")
+                continue
+            arr = present[spec.name]
+            if spec.dtype == "str":
+                if arr.dtype.kind not in "TUO":
+                    problems.append(f"{gname}/{spec.name}: dtype {arr.dtype}, expected str")
+            elif np.dtype(arr.dtype) != spec.np_dtype:
+                problems.append(f"{gname}/{spec.name}: dtype {arr.dtype}, expected {spec.dtype}")
+            try:
+                trailing = spec.trailing_shape(dims)
+                if tuple(arr.shape[1:]) != trailing and arr.shape[0] > 0:
+                    problems.append(f"{gname}/{spec.name}: trailing shape {tuple(arr.shape[1:])}, expected {trailing}")
+            except KeyError as e:
+                problems.append(f"{gname}/{spec.name}: dims has no {e.args[0]!r}")
+            if glen is None:
+                glen = arr.shape[0]
+            elif arr.shape[0] != glen:
+                problems.append(f"{gname}/{spec.name}: {arr.shape[0]} rows, other arrays of the group have {glen}")
+            if read_data and arr.shape[0] > 0:
+                problems.extend(_check_data(gname, spec, arr))
+        extra = set(present) - set(gspec.by_name)
+        if extra:
+            problems.append(f"{gname}: arrays not in the schema: {sorted(extra)}")
+        lengths[gname] = int(glen or 0)
+    for r in RAGGED:
+        if r.parent not in lengths or r.child not in lengths or r.parent not in root:
+            continue
+        try:
+            ends = np.asarray(root[r.parent][r.ends][:], dtype=np.int64)  # type: ignore[index]
+        except Exception as e:
+            problems.append(f"{r.parent}/{r.ends}: unreadable ({type(e).__name__}: {e})")
+            continue
+        if ends.size and (np.any(np.diff(ends) < 0) or ends[0] < 0):
+            problems.append(f"{r.parent}/{r.ends}: end offsets decrease")
+        last = int(ends[-1]) if ends.size else 0
+        if last != lengths[r.child]:
+            problems.append(f"{r.parent}/{r.ends}: ends at {last}, but {r.child} has {lengths[r.child]} rows")
+    return problems
+
+
+def _check_data(gname: str, spec: ArraySpec, arr: zarr.Array) -> list[str]:
+    out: list[str] = []
+    step = max(1, int(arr.chunks[0]))
+    for start in range(0, arr.shape[0], step * 16):
+        stop = min(arr.shape[0], start + step * 16)
+        try:
+            data = np.asarray(arr[start:stop])
+        except Exception as e:
+            return [f"{gname}/{spec.name}: rows {start}:{stop} cannot be read ({type(e).__name__}: {e}); "
+                    "the chunk is corrupted, regenerate the store"]
+        if data.dtype.kind == "f":
+            bad = ~np.isfinite(data)
+            if bad.any():
+                first = start + int(np.argwhere(bad)[0][0])
+                out.append(f"{gname}/{spec.name}: non-finite values (first at row {first})")
+                return out
+            if "_from_" in spec.name and data.shape[1:] == (4, 4):
+                rot = data[:, :3, :3].astype(np.float64)
+                err = np.abs(rot @ np.swapaxes(rot, 1, 2) - np.eye(3)).max(axis=(1, 2))
+                last = np.abs(data[:, 3] - np.array([0, 0, 0, 1])).max(axis=1)
+                tol = 1e-3 if data.dtype == np.float32 else 1e-6
+                badrow = np.flatnonzero((err > tol) | (last > tol))
+                if badrow.size:
+                    out.append(f"{gname}/{spec.name}: row {start + int(badrow[0])} is not a rigid transform")
+                    return out
+    return out

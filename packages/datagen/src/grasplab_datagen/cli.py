@@ -1,0 +1,136 @@
+"""``datagen``: build object libraries, grasps, scenes and shards.
+
+Heavy libraries (trimesh, pybullet, open3d, coacd, dask) are imported inside the commands, so
+``datagen --help`` starts fast.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from grasplab_core.errors import GrasplabError
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="grasplab-datagen")
+def cli() -> None:
+    """Generate grasp data: objects -> grasps -> scenes -> rendered shards."""
+
+
+@cli.command()
+@click.option("--source", default="pybullet", show_default=True,
+              help="'pybullet' (embedded pybullet_data), 'acronym' (with --root) or a folder of meshes.")
+@click.option("--root", type=click.Path(file_okay=False), help="ACRONYM root holding grasps/*.h5 and meshes/.")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Library folder to write.")
+@click.option("--units-scale", default=1.0, show_default=True, help="Mesh units -> metres (folder source).")
+@click.option("--limit", type=int, help="Keep only the first N objects of each split (quick demos).")
+@click.option("--similar-fraction", default=0.1, show_default=True, help="Share held out as 'similar'.")
+@click.option("--no-hulls", is_flag=True, help="Skip the coacd convex decomposition.")
+@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
+@click.option("--seed", default=0, show_default=True)
+@click.option("--overwrite", is_flag=True, help="Rebuild from scratch instead of resuming.")
+def objects(source: str, root: str | None, out: str, units_scale: float, limit: int | None,
+            similar_fraction: float, no_hulls: bool, workers: int, scheduler: str | None, seed: int,
+            overwrite: bool) -> None:
+    """Build an object library: one watertight piece per object, mass, stable poses, coacd hulls.
+
+    \b
+    datagen objects --source pybullet --out data/library
+    datagen objects --source ~/meshes --units-scale 0.001 --out data/mylib --workers 2
+    datagen objects --source acronym --root ~/acronym --out data/acronym-lib
+    """
+    from grasplab_datagen.config import LibraryConfig
+    from grasplab_datagen.objects.library import build_library, library_summary
+
+    cfg = LibraryConfig(source=source, root=root, units_scale=units_scale, limit=limit,
+                        similar_fraction=similar_fraction, hulls=not no_hulls, seed=seed)
+    build_library(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
+    _print_summary(library_summary(out))
+
+
+def _print_summary(s: dict) -> None:
+    click.echo(f"library {s['path']} (schema {s['schema_version']})")
+    click.echo(f"  objects kept: {s['objects_kept']}   dropped: {s['objects_dropped']}")
+    for reason, n in sorted(s["dropped_by_reason"].items(), key=lambda kv: -kv[1]):
+        click.echo(f"    dropped {n:4d} x {reason}")
+    click.echo("  splits: " + ", ".join(f"{k} {v}" for k, v in s["splits"].items()))
+    for key in ("largest_extent_m", "smallest_extent_m", "mass_kg", "vertices", "hulls", "stable_poses"):
+        st = s[key]
+        click.echo(f"  {key:18s} min {st['min']:.4g}  median {st['median']:.4g}  max {st['max']:.4g}")
+    if s.get("build_seconds_wall") is not None:
+        click.echo(f"  build time: {s['build_seconds_wall']:.1f} s wall, "
+                   f"{s['object_seconds_total']:.1f} s summed over objects")
+
+
+@cli.command()
+@click.argument("target", type=click.Path(exists=True))
+@click.option("--json", "as_json", is_flag=True, help="Print JSON.")
+def inspect(target: str, as_json: bool) -> None:
+    """Summarise a library folder or any grasplab store.
+
+    \b
+    datagen inspect data/library
+    datagen inspect data/library --json
+    """
+    from grasplab_core.store import read_header
+    from grasplab_datagen.objects.library import STORE_NAME, library_summary
+
+    p = Path(target)
+    store = p / STORE_NAME if (p / STORE_NAME).exists() else p
+    header = read_header(store)
+    if header.get("kind") == "library":
+        s = library_summary(p)
+        if as_json:
+            click.echo(json.dumps(s, indent=2))
+        else:
+            _print_summary(s)
+        return
+    from grasplab_core.store import open_store
+
+    st = open_store(store)
+    info = {"path": str(store), "kind": st.kind, "schema_version": st.header["schema_version"],
+            "counts": {g: st.n(g) for g in st.root.group_keys()}, "dims": st.dims}
+    click.echo(json.dumps(info, indent=2) if as_json else "\n".join(f"{k}: {v}" for k, v in info.items()))
+
+
+@cli.command()
+@click.argument("target", type=click.Path(exists=True))
+def validate(target: str) -> None:
+    """Check a store against the schema; print every problem and exit 1 if any.
+
+    \b
+    datagen validate data/library
+    """
+    from grasplab_core.store import validate_store
+    from grasplab_datagen.objects.library import STORE_NAME
+
+    p = Path(target)
+    store = p / STORE_NAME if (p / STORE_NAME).exists() else p
+    problems = validate_store(store)
+    if problems:
+        for pr in problems:
+            click.echo(f"problem: {pr}")
+        click.echo(f"{store}: {len(problems)} problem(s)")
+        sys.exit(1)
+    click.echo(f"{store}: valid")
+
+
+def main() -> None:
+    """Entry point: errors raised on purpose print one line and exit 2."""
+    try:
+        cli(standalone_mode=False)
+    except click.exceptions.Abort:
+        sys.exit(130)
+    except click.exceptions.ClickException as e:
+        e.show()
+        sys.exit(e.exit_code)
+    except GrasplabError as e:
+        click.echo(f"error: {e}", err=True)
+        sys.exit(2)
+    except SystemExit:
+        raise

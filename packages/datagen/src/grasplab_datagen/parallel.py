@@ -1,0 +1,63 @@
+"""Run independent tasks serially, on a local Dask cluster, or on an existing one; with progress.
+
+Results are yielded as tasks finish (in completion order); callers write each result
+atomically, so an interrupted run resumes by skipping finished items.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from typing import Any, TypeVar
+
+from tqdm import tqdm
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, scheduler: str | None = None,
+              desc: str = "tasks", progress: bool = True) -> Iterator[R]:
+    """Apply ``fn`` to every item and yield the results as they complete.
+
+    Args:
+        fn: a picklable top-level function.
+        items: its arguments.
+        workers: processes of a local Dask cluster; 1 runs in this process.
+        scheduler: address of an existing Dask scheduler (``tcp://host:8786``); overrides ``workers``.
+        desc: progress-bar label.
+        progress: show a progress bar.
+    """
+    bar = tqdm(total=len(items), desc=desc, disable=not progress, unit="it", dynamic_ncols=True)
+    try:
+        if scheduler is None and workers <= 1:
+            for it in items:
+                yield fn(it)
+                bar.update()
+            return
+        from dask.distributed import Client, LocalCluster, as_completed
+
+        cluster: Any = None
+        if scheduler is None:
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler)
+        try:
+            futures = client.map(fn, list(items), pure=False)
+            for fut in as_completed(futures):
+                yield fut.result()
+                bar.update()
+                fut.release()
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    finally:
+        bar.close()
+
+
+def chunked(seq: Sequence[T], size: int) -> Iterable[Sequence[T]]:
+    """Consecutive slices of ``seq`` of at most ``size`` items."""
+    for i in range(0, len(seq), size):
+        yield seq[i:i + size]

@@ -1,0 +1,8 @@
+"""grasplab-models: Contact-GraspNet, Collision-GraspNet and the GraspNet baseline: learn from views stores.
+
+Reads data only through grasplab-core (never imports grasplab_datagen).
+"""
+
+__version__ = "0.1.0"
+SUPPORTED_SCHEMA = ">=1.0,<2"
+"""Schema range this package reads (checked by grasplab_core on every open)."""

@@ -1,0 +1,43 @@
+"""Package boundaries: the contract stays slim and CLIs start without heavy imports."""
+
+import subprocess
+import sys
+
+import pytest
+
+HEAVY = ["torch", "open3d", "pybullet", "coacd", "fcl", "trimesh", "dask", "h5py"]
+
+
+@pytest.mark.parametrize("module", ["grasplab_core.store", "grasplab_core.grasps", "grasplab_core.gripper",
+                                    "grasplab_datagen.cli", "grasplab_models.cli", "grasplab_evaluation.cli"])
+def test_no_heavy_import_at_startup(module):
+    code = f"import sys, {module}; print(','.join(m for m in {HEAVY!r} if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+    assert out == "", f"{module} imports {out} at start-up"
+
+
+def test_import_contracts_hold():
+    """import-linter: models/evaluation never import datagen; core imports none of the heavy stack."""
+    import shutil
+    from pathlib import Path
+
+    exe = Path(sys.executable).with_name("lint-imports")
+    if not exe.exists():
+        exe = shutil.which("lint-imports")
+    root = Path(__file__).resolve().parents[2]
+    r = subprocess.run([str(exe), "--no-cache"], cwd=root, capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "3 kept, 0 broken" in r.stdout
+
+
+def test_models_and_evaluation_read_through_the_schema(tmp_path):
+    from click.testing import CliRunner
+
+    from grasplab_core.testing import make_tiny_store
+    from grasplab_evaluation.cli import cli as ecli
+    from grasplab_models.cli import cli as mcli
+
+    p = make_tiny_store(tmp_path / "v.zarr", "views")
+    for c in (mcli, ecli):
+        r = CliRunner().invoke(c, ["info", str(p)])
+        assert r.exit_code == 0 and '"views": 3' in r.output

@@ -1,0 +1,11 @@
+"""Shared fixtures: tiny meshes built in code (regenerable, no files to download)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(0)
