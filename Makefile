@@ -27,10 +27,13 @@ demo: setup ## set up, then run the main job on the embedded pybullet_data objec
 library: setup ## build the full embedded object library into $(DATA)/library
 	.venv/bin/datagen objects --source pybullet --out $(DATA)/library --workers $(WORKERS)
 
+bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.json
+	$(PY) benchmarks/bench_grasps.py reports/bench_grasps.json
+
 docs: setup ## regenerate docs/schema.md from the schema definition
 	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"
 
 clean: ## remove the venv and generated data
 	rm -rf .venv $(DATA) .pytest_cache
 
-.PHONY: help setup test demo library docs clean
+.PHONY: help setup test demo library bench docs clean

@@ -114,8 +114,13 @@ def test_library_from_folder_with_a_broken_file(tmp_path, mesh_folder):
     z = (mesh.vertices @ best[:3, :3].T + best[:3, 3])[:, 2]
     assert z.max() == pytest.approx(0.04, abs=1e-6)
     assert o["n_hulls"][i] >= 1
-    hulls = trimesh.load(out / o.strings("hull_path")[i], force="mesh")
-    assert hulls.volume == pytest.approx(o["volume"][i], rel=0.1)
+    from scipy.spatial import ConvexHull
+
+    from grasplab_datagen.objects.hulls import read_hull_obj
+
+    hulls = read_hull_obj(out / o.strings("hull_path")[i])
+    assert len(hulls) == o["n_hulls"][i]
+    assert sum(ConvexHull(h).volume for h in hulls) == pytest.approx(o["volume"][i], rel=0.1)
     assert set(o.strings("split")) == {"seen"}
 
 

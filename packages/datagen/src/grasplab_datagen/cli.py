@@ -68,6 +68,59 @@ def _print_summary(s: dict) -> None:
 
 
 @cli.command()
+@click.option("--library", required=True, type=click.Path(file_okay=False), help="Library folder.")
+@click.option("--grasps-per-object", default=2000, show_default=True)
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Folder for the .h5 files.")
+@click.option("--split", type=click.Choice(["seen", "similar", "novel"]), help="Only this split.")
+@click.option("--limit", type=int, help="Only the first N objects (quick demos).")
+@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
+@click.option("--seed", default=0, show_default=True)
+def grasps(library: str, grasps_per_object: int, out: str, split: str | None, limit: int | None, workers: int,
+           scheduler: str | None, seed: int) -> None:
+    """Sample antipodal Panda grasps per object and label them by a pybullet shake test (ACRONYM .h5).
+
+    \b
+    datagen grasps --library data/library --grasps-per-object 2000 --out data/grasps --workers 2
+    """
+    from grasplab_datagen.grasps.label import GraspsConfig, grasps_summary, label_library
+
+    cfg = GraspsConfig(library=library, grasps_per_object=grasps_per_object, split=split, limit=limit, seed=seed)
+    label_library(cfg, out, workers=workers, scheduler=scheduler)
+    _print_grasps(grasps_summary(out))
+
+
+def _print_grasps(s: dict) -> None:
+    click.echo(f"grasps: {s['grasps']} on {s['objects']} objects (labels: {s['simulator']})")
+    r = s["success_rate"]
+    click.echo(f"  success rate per object: mean {r['mean']:.3f}  median {r['median']:.3f}  "
+               f"p10 {r['p10']:.3f}  p90 {r['p90']:.3f}")
+    click.echo("  by split: " + ", ".join(f"{k} {v:.3f}" for k, v in s["success_rate_by_split"].items()))
+    if s["grasps_sampled_per_second"]:
+        click.echo(f"  speed per core: {s['grasps_sampled_per_second']:.1f} grasps/s sampled, "
+                   f"{s['grasps_simulated_per_second']:.1f} grasps/s simulated")
+    for f in s["failures"]:
+        click.echo(f"  skipped {f['name']}: {f['reason']}")
+
+
+@cli.command("show-grasps")
+@click.argument("grasps_dir", type=click.Path(exists=True, file_okay=False))
+@click.argument("object_name")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
+@click.option("--max-grasps", default=60, show_default=True)
+def show_grasps(grasps_dir: str, object_name: str, out: str, max_grasps: int) -> None:
+    """Picture of an object with its grasps, green = success, red = failure.
+
+    \b
+    datagen show-grasps data/grasps mug --out mug.png
+    """
+    from grasplab_datagen.grasps.plot import plot_object_grasps
+
+    plot_object_grasps(grasps_dir, object_name, out, max_grasps=max_grasps)
+    click.echo(f"wrote {out}")
+
+
+@cli.command()
 @click.argument("target", type=click.Path(exists=True))
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def inspect(target: str, as_json: bool) -> None:
@@ -76,11 +129,18 @@ def inspect(target: str, as_json: bool) -> None:
     \b
     datagen inspect data/library
     datagen inspect data/library --json
+    datagen inspect data/grasps
     """
     from grasplab_core.store import read_header
     from grasplab_datagen.objects.library import STORE_NAME, library_summary
 
     p = Path(target)
+    if p.is_dir() and any(p.glob("*.h5")):
+        from grasplab_datagen.grasps.label import grasps_summary
+
+        gs = grasps_summary(p)
+        click.echo(json.dumps(gs, indent=2)) if as_json else _print_grasps(gs)
+        return
     store = p / STORE_NAME if (p / STORE_NAME).exists() else p
     header = read_header(store)
     if header.get("kind") == "library":

@@ -129,7 +129,7 @@ def convex_hulls(mesh: Any, cfg: LibraryConfig) -> list[Any]:
                             threshold=cfg.coacd_threshold, max_convex_hull=cfg.coacd_max_hulls,
                             preprocess_mode="off", resolution=1000, mcts_iterations=60,
                             mcts_max_depth=2, mcts_nodes=10, seed=cfg.seed)
-    return [trimesh.Trimesh(v, f, process=True) for v, f in parts]
+    return [trimesh.Trimesh(v, f, process=True) for v, f in parts if len(v) >= 4]
 
 
 def process_object(args: tuple[SourceObject, dict[str, Any], str]) -> dict[str, Any]:
@@ -183,9 +183,11 @@ def _build(src: SourceObject, cfg: LibraryConfig, out_dir: Path) -> dict[str, An
     _atomic_export(mesh, out_dir / mesh_rel)
     hull_rel, n_hulls = "", 0
     if cfg.hulls:
+        from grasplab_datagen.objects.hulls import write_hull_obj
+
         hulls = convex_hulls(mesh, cfg)
         hull_rel, n_hulls = f"hulls/{src.name}.obj", len(hulls)
-        _atomic_export(trimesh.util.concatenate(hulls), out_dir / hull_rel)
+        write_hull_obj(out_dir / hull_rel, [h.vertices for h in hulls])
     props = mesh.copy()
     props.density = cfg.density
     return {

@@ -1,0 +1,227 @@
+"""Antipodal grasp candidates for the Franka Panda, the ACRONYM way (thesis §3.3).
+
+For a random surface point ``p`` with outward normal ``n`` a ray is cast from just inside
+``p`` along ``-n``; its exit point ``q`` closes the chord. The Panda is centred on the chord
+(closing axis ``b = (q - p) / |q - p|``), rolled about ``b`` by a random angle (the approach
+``a`` is any unit vector orthogonal to ``b``), and pushed a random depth along ``a``. A
+candidate is kept when
+
+1. the chord fits the opening (``|q - p| < MAX_OPENING``),
+2. the real Panda collision mesh (fingers open at 0.08 m) does not collide with the object
+   (python-fcl, both BVHs built once and reused for every pose), and
+3. the object reaches into the closing volume between the finger pads.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from grasplab_core import gripper as G
+from grasplab_core.grasps import transform_points
+from grasplab_core.sampling import rng_from
+
+
+@dataclass(frozen=True)
+class SamplingConfig:
+    """Constants of the sampler (all lengths in m).
+
+    Attributes:
+        max_width: widest chord accepted (the Panda opening).
+        depth_jitter: pads centred on the chord, then shifted along the approach by U[-j, j].
+        min_inside_points: object surface points that must lie in the closing volume.
+        batch: candidates drawn per round.
+        max_rounds: bound on rounds before giving up (reported).
+    """
+
+    max_width: float = G.MAX_OPENING
+    depth_jitter: float = 0.01
+    min_inside_points: int = 5
+    batch: int = 1024
+    max_rounds: int = 40
+
+
+class GripperCollider:
+    """The Panda collision mesh against one object, with BVHs built once (python-fcl).
+
+    Args:
+        vertices: (V, 3) object vertices, object frame, m.
+        faces: (F, 3) triangles.
+        opening: finger opening of the gripper model, m.
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray, opening: float = G.MAX_OPENING) -> None:
+        import fcl
+
+        grip = G.collision_mesh(opening)
+        self._obj = fcl.CollisionObject(_bvh(vertices, faces), fcl.Transform())
+        self._grip_geom = _bvh(np.asarray(grip.vertices), np.asarray(grip.faces))
+        self._grip = fcl.CollisionObject(self._grip_geom, fcl.Transform())
+        self._req = fcl.CollisionRequest()
+
+    def collides(self, obj_from_grasp: np.ndarray) -> np.ndarray:
+        """(n,) bool: whether the gripper at each (n, 4, 4) pose intersects the object."""
+        import fcl
+
+        out = np.zeros(len(obj_from_grasp), dtype=bool)
+        for i, t in enumerate(obj_from_grasp):  # fcl has no batched query; the BVHs are reused
+            self._grip.setTransform(fcl.Transform(t[:3, :3], t[:3, 3]))
+            out[i] = fcl.collide(self._grip, self._obj, self._req, fcl.CollisionResult()) > 0
+        return out
+
+
+def _bvh(vertices: np.ndarray, faces: np.ndarray):  # noqa: ANN202 - fcl type
+    import fcl
+
+    m = fcl.BVHModel()
+    m.beginModel(len(vertices), len(faces))
+    m.addSubModel(np.asarray(vertices, np.float64), np.asarray(faces, np.int32))
+    m.endModel()
+    return m
+
+
+def _perpendicular(b: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Unit vectors orthogonal to each unit ``b`` (n, 3), rotated by ``angle`` (n,) about ``b``."""
+    helper = np.where(np.abs(b[:, [0]]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
+    u = np.cross(b, helper)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    v = np.cross(b, u)
+    return np.cos(angle)[:, None] * u + np.sin(angle)[:, None] * v
+
+
+def poses_from_chords(p: np.ndarray, q: np.ndarray, roll: np.ndarray, depth_offset: np.ndarray) -> np.ndarray:
+    """Panda poses centred on chords ``p -> q``.
+
+    Args:
+        p, q: (n, 3) chord ends, object frame.
+        roll: (n,) rotation of the approach about the closing axis, rad.
+        depth_offset: (n,) shift of the pad line along the approach, m (positive = deeper).
+
+    Returns:
+        (n, 4, 4) ``obj_from_grasp``: x along ``q - p``, pads' midpoint at the chord midpoint
+        shifted by ``depth_offset`` towards the palm.
+    """
+    b = q - p
+    b /= np.linalg.norm(b, axis=1, keepdims=True)
+    a = _perpendicular(b, roll)
+    mid = 0.5 * (p + q)
+    out = np.zeros((len(p), 4, 4))
+    out[:, :3, 0] = b
+    out[:, :3, 1] = np.cross(a, b)
+    out[:, :3, 2] = a
+    out[:, :3, 3] = mid - (G.PAD_DEPTH - depth_offset)[:, None] * a
+    out[:, 3, 3] = 1.0
+    return out
+
+
+@dataclass
+class SampleResult:
+    """Antipodal candidates of one object.
+
+    Attributes:
+        obj_from_grasp: (n, 4, 4) hand-base poses, object frame.
+        chord_width: (n,) chord length (object width between the contacts), m.
+        contacts: (n, 2, 3) chord ends, object frame.
+        tries: candidates drawn in total.
+        rejected: counts by reason ('too_wide', 'no_chord', 'collision', 'empty').
+    """
+
+    obj_from_grasp: np.ndarray
+    chord_width: np.ndarray
+    contacts: np.ndarray
+    tries: int
+    rejected: dict[str, int]
+
+
+def sample_antipodal(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int | np.random.Generator | None = 0,
+                     cfg: SamplingConfig | None = None) -> SampleResult:
+    """Sample up to ``n`` collision-free antipodal Panda grasps on a watertight mesh.
+
+    Args:
+        vertices: (V, 3) vertices, object frame, m.
+        faces: (F, 3) triangles with outward normals.
+        n: candidates wanted.
+        seed: seed or generator.
+        cfg: sampler constants.
+
+    Returns:
+        A :class:`SampleResult` with at most ``n`` grasps (fewer when ``max_rounds`` ran out).
+    """
+    import open3d as o3d
+
+    cfg = cfg or SamplingConfig()
+    rng = rng_from(seed)
+    v = np.asarray(vertices, np.float64)
+    f = np.asarray(faces, np.int64)
+    tri = v[f]
+    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = 0.5 * np.linalg.norm(normals, axis=1)
+    normals /= np.maximum(2 * area, 1e-30)[:, None]
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(f.astype(np.uint32)))
+    collider = GripperCollider(v, f)
+    surf = _surface_points(tri, area, 4000, rng)
+    region = G.closing_region(G.MAX_OPENING)
+    kept_pose, kept_w, kept_c = [], [], []
+    rejected = {"no_chord": 0, "too_wide": 0, "collision": 0, "empty": 0}
+    tries, have = 0, 0
+    for _ in range(cfg.max_rounds):
+        if have >= n:
+            break
+        m = cfg.batch
+        tries += m
+        fi = rng.choice(len(f), size=m, p=area / area.sum())
+        r1, r2 = np.sqrt(rng.random(m)), rng.random(m)
+        t = tri[fi]
+        p = (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
+        nrm = normals[fi]
+        origin = p - 1e-5 * nrm
+        rays = np.concatenate([origin, -nrm], axis=1).astype(np.float32)
+        hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
+        ok = np.isfinite(hit)
+        rejected["no_chord"] += int((~ok).sum())
+        q = origin - np.where(ok, hit, 0)[:, None] * nrm
+        width = np.linalg.norm(q - p, axis=1)
+        wide = ok & (width >= cfg.max_width)
+        rejected["too_wide"] += int(wide.sum())
+        ok &= ~wide & (width > 1e-4)
+        if not ok.any():
+            continue
+        p, q, width = p[ok], q[ok], width[ok]
+        k = len(p)
+        poses = poses_from_chords(p, q, rng.uniform(0, 2 * np.pi, k), rng.uniform(-cfg.depth_jitter, cfg.depth_jitter, k))
+        inside = _count_inside(poses, surf, region)
+        empty = inside < cfg.min_inside_points
+        rejected["empty"] += int(empty.sum())
+        sel = np.flatnonzero(~empty)
+        coll = collider.collides(poses[sel])
+        rejected["collision"] += int(coll.sum())
+        sel = sel[~coll]
+        kept_pose.append(poses[sel])
+        kept_w.append(width[sel])
+        kept_c.append(np.stack([p[sel], q[sel]], axis=1))
+        have += len(sel)
+    pose = np.concatenate(kept_pose)[:n] if kept_pose else np.zeros((0, 4, 4))
+    return SampleResult(pose, np.concatenate(kept_w)[:n] if kept_w else np.zeros(0),
+                        np.concatenate(kept_c)[:n] if kept_c else np.zeros((0, 2, 3)), tries, rejected)
+
+
+def _surface_points(tri: np.ndarray, area: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
+    fi = rng.choice(len(tri), size=m, p=area / area.sum())
+    r1, r2 = np.sqrt(rng.random(m)), rng.random(m)
+    t = tri[fi]
+    return (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
+
+
+def _count_inside(obj_from_grasp: np.ndarray, points: np.ndarray, region: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """(n,) number of ``points`` inside the closing box of each pose (vectorised, chunked)."""
+    out = np.zeros(len(obj_from_grasp), dtype=np.int64)
+    for s in range(0, len(obj_from_grasp), chunk):
+        t = obj_from_grasp[s:s + chunk]
+        rt = np.swapaxes(t[:, :3, :3], 1, 2)
+        local = transform_points(np.concatenate([np.concatenate([rt, -(rt @ t[:, :3, 3:4])], 2),
+                                                 np.tile([[[0, 0, 0, 1.0]]], (len(t), 1, 1))], 1), points)
+        inside = np.all((local >= region[0]) & (local <= region[1]), axis=2)
+        out[s:s + chunk] = inside.sum(axis=1)
+    return out
