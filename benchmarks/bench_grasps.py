@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 import trimesh
-
 from grasplab_core import gripper as G
 from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
 from grasplab_datagen.grasps.sampling import GripperCollider, _bvh, sample_antipodal

@@ -32,7 +32,6 @@ def test_import_contracts_hold():
 
 def test_models_and_evaluation_read_through_the_schema(tmp_path):
     from click.testing import CliRunner
-
     from grasplab_core.testing import make_tiny_store
     from grasplab_evaluation.cli import cli as ecli
     from grasplab_models.cli import cli as mcli

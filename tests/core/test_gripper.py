@@ -1,6 +1,5 @@
 import numpy as np
 import pytest
-
 from grasplab_core import gripper as G
 from grasplab_core.grasps import (
     contact_from_pose,

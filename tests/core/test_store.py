@@ -3,7 +3,6 @@ import json
 import numpy as np
 import pytest
 import zarr
-
 from grasplab_core import SCHEMA_VERSION
 from grasplab_core.errors import SchemaVersionError, StoreError
 from grasplab_core.store import ATTR, StoreWriter, open_store, validate_store

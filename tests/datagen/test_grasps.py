@@ -2,7 +2,6 @@ import h5py
 import numpy as np
 import pytest
 import trimesh
-
 from grasplab_core import gripper as G
 from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, read_grasps, write_grasps
 from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
@@ -123,7 +122,6 @@ def test_h5_roundtrip_and_acronym_fixture(tmp_path):
 
 def test_label_library_end_to_end(tmp_path):
     from click.testing import CliRunner
-
     from grasplab_datagen.cli import cli
     from grasplab_datagen.config import LibraryConfig
     from grasplab_datagen.grasps.label import GraspsConfig, grasps_summary, label_library

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 import trimesh
 from click.testing import CliRunner
-
 from grasplab_core.errors import InputError
 from grasplab_core.store import open_store, validate_store
 from grasplab_datagen.cli import cli
@@ -114,9 +113,8 @@ def test_library_from_folder_with_a_broken_file(tmp_path, mesh_folder):
     z = (mesh.vertices @ best[:3, :3].T + best[:3, 3])[:, 2]
     assert z.max() == pytest.approx(0.04, abs=1e-6)
     assert o["n_hulls"][i] >= 1
-    from scipy.spatial import ConvexHull
-
     from grasplab_datagen.objects.hulls import read_hull_obj
+    from scipy.spatial import ConvexHull
 
     hulls = read_hull_obj(out / o.strings("hull_path")[i])
     assert len(hulls) == o["n_hulls"][i]

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from grasplab_core.errors import GrasplabError
-from grasplab_core.sampling import farthest_point_sampling, rng_from
+from grasplab_core.sampling import farthest_point_sampling, rng_from, sample_triangles
 
 MAX_OPENING = 0.08
 """Opening of the real Panda hand (two fingers at 0.04 m each), m."""
@@ -132,14 +132,7 @@ def gripper_points(n: int = 2000, opening: float = FORK_OPENING, seed: int | np.
     """
     rng = rng_from(seed)
     v, f = fork_mesh_arrays(opening)
-    tri = v[f]
-    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-    m = n * oversample
-    idx = rng.choice(len(f), size=m, p=area / area.sum())
-    r1 = np.sqrt(rng.random(m))
-    r2 = rng.random(m)
-    t = tri[idx]
-    pts = (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
+    pts, _ = sample_triangles(v[f], n * oversample, rng)
     keep = farthest_point_sampling(pts, n, seed=rng)
     return pts[keep].astype(np.float32)
 

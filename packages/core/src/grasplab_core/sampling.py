@@ -55,3 +55,22 @@ def random_rotations(n: int, max_angle: float, rng: np.random.Generator) -> np.n
     k[:, 2, 0], k[:, 2, 1] = -axis[:, 1], axis[:, 0]
     s, c = np.sin(ang)[:, None, None], np.cos(ang)[:, None, None]
     return np.eye(3) + s * k + (1 - c) * (k @ k)
+
+
+def sample_triangles(triangles: np.ndarray, m: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Area-weighted uniform points on triangles.
+
+    Args:
+        triangles: (F, 3, 3) triangle corners.
+        m: number of points.
+        rng: generator.
+
+    Returns:
+        points (m, 3) and the index (m,) of the triangle each lies on.
+    """
+    area = 0.5 * np.linalg.norm(np.cross(triangles[:, 1] - triangles[:, 0], triangles[:, 2] - triangles[:, 0]), axis=1)
+    idx = rng.choice(len(triangles), size=m, p=area / area.sum())
+    r1, r2 = np.sqrt(rng.random(m)), rng.random(m)
+    t = triangles[idx]
+    pts = (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
+    return pts, idx

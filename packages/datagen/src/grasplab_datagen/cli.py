@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 
 import click
-
 from grasplab_core.errors import GrasplabError
 
 
@@ -132,6 +131,7 @@ def inspect(target: str, as_json: bool) -> None:
     datagen inspect data/grasps
     """
     from grasplab_core.store import read_header
+
     from grasplab_datagen.objects.library import STORE_NAME, library_summary
 
     p = Path(target)
@@ -167,6 +167,7 @@ def validate(target: str) -> None:
     datagen validate data/library
     """
     from grasplab_core.store import validate_store
+
     from grasplab_datagen.objects.library import STORE_NAME
 
     p = Path(target)

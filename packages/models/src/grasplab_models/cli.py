@@ -6,7 +6,6 @@ import json
 import sys
 
 import click
-
 from grasplab_core.errors import GrasplabError
 
 

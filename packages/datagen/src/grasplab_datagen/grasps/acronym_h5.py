@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from grasplab_core.errors import InputError
 
 MOTION_KEYS = ("closing_linear", "closing_angular", "shaking_linear", "shaking_angular")

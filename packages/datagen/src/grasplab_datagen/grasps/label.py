@@ -21,10 +21,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field
-
 from grasplab_core.errors import InputError
 from grasplab_core.store import open_store
+from pydantic import Field
+
 from grasplab_datagen.config import Config
 
 SIMULATOR = "pybullet"

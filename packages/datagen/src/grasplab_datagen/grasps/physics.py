@@ -16,9 +16,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
-
 from grasplab_core import gripper as G
-
 
 PAD_THICKNESS = 0.012
 """Finger pad thickness along the closing axis in simulation, m."""

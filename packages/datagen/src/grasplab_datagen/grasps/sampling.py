@@ -17,10 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from grasplab_core import gripper as G
 from grasplab_core.grasps import transform_points
-from grasplab_core.sampling import rng_from
+from grasplab_core.sampling import rng_from, sample_triangles
 
 
 @dataclass(frozen=True)
@@ -161,7 +160,7 @@ def sample_antipodal(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int 
     scene = o3d.t.geometry.RaycastingScene()
     scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(f.astype(np.uint32)))
     collider = GripperCollider(v, f)
-    surf = _surface_points(tri, area, 4000, rng)
+    surf, _ = sample_triangles(tri, 4000, rng)
     region = G.closing_region(G.MAX_OPENING)
     kept_pose, kept_w, kept_c = [], [], []
     rejected = {"no_chord": 0, "too_wide": 0, "collision": 0, "empty": 0}
@@ -171,10 +170,7 @@ def sample_antipodal(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int 
             break
         m = cfg.batch
         tries += m
-        fi = rng.choice(len(f), size=m, p=area / area.sum())
-        r1, r2 = np.sqrt(rng.random(m)), rng.random(m)
-        t = tri[fi]
-        p = (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
+        p, fi = sample_triangles(tri, m, rng)
         nrm = normals[fi]
         origin = p - 1e-5 * nrm
         rays = np.concatenate([origin, -nrm], axis=1).astype(np.float32)
@@ -205,13 +201,6 @@ def sample_antipodal(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int 
     pose = np.concatenate(kept_pose)[:n] if kept_pose else np.zeros((0, 4, 4))
     return SampleResult(pose, np.concatenate(kept_w)[:n] if kept_w else np.zeros(0),
                         np.concatenate(kept_c)[:n] if kept_c else np.zeros((0, 2, 3)), tries, rejected)
-
-
-def _surface_points(tri: np.ndarray, area: np.ndarray, m: int, rng: np.random.Generator) -> np.ndarray:
-    fi = rng.choice(len(tri), size=m, p=area / area.sum())
-    r1, r2 = np.sqrt(rng.random(m)), rng.random(m)
-    t = tri[fi]
-    return (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
 
 
 def _count_inside(obj_from_grasp: np.ndarray, points: np.ndarray, region: np.ndarray, chunk: int = 256) -> np.ndarray:

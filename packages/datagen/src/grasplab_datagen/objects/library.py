@@ -21,9 +21,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-
 from grasplab_core.errors import InputError, StoreError
 from grasplab_core.store import StoreWriter, open_store
+
 from grasplab_datagen.config import LibraryConfig
 from grasplab_datagen.objects.sources import (
     SourceObject,
