@@ -6,7 +6,7 @@ atomically, so an interrupted run resumes by skipping finished items.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
 from tqdm import tqdm
@@ -55,9 +55,3 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
                 cluster.close()
     finally:
         bar.close()
-
-
-def chunked(seq: Sequence[T], size: int) -> Iterable[Sequence[T]]:
-    """Consecutive slices of ``seq`` of at most ``size`` items."""
-    for i in range(0, len(seq), size):
-        yield seq[i:i + size]

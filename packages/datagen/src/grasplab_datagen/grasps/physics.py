@@ -12,7 +12,7 @@ Every constant lives in :class:`PhysicsConfig`.
 from __future__ import annotations
 
 import tempfile
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -274,8 +274,3 @@ class ShakeSimulator:
             success[i] = int(all(touch))
         return PhysicsResult(success, res["closing_linear"], res["closing_angular"], res["shaking_linear"],
                              res["shaking_angular"], failure.astype(str))
-
-
-def config_dict(cfg: PhysicsConfig) -> dict[str, float]:
-    """The constants as a plain dict (stored with every label file)."""
-    return asdict(cfg)
