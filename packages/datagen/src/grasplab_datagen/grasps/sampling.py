@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from grasplab_core import gripper as G
-from grasplab_core.grasps import transform_points
+from grasplab_core.grasps import invert_transform, transform_points
 from grasplab_core.sampling import rng_from, sample_triangles
 
 
@@ -207,10 +207,7 @@ def _count_inside(obj_from_grasp: np.ndarray, points: np.ndarray, region: np.nda
     """(n,) number of ``points`` inside the closing box of each pose (vectorised, chunked)."""
     out = np.zeros(len(obj_from_grasp), dtype=np.int64)
     for s in range(0, len(obj_from_grasp), chunk):
-        t = obj_from_grasp[s:s + chunk]
-        rt = np.swapaxes(t[:, :3, :3], 1, 2)
-        local = transform_points(np.concatenate([np.concatenate([rt, -(rt @ t[:, :3, 3:4])], 2),
-                                                 np.tile([[[0, 0, 0, 1.0]]], (len(t), 1, 1))], 1), points)
+        local = transform_points(invert_transform(obj_from_grasp[s:s + chunk]), points)
         inside = np.all((local >= region[0]) & (local <= region[1]), axis=2)
         out[s:s + chunk] = inside.sum(axis=1)
     return out
