@@ -7,6 +7,7 @@ PY := .venv/bin/python
 STAMP := .venv/.setup-done
 DATA ?= data
 WORKERS ?= 2
+SCENES ?= 32
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-18s %s\n", $$1, $$2}'
@@ -24,11 +25,18 @@ test: setup ## set up, then run the test suite (imports contract included)
 demo: setup ## set up, then run the main job on the embedded pybullet_data objects
 	bash pipelines/demo.sh "$(DATA)" "$(WORKERS)"
 
+dataset-fork01: setup ## a small ACRONYM-FORK01 scene set from the embedded library -> $(DATA)/demo/fork01
+	bash pipelines/dataset.sh fork01 "$(DATA)" "$(WORKERS)" $(SCENES)
+
+dataset-col: setup ## the same scenes with COL labels (Collision-GraspNet training set) -> $(DATA)/demo/col
+	bash pipelines/dataset.sh col "$(DATA)" "$(WORKERS)" $(SCENES)
+
 library: setup ## build the full embedded object library into $(DATA)/library
 	.venv/bin/datagen objects --source pybullet --out $(DATA)/library --workers $(WORKERS)
 
 bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.json
 	$(PY) benchmarks/bench_grasps.py reports/bench_grasps.json
+	$(PY) benchmarks/bench_scenes.py reports/bench_scenes.json
 
 docs: setup ## regenerate docs/schema.md from the schema definition
 	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"
@@ -36,4 +44,4 @@ docs: setup ## regenerate docs/schema.md from the schema definition
 clean: ## remove the venv and generated data
 	rm -rf .venv $(DATA) .pytest_cache
 
-.PHONY: help setup test demo library bench docs clean
+.PHONY: help setup test demo dataset-fork01 dataset-col library bench docs clean

@@ -167,11 +167,11 @@ GROUPS: dict[str, GroupSpec] = {
             "grasps", "G", "one Franka Panda grasp in a scene (ACRONYM hand frame: x closing, z approach, origin at the hand base)",
             (
                 _a("world_from_grasp", "f4", T44, "m", "world<-grasp", "hand-base pose"),
-                _a("contacts", "f4", (2, 3), "m", "world", "finger contact points computed with the simplified fork (left, right)"),
+                _a("contacts", "f4", (2, 3), "m", "world", "finger contacts of the simplified fork (left, right): first hits of rays from the pad centres along the closing axis; perturbed grasps carry their source's contacts moved with the hand"),
                 _a("width", "f4", (), "m", "", "opening between the two contacts"),
                 _a("scene_object", "i4", (), "index", "", "row of the grasped object within its scene's scene_objects"),
                 _a("object_grasp", "i8", (), "index", "", "row of the grasp in the object's grasp file; -1 for perturbed grasps"),
-                _a("physics_success", "bool", (), "label", "", "object grasp succeeded in isolation (pybullet shake test, or FleX for ACRONYM files)"),
+                _a("physics_success", "bool", (), "label", "", "object grasp succeeded in isolation (pybullet shake test, or FleX for ACRONYM files); false for perturbed grasps, which were never simulated"),
                 _a("collision_free", "bool", (), "label", "", "the Panda collision mesh does not collide with the scene (python-fcl)"),
                 _a("col_label", "i1", (), "label", "", "FORK01-COL label: 0 valid, 1 colliding, -1 not part of the COL set"),
                 _a("col_kind", "i1", (), "label", "", "0 valid, 1 successful-in-isolation but colliding in clutter, 2 perturbed valid grasp, -1 none"),

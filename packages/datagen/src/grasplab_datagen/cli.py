@@ -120,6 +120,111 @@ def show_grasps(grasps_dir: str, object_name: str, out: str, max_grasps: int) ->
 
 
 @cli.command()
+@click.option("--variant", type=click.Choice(["fork01", "col"]), default="fork01", show_default=True,
+              help="fork01: collision-free grasps; col: 1:1 colliding / valid labels.")
+@click.option("--scenes", "n_scenes", default=10000, show_default=True, help="Number of scenes.")
+@click.option("--library", required=True, type=click.Path(file_okay=False), help="Library folder.")
+@click.option("--grasps", "grasps_dir", required=True, type=click.Path(file_okay=False),
+              help="Folder of object grasp files (datagen grasps).")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Dataset folder to write.")
+@click.option("--split", default="seen", show_default=True, help="Library split the objects come from.")
+@click.option("--min-objects", default=8, show_default=True)
+@click.option("--max-objects", default=12, show_default=True)
+@click.option("--support", nargs=3, type=float, default=(0.6, 0.6, 0.6), show_default=True,
+              help="Support box extents x y z, m.")
+@click.option("--support-clearance", default=0.0, show_default=True,
+              help="Lower the support for the grasp check, m (Contact-GraspNet: 0.02).")
+@click.option("--scenes-per-part", default=16, show_default=True, help="Scenes per parallel task.")
+@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
+@click.option("--seed", default=0, show_default=True)
+def scenes(variant: str, n_scenes: int, library: str, grasps_dir: str, out: str, split: str, min_objects: int,
+           max_objects: int, support: tuple[float, float, float], support_clearance: float, scenes_per_part: int,
+           workers: int, scheduler: str | None, seed: int) -> None:
+    """Compose cluttered scenes and label their grasps (ACRONYM-FORK01 / -COL).
+
+    \b
+    datagen scenes --variant col --scenes 10000 --library data/library --grasps data/grasps --out data/col
+    """
+    from pydantic import ValidationError
+
+    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes, scenes_summary
+
+    try:
+        cfg = ScenesConfig(variant=variant, scenes=n_scenes, library=library, grasps=grasps_dir, split=split,
+                           min_objects=min_objects, max_objects=max_objects, support_extents=support,
+                           support_clearance=support_clearance, scenes_per_part=scenes_per_part, seed=seed)
+    except ValidationError as e:
+        raise click.UsageError("; ".join(err["msg"] for err in e.errors())) from None
+    path = build_scenes(cfg, out, workers=workers, scheduler=scheduler)
+    _print_scenes(scenes_summary(path))
+
+
+def _print_scenes(s: dict) -> None:
+    click.echo(f"scenes {s['path']} (schema {s['schema_version']}, variant {s['variant']})")
+    click.echo(f"  scenes {s['scenes']}   objects placed {s['scene_objects']} "
+               f"({s['distinct_objects']} distinct of {s['pool_objects']})   grasps {s['grasps']}")
+    for key in ("objects_per_scene", "grasps_per_scene"):
+        st = s[key]
+        click.echo(f"  {key:18s} min {st['min']:.0f}  mean {st['mean']:.1f}  max {st['max']:.0f}")
+    if s.get("collision_free_fraction_of_candidates") is not None:
+        click.echo(f"  collision-free share of successful object grasps: {s['collision_free_fraction_of_candidates']:.3f}")
+    if "col" in s:
+        c = s["col"]
+        click.echo(f"  COL: valid {c['valid']}  colliding {c['colliding']} (in clutter {c['colliding_in_clutter']}, "
+                   f"perturbed {c['perturbed']})  valid share {c['valid_fraction']:.3f}")
+        click.echo(f"       scenes with 1:1 {c['scenes_with_1_to_1']}/{s['scenes']}, "
+                   f"half/half {c['scenes_with_half_half']}/{s['scenes']}")
+    t = s.get("timing") or {}
+    if t:
+        sp = t["seconds_per_scene"]
+        click.echo(f"  time per scene (one core): mean {sp['mean']:.3f} s (compose {t['compose_seconds_per_scene']:.3f}, "
+                   f"label {t['label_seconds_per_scene']:.3f}), max {sp['max']:.3f} s")
+        if t.get("grasp_checks_per_second"):
+            click.echo(f"  grasp collision checks: {t['grasp_checks']} at {t['grasp_checks_per_second']:.0f}/s")
+        click.echo(f"  last run: {t['last_run_wall_seconds']:.1f} s wall on {t['last_run_workers'] or 'a cluster'} worker(s)")
+
+
+@cli.command("show-scene")
+@click.argument("dataset", type=click.Path(exists=True))
+@click.argument("scene", type=int)
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
+@click.option("--max-grasps", default=150, show_default=True)
+def show_scene(dataset: str, scene: int, out: str, max_grasps: int) -> None:
+    """Picture of one scene with its grasps coloured by label.
+
+    \b
+    datagen show-scene data/col 0 --out scene0.png
+    """
+    from grasplab_datagen.scenes.plot import plot_scene
+
+    plot_scene(_scenes_store(dataset), scene, out, max_grasps=max_grasps)
+    click.echo(f"wrote {out}")
+
+
+@cli.command("export-cgn")
+@click.argument("dataset", type=click.Path(exists=True))
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Folder for scene_contacts/.")
+def export_cgn_cmd(dataset: str, out: str) -> None:
+    """Write Contact-GraspNet scene_contacts/NNNNNN.npz files from a scenes dataset.
+
+    \b
+    datagen export-cgn data/fork01 --out data/fork01-cgn
+    """
+    from grasplab_datagen.scenes.export import export_cgn
+
+    n = export_cgn(_scenes_store(dataset), out)
+    click.echo(f"wrote {n} scenes to {Path(out) / 'scene_contacts'}")
+
+
+def _scenes_store(target: str) -> Path:
+    from grasplab_datagen.scenes.build import STORE_NAME
+
+    p = Path(target)
+    return p / STORE_NAME if (p / STORE_NAME).exists() else p
+
+
+@cli.command()
 @click.argument("target", type=click.Path(exists=True))
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def inspect(target: str, as_json: bool) -> None:
@@ -141,7 +246,7 @@ def inspect(target: str, as_json: bool) -> None:
         gs = grasps_summary(p)
         click.echo(json.dumps(gs, indent=2)) if as_json else _print_grasps(gs)
         return
-    store = p / STORE_NAME if (p / STORE_NAME).exists() else p
+    store = p / STORE_NAME if (p / STORE_NAME).exists() else _scenes_store(target)
     header = read_header(store)
     if header.get("kind") == "library":
         s = library_summary(p)
@@ -149,6 +254,12 @@ def inspect(target: str, as_json: bool) -> None:
             click.echo(json.dumps(s, indent=2))
         else:
             _print_summary(s)
+        return
+    if header.get("kind") == "scenes":
+        from grasplab_datagen.scenes.build import scenes_summary
+
+        sc = scenes_summary(store)
+        click.echo(json.dumps(sc, indent=2)) if as_json else _print_scenes(sc)
         return
     from grasplab_core.store import open_store
 
@@ -171,7 +282,7 @@ def validate(target: str) -> None:
     from grasplab_datagen.objects.library import STORE_NAME
 
     p = Path(target)
-    store = p / STORE_NAME if (p / STORE_NAME).exists() else p
+    store = p / STORE_NAME if (p / STORE_NAME).exists() else _scenes_store(target)
     problems = validate_store(store)
     if problems:
         for pr in problems:

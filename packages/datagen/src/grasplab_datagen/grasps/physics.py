@@ -11,6 +11,7 @@ Every constant lives in :class:`PhysicsConfig`.
 
 from __future__ import annotations
 
+import shutil
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -164,6 +165,7 @@ class ShakeSimulator:
         self.hulls = [np.asarray(h, np.float64) for h in hulls]
         self.mass, self.com, self.friction = float(mass), np.asarray(com, np.float64), float(friction)
         tmp = Path(tempfile.mkdtemp(prefix="grasplab-sim-"))
+        self._tmp = tmp
         self._urdf = tmp / "hand.urdf"
         self._urdf.write_text(gripper_urdf())
         # pybullet turns every 'o' group of an .obj into one convex piece of a compound shape
@@ -173,11 +175,12 @@ class ShakeSimulator:
         write_hull_obj(self._hull_file, self.hulls)
 
     def close(self) -> None:
-        """Disconnect the physics client."""
+        """Disconnect the physics client and remove the temporary URDF/hull files."""
         try:
             self.pb.disconnect(self.client)
         except Exception:  # already disconnected
             pass
+        shutil.rmtree(self._tmp, ignore_errors=True)
 
     def __enter__(self) -> ShakeSimulator:
         return self

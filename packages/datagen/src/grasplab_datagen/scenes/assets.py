@@ -1,0 +1,157 @@
+"""One library object as a scene needs it: mesh, stable poses, successful grasps, fork contacts.
+
+Everything here is in the **object frame** and does not depend on the scene, so it is computed
+once per object and process (:func:`load_assets` caches) and reused by every scene the object
+appears in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from grasplab_core import gripper as G
+from grasplab_core.errors import InputError
+from grasplab_core.grasps import transform_points
+from grasplab_core.store import open_store
+
+
+@dataclass
+class ObjectAssets:
+    """A library object with the grasps a scene may use.
+
+    Attributes:
+        index: row in the library's objects group.
+        name, split: the object's name and split.
+        mesh_path: repaired mesh, relative to the library folder.
+        vertices: (V, 3) f8 object frame, m.  faces: (F, 3) i4.
+        stable_poses: (P, 4, 4) ``support_from_object`` resting poses on z = 0.
+        stable_probs: (P,) their probabilities (sum 1).
+        obj_from_grasp: (n, 4, 4) physics-successful grasps whose two fork rays hit the object.
+        contacts: (n, 2, 3) fork contacts (left, right), object frame, m.
+        object_grasp: (n,) i8 row of each grasp in the object's grasp file.
+        n_file: grasps in the file.  n_success: physics-successful grasps in the file.
+    """
+
+    index: int
+    name: str
+    split: str
+    mesh_path: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    stable_poses: np.ndarray
+    stable_probs: np.ndarray
+    obj_from_grasp: np.ndarray
+    contacts: np.ndarray
+    object_grasp: np.ndarray
+    n_file: int
+    n_success: int
+    _bvh: Any = field(default=None, repr=False)
+
+    @property
+    def bvh(self) -> Any:
+        """python-fcl BVH of the mesh (built on first use, then reused)."""
+        if self._bvh is None:
+            from grasplab_datagen.grasps.sampling import _bvh
+
+            self._bvh = _bvh(self.vertices, self.faces)
+        return self._bvh
+
+
+def fork_contacts(vertices: np.ndarray, faces: np.ndarray, obj_from_grasp: np.ndarray,
+                  opening: float = G.FORK_OPENING) -> tuple[np.ndarray, np.ndarray]:
+    """Contacts of the simplified fork gripper (Contact-GraspNet's rule, our fork opening).
+
+    Two rays start at the finger-pad centres ``(+-opening/2, 0, PAD_DEPTH)`` and run inwards
+    along the closing axis (the left one along -x, the right one along +x); a contact is the
+    first hit within ``opening`` of its origin.
+
+    Args:
+        vertices: (V, 3) mesh vertices, object frame, m.  faces: (F, 3) triangles.
+        obj_from_grasp: (n, 4, 4) hand poses, object frame.
+        opening: fork opening, m.
+
+    Returns:
+        contacts (n, 2, 3) in the object frame (left, right; zeros where a ray missed) and
+        ok (n,) bool, true where both rays hit.
+    """
+    import open3d as o3d
+
+    n = len(obj_from_grasp)
+    if n == 0:
+        return np.zeros((0, 2, 3)), np.zeros(0, dtype=bool)
+    origins = transform_points(obj_from_grasp, G.finger_pad_centres(opening))  # (n, 2, 3)
+    x = obj_from_grasp[:, :3, 0]
+    dirs = np.stack([-x, x], axis=1)
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
+                        o3d.core.Tensor(np.asarray(faces, np.uint32)))
+    rays = np.concatenate([origins, dirs], axis=2).reshape(-1, 6).astype(np.float32)
+    t = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64).reshape(n, 2)
+    hit = np.isfinite(t) & (t <= opening)
+    contacts = origins + np.where(hit, t, 0.0)[..., None] * dirs
+    contacts[~hit] = 0.0
+    return contacts, hit.all(axis=1)
+
+
+@lru_cache(maxsize=8)
+def library_index(library: str) -> dict[str, dict[str, Any]]:
+    """Name -> row (index, split, mesh path, stable poses and probabilities) of a library folder."""
+    lib = Path(library)
+    store_path = lib / "library.zarr"
+    if not store_path.exists():
+        raise InputError(f"--library {lib}: no library.zarr there; build one with `datagen objects --out {lib}`")
+    st = open_store(store_path, kind="library")
+    o = st["objects"]
+    names, splits, meshes = o.strings("name"), o.strings("split"), o.strings("mesh_path")
+    ends = np.asarray(o["stable_pose_ends"][:])
+    poses = np.asarray(st["stable_poses"]["support_from_object"][:])
+    probs = np.asarray(st["stable_poses"]["probability"][:])
+    extents = np.asarray(o["extents"][:])
+    out = {}
+    for i, name in enumerate(names):
+        s = 0 if i == 0 else int(ends[i - 1])
+        out[name] = {"index": i, "name": name, "split": splits[i], "mesh_path": meshes[i],
+                     "stable_poses": poses[s:ends[i]], "stable_probs": probs[s:ends[i]],
+                     "extents": extents[i]}
+    return out
+
+
+def grasp_file(grasps_dir: str | Path, name: str) -> Path:
+    """Path of an object's grasp file."""
+    return Path(grasps_dir) / f"{name}.h5"
+
+
+_CACHE: dict[tuple[str, str, str], ObjectAssets] = {}
+_CACHE_MAX = 2048  # ~0.5 MB an object: a worker can hold a whole 1000-object library
+
+
+def load_assets(library: str, grasps_dir: str, name: str) -> ObjectAssets:
+    """Load (or fetch from the per-process cache) the assets of object ``name``."""
+    key = (str(library), str(grasps_dir), name)
+    if key in _CACHE:
+        return _CACHE[key]
+    import trimesh
+
+    from grasplab_datagen.grasps.acronym_h5 import read_grasps
+
+    row = library_index(str(library))[name]
+    mesh = trimesh.load(Path(library) / row["mesh_path"], force="mesh", process=False)
+    g = read_grasps(grasp_file(grasps_dir, name))
+    succ = np.flatnonzero(g.success > 0)
+    contacts, ok = fork_contacts(mesh.vertices, mesh.faces, g.transforms[succ])
+    probs = np.asarray(row["stable_probs"], np.float64)
+    a = ObjectAssets(
+        index=row["index"], name=name, split=row["split"], mesh_path=row["mesh_path"],
+        vertices=np.asarray(mesh.vertices, np.float64), faces=np.asarray(mesh.faces, np.int32),
+        stable_poses=np.asarray(row["stable_poses"]), stable_probs=probs / probs.sum(),
+        obj_from_grasp=g.transforms[succ[ok]], contacts=contacts[ok], object_grasp=succ[ok].astype(np.int64),
+        n_file=len(g.success), n_success=len(succ),
+    )
+    if len(_CACHE) >= _CACHE_MAX:
+        _CACHE.pop(next(iter(_CACHE)))
+    _CACHE[key] = a
+    return a
