@@ -8,4 +8,10 @@ bash pipelines/dataset.sh col "$DATA" "$WORKERS" 32
 first=$(ls "$DATA/demo/grasps"/*.h5 | head -1 | xargs -n1 basename | sed 's/\.h5$//')
 $BIN/datagen show-grasps "$DATA/demo/grasps" "$first" --out "$DATA/demo/grasps_$first.png"
 $BIN/datagen inspect "$DATA/demo/col"
-echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png"
+
+echo "== 4. render 2 views per scene (RealSense 640x480, 20000 points, depth noise) into Zarr shards =="
+$BIN/datagen render --dataset "$DATA/demo/col" --views-per-scene 2 --depth-noise \
+  --out "$DATA/demo/col-views.zarr" --workers "$WORKERS"
+$BIN/datagen validate "$DATA/demo/col-views.zarr"
+$BIN/datagen show-view "$DATA/demo/col-views.zarr" 0 --out "$DATA/demo/col_view0.png"
+echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png $DATA/demo/col_view0.png"

@@ -51,6 +51,8 @@ class ArraySpec:
         doc: meaning, including label provenance.
         required: whether every store of the group's kind must hold it.
         since: schema version that introduced it.
+        chunk_rows: rows per chunk when it differs from the group's (big per-row arrays such as
+            depth images are chunked one row each, so that parallel writers never share a chunk).
     """
 
     name: str
@@ -61,6 +63,7 @@ class ArraySpec:
     doc: str
     required: bool = True
     since: str = "1.0"
+    chunk_rows: int | None = None
 
     def trailing_shape(self, dims: dict[str, int]) -> tuple[int, ...]:
         """Resolve letter dimensions with a store's ``dims``."""
@@ -106,8 +109,14 @@ class GroupSpec:
 
 
 def _a(name: str, dtype: str, shape: tuple[int | str, ...], unit: str, frame: str, doc: str,
-       required: bool = True) -> ArraySpec:
-    return ArraySpec(name, dtype, shape, unit, frame, doc, required)
+       required: bool = True, chunk_rows: int | None = None) -> ArraySpec:
+    return ArraySpec(name, dtype, shape, unit, frame, doc, required, chunk_rows=chunk_rows)
+
+
+def chunk_rows(group: str, array: str) -> int:
+    """Rows per chunk of ``group/array`` along the leading axis."""
+    g = GROUPS[group]
+    return g.by_name[array].chunk_rows or g.chunk_rows
 
 
 T44 = (4, 4)
@@ -183,17 +192,17 @@ GROUPS: dict[str, GroupSpec] = {
             "views", "V", "one rendered depth view of a scene",
             (
                 _a("scene_index", "i8", (), "index", "", "row of the scene in the scenes store"),
-                _a("depth", "f4", ("H", "W"), "m", "cam", "depth along the optical axis; 0 = no return"),
-                _a("segmentation", "i2", ("H", "W"), "label", "", "-1 no hit, 0 support, k+1 = k-th object of the scene"),
+                _a("depth", "f4", ("H", "W"), "m", "cam", "depth along the optical axis; 0 = no return", chunk_rows=1),
+                _a("segmentation", "i2", ("H", "W"), "label", "", "-1 no hit, 0 support, k+1 = k-th object of the scene", chunk_rows=1),
                 _a("intrinsics", "f8", (3, 3), "px", "cam", "pinhole matrix K (OpenCV: x right, y down, z forward)"),
                 _a("world_from_cam", "f8", T44, "m", "world<-cam", "camera pose (OpenCV camera frame)"),
-                _a("points", "f4", ("N", 3), "m", "cam", "N points sampled from the back-projected depth"),
-                _a("point_instance", "i2", ("N",), "label", "", "segmentation label of each point"),
-                _a("point_grasp", "i4", ("N",), "index", "", "grasp a positive point inherits (row within the view's view_grasps); -1 negative"),
+                _a("points", "f4", ("N", 3), "m", "cam", "N points sampled from the back-projected depth", chunk_rows=1),
+                _a("point_instance", "i2", ("N",), "label", "", "segmentation label of each point", chunk_rows=1),
+                _a("point_grasp", "i4", ("N",), "index", "", "grasp a positive point inherits (row within the view's view_grasps); -1 negative", chunk_rows=1),
                 _a("grasp_ends", "i8", (), "index", "", "end offsets into view_grasps"),
-                _a("point_features", "f4", ("N", "C"), "1", "", "optional extra channels (e.g. curvature RGB); names in attrs 'feature_names'", required=False),
+                _a("point_features", "f4", ("N", "C"), "1", "", "optional extra channels (e.g. curvature RGB); names in attrs 'feature_names'", required=False, chunk_rows=1),
             ),
-            chunk_rows=1,
+            chunk_rows=4096,
         ),
         GroupSpec(
             "view_grasps", "VG", "a scene grasp seen from one view, in that camera's frame",

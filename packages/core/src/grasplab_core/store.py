@@ -25,7 +25,7 @@ import numpy as np
 import zarr
 
 from grasplab_core.errors import StoreError
-from grasplab_core.spec import GROUPS, KINDS, RAGGED, ArraySpec
+from grasplab_core.spec import GROUPS, KINDS, RAGGED, ArraySpec, chunk_rows
 from grasplab_core.version import SCHEMA_VERSION, check_compatible
 
 ATTR = "grasplab"
@@ -41,6 +41,39 @@ def _coerce(spec: ArraySpec, value: Any, group: str) -> np.ndarray:
             raise StoreError(f"{group}/{spec.name}: got floats for a {spec.dtype} array")
         arr = arr.astype(spec.np_dtype, copy=False)
     return arr
+
+
+def _prepare_rows(group: str, arrays: Mapping[str, Any], dims: Mapping[str, int],
+                  require_all: bool = True) -> tuple[dict[str, np.ndarray], int]:
+    """Check names, dtypes, trailing shapes and equal lengths of rows for ``group``.
+
+    Returns:
+        the coerced arrays and their common length.
+    """
+    gspec = GROUPS[group]
+    unknown = set(arrays) - set(gspec.by_name)
+    if unknown:
+        raise StoreError(f"{group}: unknown arrays {sorted(unknown)}; known: {sorted(gspec.by_name)}")
+    missing = [a.name for a in gspec.arrays if a.required and a.name not in arrays]
+    if missing and require_all:
+        raise StoreError(f"{group}: missing required arrays {missing}")
+    n = None
+    coerced = {}
+    for name, value in arrays.items():
+        spec = gspec.by_name[name]
+        arr = _coerce(spec, value, group)
+        try:
+            trailing = spec.trailing_shape(dims)
+        except KeyError as e:
+            raise StoreError(f"{group}/{name}: dimension {e.args[0]!r} not given in dims") from None
+        if arr.shape[1:] != trailing:
+            raise StoreError(f"{group}/{name}: rows have shape {arr.shape[1:]}, expected {trailing}")
+        if n is None:
+            n = arr.shape[0]
+        elif arr.shape[0] != n:
+            raise StoreError(f"{group}: arrays have different lengths ({name} has {arr.shape[0]}, others {n})")
+        coerced[name] = arr
+    return coerced, int(n or 0)
 
 
 class StoreWriter:
@@ -104,39 +137,17 @@ class StoreWriter:
         """
         if group not in self._buffers:
             raise StoreError(f"group {group!r} is not part of a {self.kind!r} store ({KINDS[self.kind]})")
-        gspec = GROUPS[group]
-        unknown = set(arrays) - set(gspec.by_name)
-        if unknown:
-            raise StoreError(f"{group}: unknown arrays {sorted(unknown)}; known: {sorted(gspec.by_name)}")
-        missing = [a.name for a in gspec.arrays if a.required and a.name not in arrays]
-        if missing:
-            raise StoreError(f"{group}: missing required arrays {missing}")
-        optional = {n for n in arrays if not gspec.by_name[n].required}
+        optional = {n for n in arrays if n in GROUPS[group].by_name and not GROUPS[group].by_name[n].required}
         seen = self._optional_seen[group]
         if seen is None:
             self._optional_seen[group] = optional
         elif seen != optional:
             raise StoreError(f"{group}: optional arrays must be given on every append ({sorted(seen)} vs {sorted(optional)})")
-        n = None
-        coerced = {}
-        for name, value in arrays.items():
-            spec = gspec.by_name[name]
-            arr = _coerce(spec, value, group)
-            try:
-                trailing = spec.trailing_shape(self.dims)
-            except KeyError as e:
-                raise StoreError(f"{group}/{name}: dimension {e.args[0]!r} not given in dims") from None
-            if arr.shape[1:] != trailing:
-                raise StoreError(f"{group}/{name}: rows have shape {arr.shape[1:]}, expected {trailing}")
-            if n is None:
-                n = arr.shape[0]
-            elif arr.shape[0] != n:
-                raise StoreError(f"{group}: arrays have different lengths ({name} has {arr.shape[0]}, others {n})")
-            coerced[name] = arr
+        coerced, n = _prepare_rows(group, arrays, self.dims)
         for name, arr in coerced.items():
             self._buffers[group].setdefault(name, []).append(arr)
         self._buffered[group] += int(n or 0)
-        if self._buffered[group] >= gspec.chunk_rows:
+        if self._buffered[group] >= GROUPS[group].chunk_rows:
             self._flush(group)
 
     def _flush(self, group: str) -> None:
@@ -149,7 +160,7 @@ class StoreWriter:
             arr = self._arrays[group].get(name)
             if arr is None:
                 spec = gspec.by_name[name]
-                chunks = (gspec.chunk_rows, *data.shape[1:])
+                chunks = (chunk_rows(group, name), *data.shape[1:])
                 arr = self.root[group].create_array(
                     name, shape=(0, *data.shape[1:]), dtype=spec.np_dtype if spec.dtype == "str" else data.dtype,
                     chunks=chunks, attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
@@ -169,7 +180,7 @@ class StoreWriter:
                 not isinstance(d, str) or d in self.dims for d in spec.shape) else tuple(0 for _ in spec.shape)
             self._arrays[group][spec.name] = self.root[group].create_array(
                 spec.name, shape=(0, *trailing), dtype=spec.np_dtype,
-                chunks=(gspec.chunk_rows, *[max(1, t) for t in trailing]),
+                chunks=(chunk_rows(group, spec.name), *[max(1, t) for t in trailing]),
                 attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
 
     def commit(self) -> Path:
@@ -209,6 +220,180 @@ class StoreWriter:
         """Remove the temporary store (nothing is left half-written)."""
         shutil.rmtree(self.tmp, ignore_errors=True)
         self._committed = True
+
+
+PARTIAL_SUFFIX = ".partial"
+_FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated (image-sized) arrays: same ratio, faster than level 3
+
+
+class RegionWriter:
+    """A store filled in place by several processes at once, then committed atomically.
+
+    Groups of known length (``rows``) are allocated up front; each writer fills whole chunks of
+    them with :meth:`write` (chunks run along the leading axis, so writers of disjoint,
+    chunk-aligned row ranges never touch the same chunk file). Groups of unknown length (ragged
+    children) are written once, whole, with :meth:`set_group`. Everything lives under
+    ``<path>.partial`` until :meth:`commit` validates it and renames it to ``path``; an
+    interrupted run leaves the partial store, which the next ``RegionWriter`` with the same
+    layout reopens (resume), never a half-written store under the final name.
+
+    Args:
+        path: final store path.
+        kind, dims, attrs: as for :class:`StoreWriter`.
+        rows: leading length of each preallocated group, e.g. ``{"views": 4000}``.
+        optional: optional arrays to allocate per group, e.g. ``{"views": ["point_features"]}``.
+        overwrite: replace an existing complete store at ``path`` on commit.
+
+    Raises:
+        StoreError: ``path`` exists (without ``overwrite``), or a partial store of another layout
+            is in the way.
+    """
+
+    def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int], rows: Mapping[str, int],
+                 attrs: Mapping[str, Any] | None = None, optional: Mapping[str, list[str]] | None = None,
+                 overwrite: bool = False) -> None:
+        if kind not in KINDS:
+            raise StoreError(f"unknown store kind {kind!r}; expected one of {sorted(KINDS)}")
+        self.path = Path(path)
+        self.tmp = self.path.with_name(self.path.name + PARTIAL_SUFFIX)
+        self.kind = kind
+        self.dims = {k: int(v) for k, v in dims.items()}
+        self.attrs = dict(attrs or {})
+        self.overwrite = overwrite
+        layout = {"kind": kind, "dims": self.dims, "rows": {k: int(v) for k, v in rows.items()},
+                  "optional": {k: sorted(v) for k, v in (optional or {}).items()}}
+        if self.path.exists() and not overwrite:
+            raise StoreError(f"{self.path} already exists; pass overwrite (--overwrite) or remove it")
+        if self.tmp.exists():
+            root = zarr.open_group(str(self.tmp), mode="r+")
+            old = root.attrs.get(ATTR, {}).get("layout")
+            if old != layout:
+                raise StoreError(f"{self.tmp} is an interrupted write of another layout ({old} vs {layout}); "
+                                 "remove it or rerun with the original options")
+            self.root = root
+            self.resumed = True
+        else:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                self.root = zarr.open_group(str(self.tmp), mode="w", zarr_format=3)
+            except OSError as e:
+                raise StoreError(f"cannot write {self.path}: {e.strerror or e}; choose a writable --out") from None
+            for g in KINDS[kind]:
+                zg = self.root.create_group(g)
+                if g not in rows:
+                    continue
+                gspec = GROUPS[g]
+                for spec in gspec.arrays:
+                    if not spec.required and spec.name not in layout["optional"].get(g, []):
+                        continue
+                    trailing = spec.trailing_shape(self.dims)
+                    zg.create_array(spec.name, shape=(int(rows[g]), *trailing), dtype=spec.np_dtype,
+                                    chunks=(chunk_rows(g, spec.name), *trailing), fill_value=_fill(spec),
+                                    compressors=_FAST_ZSTD,
+                                    attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+            self.root.attrs[ATTR] = {"schema_version": SCHEMA_VERSION, "kind": kind, "dims": self.dims,
+                                     "complete": False, "layout": layout}
+            self.resumed = False
+        self.rows = layout["rows"]
+        self._appended: set[str] = set()
+
+    @classmethod
+    def open(cls, path: str | Path) -> RegionWriter:
+        """Reopen the partial store of ``path`` (in a worker process) for :meth:`write`."""
+        tmp = Path(path).with_name(Path(path).name + PARTIAL_SUFFIX)
+        if not tmp.exists():
+            raise StoreError(f"{tmp}: no partial store to write into (create it with RegionWriter first)")
+        layout = zarr.open_group(str(tmp), mode="r").attrs[ATTR]["layout"]
+        return cls(path, layout["kind"], layout["dims"], layout["rows"], optional=layout["optional"], overwrite=True)
+
+    def write(self, group: str, start: int, **arrays: Any) -> None:
+        """Write rows ``start : start + n`` of a preallocated group (chunk-aligned).
+
+        Raises:
+            StoreError: unknown or missing arrays, wrong shapes, rows out of range, or a range that
+                would share a chunk with another writer.
+        """
+        if group not in self.rows:
+            raise StoreError(f"group {group!r} is not preallocated here (preallocated: {sorted(self.rows)})")
+        coerced, n = _prepare_rows(group, arrays, self.dims, require_all=False)
+        total = self.rows[group]
+        stop = start + n
+        if start < 0 or stop > total:
+            raise StoreError(f"{group}: rows {start}:{stop} outside 0:{total}")
+        for name in coerced:
+            chunk = chunk_rows(group, name)
+            if start % chunk or (stop % chunk and stop != total):
+                raise StoreError(f"{group}/{name}: rows {start}:{stop} are not aligned to its chunks of {chunk} rows")
+        zg = self.root[group]
+        for name, arr in coerced.items():
+            if name not in zg:
+                raise StoreError(f"{group}/{name}: not allocated (optional arrays must be named at creation)")
+            zg[name][start:stop] = arr  # type: ignore[index]
+
+    def append(self, group: str, **arrays: Any) -> None:
+        """Append rows to a group that was not preallocated (a ragged child), from this process only.
+
+        The first append of a writer clears what an interrupted run may have left in the group,
+        so a resumed run rebuilds it from the start.
+        """
+        if group in self.rows:
+            raise StoreError(f"group {group!r} is preallocated; use write()")
+        coerced, _ = _prepare_rows(group, arrays, self.dims)
+        gspec = GROUPS[group]
+        zg = self.root[group]
+        fresh = group not in self._appended
+        self._appended.add(group)
+        for name, arr in coerced.items():
+            spec = gspec.by_name[name]
+            if fresh and name in zg:
+                del zg[name]
+            if name not in zg:
+                zg.create_array(name, shape=(0, *arr.shape[1:]), dtype=spec.np_dtype,
+                                chunks=(chunk_rows(group, name), *arr.shape[1:]),
+                                attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+            zg[name].append(arr, axis=0)  # type: ignore[union-attr]
+
+    def commit(self, attrs: Mapping[str, Any] | None = None) -> Path:
+        """Validate, mark complete and rename to the final path; returns it.
+
+        Raises:
+            StoreError: when validation finds problems (the partial store is kept for inspection).
+        """
+        for g in KINDS[self.kind]:
+            if g in self.rows or any(True for _ in self.root[g].arrays()):
+                continue
+            gspec = GROUPS[g]
+            for spec in gspec.arrays:
+                if spec.required:
+                    trailing = spec.trailing_shape(self.dims)
+                    self.root[g].create_array(spec.name, shape=(0, *trailing), dtype=spec.np_dtype,
+                                              chunks=(chunk_rows(g, spec.name), *[max(1, t) for t in trailing]))
+        header = {"schema_version": SCHEMA_VERSION, "kind": self.kind, "dims": self.dims, "complete": False,
+                  "counts": {g: _group_len(self.root[g]) for g in KINDS[self.kind]},
+                  **self.attrs, **(attrs or {})}
+        header["layout"] = self.root.attrs[ATTR]["layout"]
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        problems = validate_store(self.tmp, allow_incomplete=True)
+        if problems:
+            raise StoreError(f"refusing to commit {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
+        header["complete"] = True
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        if self.path.exists():
+            shutil.rmtree(self.path)
+        self.tmp.rename(self.path)
+        return self.path
+
+
+def _group_len(zg: Any) -> int:
+    for _, a in zg.arrays():
+        return int(a.shape[0])
+    return 0
+
+
+def _fill(spec: ArraySpec) -> Any:
+    if spec.dtype == "str":
+        return ""
+    return np.zeros((), spec.np_dtype).item()
 
 
 def _json_default(o: Any) -> Any:

@@ -67,7 +67,7 @@ def make_tiny_store(path: str | Path, kind: str, seed: int = 0, n: int = 3,
                  intrinsics=np.tile(np.array([[10.0, 0, 5], [0, 10, 4], [0, 0, 1]]), (n, 1, 1)),
                  world_from_cam=_poses(n, rng), points=rng.normal(size=(n, d["N"], 3)),
                  point_instance=rng.integers(-1, 3, (n, d["N"])),
-                 point_grasp=np.full((n, d["N"]), -1), grasp_ends=np.cumsum(g))
+                 point_grasp=np.stack([rng.integers(-1, gi, d["N"]) for gi in g]), grasp_ends=np.cumsum(g))
         w.append("view_grasps", cam_from_grasp=_poses(ng, rng), contacts=rng.normal(size=(ng, 2, 3)),
                  width=rng.uniform(0.01, 0.08, ng), col_label=rng.integers(0, 2, ng),
                  visible=np.ones(ng, bool), scene_grasp=np.arange(ng))

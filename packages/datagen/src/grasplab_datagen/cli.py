@@ -225,6 +225,74 @@ def _scenes_store(target: str) -> Path:
 
 
 @cli.command()
+@click.option("--dataset", required=True, type=click.Path(exists=True), help="Scenes dataset (datagen scenes).")
+@click.option("--scenes", "n_scenes", type=int, help="Render the first N scenes (default: all).")
+@click.option("--views-per-scene", default=4, show_default=True)
+@click.option("--out", required=True, type=click.Path(), help="Views store to write (SHARDS.zarr).")
+@click.option("--camera", default="realsense", show_default=True,
+              help="Intrinsics: realsense (640x480), kinect, graspnet-realsense, or a JSON file.")
+@click.option("--points", default=20000, show_default=True, help="Points sampled per view.")
+@click.option("--depth-noise", is_flag=True, help="Gaussian depth noise (0.001, clip 0.005) + 3x3 blur.")
+@click.option("--all-grasps", is_flag=True, help="Keep every scene grasp per view, not only visible ones.")
+@click.option("--scenes-per-task", default=4, show_default=True, help="Scenes per parallel task.")
+@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
+@click.option("--seed", default=0, show_default=True)
+@click.option("--overwrite", is_flag=True, help="Replace an existing store / start over.")
+def render(dataset: str, n_scenes: int | None, views_per_scene: int, out: str, camera: str, points: int,
+           depth_noise: bool, all_grasps: bool, scenes_per_task: int, workers: int, scheduler: str | None, seed: int,
+           overwrite: bool) -> None:
+    """Render depth views of scenes into training shards (points, labels, visible grasps).
+
+    \b
+    datagen render --dataset data/col --scenes 10000 --views-per-scene 4 --out data/col-views.zarr --workers 2
+    """
+    from grasplab_datagen.render.build import RenderConfig, render_dataset, views_summary
+
+    cfg = RenderConfig(dataset=dataset, scenes=n_scenes, views_per_scene=views_per_scene, camera=camera,
+                       points=points, depth_noise=depth_noise, all_grasps=all_grasps,
+                       scenes_per_task=scenes_per_task, seed=seed)
+    path = render_dataset(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
+    _print_views(views_summary(path))
+
+
+def _print_views(s: dict) -> None:
+    click.echo(f"views {s['path']} (schema {s['schema_version']}, from a {s['variant']} dataset)")
+    d = s["dims"]
+    click.echo(f"  views {s['views']} of {s['scenes']} scenes   image {d['W']}x{d['H']}   points/view {d['N']}")
+    g, p = s["grasps_per_view"], s["positive_points_per_view"]
+    click.echo(f"  grasps per view: mean {g['mean']:.1f} (min {g['min']}, max {g['max']})")
+    click.echo(f"  positive points per view: mean {p['mean']:.0f} ({p['fraction']:.2%}, first {p['views_counted']} views)")
+    if "col_labels" in s:
+        c = s["col_labels"]
+        click.echo(f"  COL labels: valid {c['valid']}  colliding {c['colliding']}  valid share {c['valid_fraction']:.3f}")
+    click.echo(f"  bytes: {s['bytes'] / 1e6:.1f} MB, {s['bytes_per_view'] / 1e3:.0f} kB per view; "
+               f"chunks: depth {s['chunks']['depth']}, points {s['chunks']['points']}")
+    t = s.get("timing") or {}
+    if t:
+        click.echo(f"  per view (one core): {t['seconds_per_view'] * 1e3:.1f} ms = {t['views_per_second_per_core']:.1f} "
+                   f"views/s (render {t['render_seconds_per_view'] * 1e3:.1f}, points {t['points_seconds_per_view'] * 1e3:.1f}, "
+                   f"mapping {t['mapping_seconds_per_view'] * 1e3:.1f}, write {t['write_seconds_per_view'] * 1e3:.1f} ms)")
+        click.echo(f"  last run: {t['last_run_wall_seconds']:.1f} s wall on {t['last_run_workers'] or 'a cluster'} worker(s)")
+
+
+@cli.command("show-view")
+@click.argument("shards", type=click.Path(exists=True))
+@click.argument("view", type=int)
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
+def show_view(shards: str, view: int, out: str) -> None:
+    """Picture of one view: depth, segmentation, points with positive contacts.
+
+    \b
+    datagen show-view data/col-views.zarr 0 --out view0.png
+    """
+    from grasplab_datagen.render.plot import plot_view
+
+    plot_view(shards, view, out)
+    click.echo(f"wrote {out}")
+
+
+@cli.command()
 @click.argument("target", type=click.Path(exists=True))
 @click.option("--json", "as_json", is_flag=True, help="Print JSON.")
 def inspect(target: str, as_json: bool) -> None:
@@ -254,6 +322,12 @@ def inspect(target: str, as_json: bool) -> None:
             click.echo(json.dumps(s, indent=2))
         else:
             _print_summary(s)
+        return
+    if header.get("kind") == "views":
+        from grasplab_datagen.render.build import views_summary
+
+        vs = views_summary(store)
+        click.echo(json.dumps(vs, indent=2)) if as_json else _print_views(vs)
         return
     if header.get("kind") == "scenes":
         from grasplab_datagen.scenes.build import scenes_summary

@@ -1,0 +1,305 @@
+"""``datagen render``: scenes -> training views in chunked Zarr shards, in parallel, resumably.
+
+Per view (thesis §4.1.2.2, §4.3.1 Fig. 4.11, §5.1.2.1): a camera on the quarter sphere above the
+support (:mod:`.cameras`), depth and instance segmentation by ray casting (:mod:`.raycast`),
+optional depth noise, ``N`` points sampled from the back-projected depth with their instance
+ids, and contact mapping (:func:`.points.map_contacts`): a point is positive when a contact of a
+collision-free grasp lies within ``r``, and inherits that grasp; a grasp is *visible* when one
+of its contacts has a point within ``r`` (a perturbed COL grasp is visible when its source is).
+The view keeps its visible grasps (all of them with ``all_grasps``) in the camera frame.
+
+Layout while running::
+
+    SHARDS.zarr.partial/           the store, views preallocated; each Dask task fills the rows of
+                                   its views (big arrays are chunked one view each, so concurrent
+                                   writers never share a chunk)
+    SHARDS.zarr.tasks/config.json  RenderConfig (a resumed run must match)
+    SHARDS.zarr.tasks/task-0000003.npz   a finished task's small per-view arrays and grasps
+
+When every task is done, the small arrays and the ragged view grasps are written in order, the
+store is validated and renamed to ``SHARDS.zarr``, and the tasks folder is removed. A killed run
+keeps the finished tasks; the rerun does the others and ends with the same bytes as one
+uninterrupted run (every view is seeded by ``(seed, scene, view)`` alone).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from grasplab_core.errors import InputError
+from pydantic import Field
+
+from grasplab_datagen.config import Config
+
+TASKS_SUFFIX = ".tasks"
+
+
+class RenderConfig(Config):
+    """``datagen render`` configuration."""
+
+    dataset: str = Field(description="scenes dataset folder (or its scenes.zarr)")
+    scenes: int | None = Field(None, ge=1, description="render the first N scenes (all when None)")
+    views_per_scene: int = Field(4, ge=1)
+    camera: str = Field("realsense", description="intrinsics preset or JSON file")
+    intrinsics: dict[str, float] = Field(default_factory=dict, description="the resolved intrinsics (filled in)")
+    distance: tuple[float, float] = Field((0.7, 1.3), description="camera distance to the support centre, m")
+    elevation_deg: tuple[float, float] = Field((30.0, 90.0), description="camera elevation range, degrees")
+    azimuth_deg: tuple[float, float] = Field((0.0, 360.0), description="camera azimuth range, degrees")
+    points: int = Field(20000, ge=1, description="points sampled per view")
+    contact_radius: float = Field(0.005, gt=0, description="contact mapping radius r, m")
+    depth_noise: bool = Field(False, description="Gaussian depth noise, clip, 3x3 blur")
+    noise_sigma: float = Field(0.001, ge=0)
+    noise_clip: float = Field(0.005, ge=0)
+    all_grasps: bool = Field(False, description="keep every scene grasp per view, not only the visible ones")
+    scenes_per_task: int = Field(4, ge=1)
+    seed: int = 0
+
+
+def scenes_store_path(dataset: str | Path) -> Path:
+    """The scenes store of a dataset folder (or the store itself)."""
+    p = Path(dataset)
+    return p / "scenes.zarr" if (p / "scenes.zarr").exists() else p
+
+
+_MESHES: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    key = str(path)
+    if key not in _MESHES:
+        import trimesh
+
+        m = trimesh.load(path, force="mesh", process=False)
+        if len(_MESHES) > 2048:
+            _MESHES.pop(next(iter(_MESHES)))
+        _MESHES[key] = (np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64))
+    return _MESHES[key]
+
+
+def scene_geometry(st: Any, k: int) -> tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]:
+    """World-frame meshes (support label 0, objects k+1) and the grasps of scene ``k`` of a scenes store."""
+    import trimesh
+    from grasplab_core.grasps import transform_points
+
+    from grasplab_datagen.scenes.assets import library_index
+
+    lib = Path(st.header["library"])
+    index = library_index(str(lib))
+    sc = st["scenes"]
+    box = trimesh.creation.box(np.asarray(sc["support_extents"][k]))
+    box.apply_transform(np.asarray(sc["world_from_support"][k]))
+    meshes = [(np.asarray(box.vertices), np.asarray(box.faces), 0)]
+    os_ = st.child_slice("scenes", "object_ends", k)
+    so = st["scene_objects"]
+    for j, (name, pose) in enumerate(zip(so.strings("object_name")[os_], so["world_from_object"][os_], strict=True)):
+        v, f = _mesh(lib / index[name]["mesh_path"])
+        meshes.append((transform_points(np.asarray(pose), v), f, j + 1))
+    gs = st.child_slice("scenes", "grasp_ends", k)
+    g = st["grasps"]
+    grasps = {key: np.asarray(g[key][gs]) for key in ("world_from_grasp", "contacts", "width", "col_label",
+                                                        "col_kind", "collision_free", "source_grasp")}
+    return meshes, grasps, gs
+
+
+def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int, cfg: RenderConfig,
+                scene: int, j: int) -> dict[str, Any]:
+    """One view of a scene: images, points, labels and grasps (camera frame), with timings."""
+    from grasplab_core.grasps import invert_transform, transform_points
+
+    from grasplab_datagen.render.cameras import Intrinsics, sample_camera_poses
+    from grasplab_datagen.render.points import DepthNoise, augment_depth, backproject, map_contacts, sample_pixels
+
+    d = cfg.intrinsics
+    K = Intrinsics(int(d["width"]), int(d["height"]), d["fx"], d["fy"], d["cx"], d["cy"])
+    rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, j]))
+    t0 = time.perf_counter()
+    world_from_cam = sample_camera_poses(1, rng, cfg.distance, cfg.elevation_deg, cfg.azimuth_deg)[0]
+    depth, seg = raycaster.render(K, world_from_cam)
+    if cfg.depth_noise:
+        depth = augment_depth(depth, rng, DepthNoise(cfg.noise_sigma, cfg.noise_clip, True))
+    t1 = time.perf_counter()
+    pix = sample_pixels(depth, cfg.points, rng)
+    pts = backproject(depth, K, pix)
+    inst = seg.reshape(-1)[pix]
+    cam_from_world = invert_transform(world_from_cam)
+    contacts = transform_points(cam_from_world, grasps["contacts"].astype(np.float64))
+    t2 = time.perf_counter()
+    point_grasp, visible = map_contacts(pts, contacts, cfg.contact_radius, positive=grasps["collision_free"])
+    pert = np.flatnonzero(grasps["col_kind"] == 2)
+    if len(pert):
+        visible[pert] = visible[grasps["source_grasp"][pert] - grasp_start]
+    t3 = time.perf_counter()
+    keep = np.arange(len(visible)) if cfg.all_grasps else np.flatnonzero(visible)
+    row = np.full(len(visible), -1, np.int64)
+    row[keep] = np.arange(len(keep))
+    pg = np.where(point_grasp >= 0, row[np.maximum(point_grasp, 0)], -1).astype(np.int32)
+    vg = {"cam_from_grasp": (cam_from_world @ grasps["world_from_grasp"][keep].astype(np.float64)).astype(np.float32),
+          "contacts": contacts[keep].astype(np.float32), "width": grasps["width"][keep],
+          "col_label": grasps["col_label"][keep], "visible": visible[keep],
+          "scene_grasp": (grasp_start + keep).astype(np.int64)}
+    return {"depth": depth, "segmentation": seg, "points": pts.astype(np.float32), "point_instance": inst,
+            "point_grasp": pg, "world_from_cam": world_from_cam, "intrinsics": K.matrix, "grasps": vg,
+            "stats": {"scene": scene, "view": j, "render_seconds": t1 - t0, "points_seconds": t2 - t1,
+                      "mapping_seconds": t3 - t2, "positives": int((pg >= 0).sum()),
+                      "visible_grasps": int(visible.sum()), "scene_grasps": int(len(visible)),
+                      "valid_pixels": int((depth > 0).sum())}}
+
+
+def task_path(out: Path, t: int) -> Path:
+    return out.with_name(out.name + TASKS_SUFFIX) / f"task-{t:07d}.npz"
+
+
+def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, Any]:
+    """Render the views of scenes ``scene_ids`` (task ``t``), write their rows and the task file."""
+    cfg_dict, out, t, scene_ids = args
+    from grasplab_core.store import RegionWriter, open_store
+
+    from grasplab_datagen.render.raycast import SceneRaycaster
+
+    cfg = RenderConfig(**cfg_dict)
+    out_p = Path(out)
+    st = open_store(scenes_store_path(cfg.dataset), kind="scenes")
+    t0 = time.perf_counter()
+    views = []
+    for k in scene_ids:
+        meshes, grasps, gs = scene_geometry(st, k)
+        rc = SceneRaycaster(meshes, threads=1)
+        views.extend(render_view(rc, grasps, gs.start, cfg, k, j) for j in range(cfg.views_per_scene))
+    t1 = time.perf_counter()
+    v0 = t * cfg.scenes_per_task * cfg.views_per_scene
+    w = RegionWriter.open(out_p)
+    w.write("views", v0, **{k: np.stack([v[k] for v in views]) for k in
+                            ("depth", "segmentation", "points", "point_instance", "point_grasp")})
+    t2 = time.perf_counter()
+    for v in views:
+        v["stats"]["write_seconds"] = (t2 - t1) / len(views)
+    small = {"scene_index": np.repeat(np.asarray(scene_ids, np.int64), cfg.views_per_scene),
+             "intrinsics": np.stack([v["intrinsics"] for v in views]),
+             "world_from_cam": np.stack([v["world_from_cam"] for v in views]),
+             "n_grasps": np.array([len(v["grasps"]["width"]) for v in views], np.int64)}
+    for key in views[0]["grasps"]:
+        small[f"grasps/{key}"] = np.concatenate([v["grasps"][key] for v in views])
+    small["stats"] = np.array(json.dumps([v["stats"] for v in views]))
+    path = task_path(out_p, t)
+    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    with open(tmp, "wb") as f:
+        np.savez(f, **small)
+    tmp.replace(path)
+    return {"task": t, "views": len(views), "seconds": time.perf_counter() - t0}
+
+
+def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
+                   overwrite: bool = False, progress: bool = True) -> Path:
+    """Render (or resume rendering) ``cfg.dataset`` into the views store ``out``; returns its path."""
+    from grasplab_core.store import RegionWriter, open_store, read_header
+
+    from grasplab_datagen.parallel import run_tasks
+    from grasplab_datagen.render.cameras import load_intrinsics
+
+    out = Path(out)
+    src = scenes_store_path(cfg.dataset)
+    if not src.exists():
+        raise InputError(f"--dataset {cfg.dataset}: no scenes store there; make one with `datagen scenes --out ...`")
+    st = open_store(src, kind="scenes")
+    lib = Path(st.header.get("library", ""))
+    if not (lib / "library.zarr").exists():
+        raise InputError(f"{src}: its library {lib} is not there; rendering needs the meshes")
+    n_avail = st.n("scenes")
+    if cfg.scenes is not None and cfg.scenes > n_avail:
+        raise InputError(f"--scenes {cfg.scenes}: the dataset {cfg.dataset} holds only {n_avail} scenes")
+    n_scenes = cfg.scenes or n_avail
+    K = load_intrinsics(cfg.camera)
+    cfg = cfg.model_copy(update={"intrinsics": K.to_dict(), "scenes": n_scenes})
+    tasks_dir = out.with_name(out.name + TASKS_SUFFIX)
+    if out.exists() and not overwrite:
+        old = read_header(out).get("config")
+        if old is not None and RenderConfig(**old).digest() == cfg.digest():
+            return out  # already rendered with these options
+        raise InputError(f"{out} already exists (made with other options); pass --overwrite or choose another --out")
+    cfg_path = tasks_dir / "config.json"
+    if cfg_path.exists() and RenderConfig(**json.loads(cfg_path.read_text())).digest() != cfg.digest():
+        if not overwrite:
+            raise InputError(f"{tasks_dir} is an interrupted render with other options; rerun with those, "
+                             "or pass --overwrite to start over")
+        from grasplab_core.store import PARTIAL_SUFFIX
+
+        shutil.rmtree(tasks_dir)
+        shutil.rmtree(out.with_name(out.name + PARTIAL_SUFFIX), ignore_errors=True)
+    tasks_dir.mkdir(parents=True, exist_ok=True)
+    cfg.save(cfg_path)
+    n_views = n_scenes * cfg.views_per_scene
+    w = RegionWriter(out, "views", dims={"H": K.height, "W": K.width, "N": cfg.points}, rows={"views": n_views},
+                     overwrite=overwrite)
+    p = cfg.scenes_per_task
+    n_tasks = -(-n_scenes // p)
+    todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
+    t0 = time.perf_counter()
+    args = [(cfg.model_dump(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes)))) for t in todo]
+    for _ in run_tasks(render_task, args, workers=workers, scheduler=scheduler, desc="render tasks",
+                       progress=progress):
+        pass
+    wall = time.perf_counter() - t0
+    small: dict[str, list[np.ndarray]] = {"scene_index": [], "intrinsics": [], "world_from_cam": [], "n_grasps": []}
+    stats: list[dict[str, Any]] = []
+    for t in range(n_tasks):
+        with np.load(task_path(out, t), allow_pickle=False) as z:
+            for key in small:
+                small[key].append(z[key])
+            w.append("view_grasps", **{k[7:]: z[k] for k in z.files if k.startswith("grasps/")})
+            stats.extend(json.loads(str(z["stats"])))
+    cat = {k: np.concatenate(v) for k, v in small.items()}
+    w.write("views", 0, scene_index=cat["scene_index"], intrinsics=cat["intrinsics"],
+            world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))
+    w.commit(attrs={"config": cfg.model_dump(mode="json"), "scenes_store": str(src.resolve()),
+                    "variant": st.header.get("variant"), "timing": _timing(stats, wall, workers, scheduler)})
+    shutil.rmtree(tasks_dir, ignore_errors=True)
+    return out
+
+
+def _timing(stats: list[dict[str, Any]], wall: float, workers: int, scheduler: str | None) -> dict[str, Any]:
+    def mean(k: str) -> float:
+        return float(np.mean([s[k] for s in stats]))
+
+    per_view = mean("render_seconds") + mean("points_seconds") + mean("mapping_seconds") + mean("write_seconds")
+    return {"views": len(stats), "seconds_per_view": per_view, "views_per_second_per_core": 1.0 / per_view,
+            "render_seconds_per_view": mean("render_seconds"), "points_seconds_per_view": mean("points_seconds"),
+            "mapping_seconds_per_view": mean("mapping_seconds"), "write_seconds_per_view": mean("write_seconds"),
+            "positives_per_view": mean("positives"), "visible_grasps_per_view": mean("visible_grasps"),
+            "last_run_wall_seconds": wall, "last_run_workers": None if scheduler else workers}
+
+
+def views_summary(path: str | Path) -> dict[str, Any]:
+    """Views, points, positives per view, label balance, bytes and chunking of a views store."""
+    from grasplab_core.reader import ViewReader
+
+    r = ViewReader(path)
+    st = r.store
+    n = len(r)
+    g = st["view_grasps"]
+    label = np.asarray(g["col_label"][:])
+    n_g = np.diff(np.concatenate([[0], r.grasp_ends]))
+    pos = []
+    for i in range(min(n, 64)):  # positives from the labels of (up to) the first 64 views
+        pos.append(int((np.asarray(st["views"]["point_grasp"][i]) >= 0).sum()))
+    size = sum(f.stat().st_size for f in Path(path).rglob("*") if f.is_file())
+    chunks = {k: list(st["views"][k].chunks) for k in st["views"]}
+    out = {"path": str(path), "schema_version": st.header["schema_version"], "variant": st.header.get("variant"),
+           "views": n, "scenes": int(len(np.unique(r.scene_index))), "dims": st.dims,
+           "points_per_view": st.dims.get("N"), "grasps_per_view": {"mean": float(n_g.mean()) if n else 0.0,
+                                                                   "min": int(n_g.min()) if n else 0,
+                                                                   "max": int(n_g.max()) if n else 0},
+           "positive_points_per_view": {"mean": float(np.mean(pos)) if pos else 0.0,
+                                        "fraction": float(np.mean(pos)) / st.dims["N"] if pos else 0.0,
+                                        "views_counted": len(pos)},
+           "bytes": size, "bytes_per_view": size / n if n else 0, "chunks": chunks,
+           "timing": st.header.get("timing", {})}
+    if (label >= 0).any():
+        out["col_labels"] = {"valid": int((label == 0).sum()), "colliding": int((label == 1).sum()),
+                             "valid_fraction": float((label == 0).mean())}
+    return out

@@ -1,0 +1,130 @@
+"""Depth -> points, depth augmentation, and contact mapping (thesis eq. 4.10-4.12).
+
+All points and contacts here are in the OpenCV camera frame, metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from grasplab_datagen.render.cameras import Intrinsics
+
+
+@dataclass(frozen=True)
+class DepthNoise:
+    """Contact-GraspNet's depth augmentation, then a 3x3 Gaussian blur (thesis §5.1.2.1).
+
+    Attributes:
+        sigma: per-pixel Gaussian noise, m.
+        clip: noise clipped to +-clip, m.
+        smooth: blur with the 3x3 binomial kernel [1 2 1]^T [1 2 1] / 16 over valid pixels.
+    """
+
+    sigma: float = 0.001
+    clip: float = 0.005
+    smooth: bool = True
+
+
+def augment_depth(depth: np.ndarray, rng: np.random.Generator, cfg: DepthNoise = DepthNoise()) -> np.ndarray:
+    """Noisy copy of ``depth`` (H, W); pixels without a return (0) stay 0 and do not bleed in."""
+    from scipy.ndimage import correlate1d
+
+    valid = depth > 0
+    noise = np.clip(rng.standard_normal(depth.shape, dtype=np.float32) * np.float32(cfg.sigma), -cfg.clip, cfg.clip)
+    out = np.where(valid, depth + noise, np.float32(0.0)).astype(np.float32)
+    if cfg.smooth:
+        k = np.array([0.25, 0.5, 0.25], np.float32)  # separable 3x3 binomial blur
+
+        def blur(a: np.ndarray) -> np.ndarray:
+            return correlate1d(correlate1d(a, k, axis=0, mode="nearest"), k, axis=1, mode="nearest")
+
+        num, den = blur(out), blur(valid.astype(np.float32))
+        out = np.where(valid, num / np.maximum(den, np.float32(1e-12)), np.float32(0.0))
+    return out.astype(np.float32)
+
+
+def backproject(depth: np.ndarray, K: Intrinsics, pixels: np.ndarray | None = None) -> np.ndarray:
+    """Camera-frame points of the given flat pixel indices (all valid pixels when None): (M, 3)."""
+    flat = depth.reshape(-1)
+    if pixels is None:
+        pixels = np.flatnonzero(flat > 0)
+    v, u = np.divmod(pixels, K.width)
+    z = flat[pixels].astype(np.float64)
+    return np.stack([(u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z], axis=1)
+
+
+def project(points: np.ndarray, K: Intrinsics) -> np.ndarray:
+    """Pixel coordinates (M, 2) ``(u, v)`` of camera-frame points (M, 3)."""
+    return np.stack([K.fx * points[:, 0] / points[:, 2] + K.cx, K.fy * points[:, 1] / points[:, 2] + K.cy], 1)
+
+
+def sample_pixels(depth: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    """``n`` flat indices of valid pixels, without replacement when there are enough (sorted)."""
+    valid = np.flatnonzero(depth.reshape(-1) > 0)
+    if len(valid) == 0:
+        raise ValueError("the view sees nothing (no valid depth)")
+    pick = rng.choice(len(valid), size=n, replace=len(valid) < n)
+    return np.sort(valid[pick])
+
+
+def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005,
+                 positive: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Contact mapping (eq. 4.10-4.12): which points are positive, and which grasps are visible.
+
+    A point is positive when the nearest contact of a *positive* grasp lies within ``radius``;
+    it inherits that grasp. A grasp is visible when one of its two contacts has a point within
+    ``radius``.
+
+    Args:
+        points: (N, 3) sampled points.
+        contacts: (G, 2, 3) grasp contacts, same frame.
+        radius: contact mapping radius, m.
+        positive: (G,) bool, grasps that may label points (all when None).
+
+    Returns:
+        point_grasp (N,) i4: the grasp (row of ``contacts``) a point inherits, -1 for negatives;
+        visible (G,) bool.
+    """
+    from scipy.spatial import cKDTree
+
+    n, g = len(points), len(contacts)
+    point_grasp = np.full(n, -1, np.int32)
+    if g == 0:
+        return point_grasp, np.zeros(0, bool)
+    flat = contacts.reshape(-1, 3)
+    owner = np.repeat(np.arange(g), 2)
+    pos = np.ones(g, bool) if positive is None else np.asarray(positive, bool)
+    keep = pos[owner]
+    if keep.any():
+        tree = cKDTree(flat[keep], balanced_tree=False, compact_nodes=False)
+        dist, idx = tree.query(points, k=1, distance_upper_bound=radius)
+        hit = np.isfinite(dist)
+        point_grasp[hit] = owner[keep][idx[hit]]
+    ptree = cKDTree(points, balanced_tree=False, compact_nodes=False)
+    dist, _ = ptree.query(flat, k=1, distance_upper_bound=radius)
+    visible = np.isfinite(dist).reshape(g, 2).any(axis=1)
+    return point_grasp, visible
+
+
+def map_contacts_brute_force(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005,
+                             positive: np.ndarray | None = None, chunk: int = 2048) -> tuple[np.ndarray, np.ndarray]:
+    """The same as :func:`map_contacts` by full distance matrices (the baseline of the benchmark)."""
+    g = len(contacts)
+    flat = contacts.reshape(-1, 3)
+    owner = np.repeat(np.arange(g), 2)
+    pos = np.ones(g, bool) if positive is None else np.asarray(positive, bool)
+    point_grasp = np.full(len(points), -1, np.int32)
+    best_c = np.full(len(flat), np.inf)
+    cand = flat[pos[owner]]
+    cand_owner = owner[pos[owner]]
+    for s in range(0, len(points), chunk):
+        d2 = ((points[s:s + chunk, None, :] - flat[None]) ** 2).sum(-1)
+        best_c = np.minimum(best_c, d2.min(axis=0))
+        if len(cand):
+            dc = ((points[s:s + chunk, None, :] - cand[None]) ** 2).sum(-1)
+            j = dc.argmin(axis=1)
+            ok = dc[np.arange(len(j)), j] <= radius ** 2
+            point_grasp[s:s + chunk][ok] = cand_owner[j[ok]]
+    return point_grasp, (best_c <= radius ** 2).reshape(g, 2).any(axis=1)

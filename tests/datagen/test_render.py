@@ -1,0 +1,242 @@
+"""Rendering and shards: cameras, ray-cast depth, points, contact mapping, resumable Zarr views."""
+
+from __future__ import annotations
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+import trimesh
+from grasplab_core.errors import InputError
+from grasplab_core.grasps import transform_points
+from grasplab_core.reader import ViewReader
+from grasplab_core.store import open_store, validate_store
+from grasplab_datagen.render import build as render_build
+from grasplab_datagen.render.build import RenderConfig, render_dataset, views_summary
+from grasplab_datagen.render.cameras import Intrinsics, look_at, sample_camera_poses
+from grasplab_datagen.render.points import (
+    DepthNoise,
+    augment_depth,
+    backproject,
+    map_contacts,
+    map_contacts_brute_force,
+    project,
+    sample_pixels,
+)
+from grasplab_datagen.render.raycast import NO_HIT, SceneRaycaster
+from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
+
+K = Intrinsics(160, 120, 150.0, 150.0, 79.5, 59.5)
+
+
+def _box_scene():
+    """A 0.2 m cube centred at the origin (label 1) on nothing; a camera 1 m above looking down."""
+    box = trimesh.creation.box([0.2, 0.2, 0.2])
+    rc = SceneRaycaster([(box.vertices, box.faces, 1)])
+    world_from_cam = look_at(np.array([[0.0, 0.0, 1.1]]), np.zeros(3))[0]
+    return rc, world_from_cam
+
+
+def test_a_box_at_a_known_distance_renders_the_right_depth():
+    rc, world_from_cam = _box_scene()
+    depth, seg = rc.render(K, world_from_cam)
+    # the top face (z = 0.1) is 1.0 m in front of the camera; it spans +-0.1 m -> +-15 px around the centre
+    centre = depth[50:70, 70:90]
+    np.testing.assert_allclose(centre, 1.0, atol=1e-5)
+    assert (seg[50:70, 70:90] == 1).all()
+    assert depth[0, 0] == 0 and seg[0, 0] == NO_HIT  # corners see nothing
+    assert 0.03 < (depth > 0).mean() < 0.06  # (31 px)^2 of 160 x 120
+
+
+def test_backprojection_then_projection_is_the_identity(rng):
+    depth = rng.uniform(0.5, 1.5, (K.height, K.width)).astype(np.float32)
+    pix = sample_pixels(depth, 500, rng)
+    pts = backproject(depth, K, pix)
+    uv = project(pts, K)
+    v, u = np.divmod(pix, K.width)
+    np.testing.assert_allclose(uv, np.stack([u, v], 1), atol=1e-4)
+    np.testing.assert_allclose(pts[:, 2], depth.reshape(-1)[pix], rtol=1e-6)
+
+
+def test_contact_on_a_visible_face_maps_and_one_on_a_hidden_face_does_not(rng):
+    rc, world_from_cam = _box_scene()
+    depth, _ = rc.render(K, world_from_cam)
+    pts = backproject(depth, K)  # every visible pixel
+    cam_from_world = np.linalg.inv(world_from_cam)
+    top = transform_points(cam_from_world, np.array([[0.02, -0.03, 0.1], [0.02, -0.03, 0.1]]))
+    bottom = transform_points(cam_from_world, np.array([[0.0, 0.0, -0.1], [0.05, 0.0, -0.1]]))
+    contacts = np.stack([bottom, top])  # grasp 0 hidden, grasp 1 visible
+    pg, visible = map_contacts(pts, contacts, radius=0.005)
+    assert visible.tolist() == [False, True]
+    near = np.linalg.norm(pts - top[0], axis=1) <= 0.005
+    assert near.sum() >= 1
+    np.testing.assert_array_equal(pg >= 0, near)
+    assert (pg[near] == 1).all()
+    # a grasp that may not label points (not collision-free) is still visible but labels nothing
+    pg2, vis2 = map_contacts(pts, contacts, radius=0.005, positive=np.array([True, False]))
+    assert vis2.tolist() == [False, True] and (pg2 < 0).all()
+
+
+def test_kd_tree_mapping_equals_brute_force(rng):
+    pts = rng.uniform(-0.1, 0.1, (3000, 3))
+    contacts = rng.uniform(-0.1, 0.1, (400, 2, 3))
+    positive = rng.random(400) < 0.6
+    a = map_contacts(pts, contacts, 0.01, positive)
+    b = map_contacts_brute_force(pts, contacts, 0.01, positive, chunk=500)
+    np.testing.assert_array_equal(a[0], b[0])
+    np.testing.assert_array_equal(a[1], b[1])
+    assert 0 < (a[0] >= 0).sum() < len(pts)
+
+
+def test_depth_noise_is_clipped_smoothed_and_keeps_holes(rng):
+    depth = np.full((60, 80), 1.0, np.float32)
+    depth[:, :10] = 0.0
+    raw = augment_depth(depth, np.random.default_rng(0), DepthNoise(smooth=False))
+    smooth = augment_depth(depth, np.random.default_rng(0), DepthNoise())
+    valid = depth > 0
+    assert (raw[~valid] == 0).all() and (smooth[~valid] == 0).all()
+    assert np.abs(raw[valid] - 1).max() <= 0.005 + 1e-6
+    assert 0.0008 < np.std(raw[valid]) < 0.0012
+    assert np.std(smooth[:, 12:]) < 0.6 * np.std(raw[:, 12:])  # the 3x3 blur averages the noise down
+
+
+def test_cameras_on_the_quarter_sphere_look_at_the_support_centre(rng):
+    poses = sample_camera_poses(2000, rng)
+    eye = poses[:, :3, 3]
+    d = np.linalg.norm(eye, axis=1)
+    assert d.min() >= 0.7 and d.max() <= 1.3
+    el = np.degrees(np.arcsin(eye[:, 2] / d))
+    assert el.min() >= 30 - 1e-9 and el.max() <= 90
+    # uniform by area: half of the cap's area lies above sin(el) = 0.75
+    assert abs((np.sin(np.radians(el)) > 0.75).mean() - 0.5) < 0.05
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", poses[:, :3, :3], poses[:, :3, :3]),
+                               np.broadcast_to(np.eye(3), (2000, 3, 3)), atol=1e-9)
+    np.testing.assert_allclose(poses[:, :3, 2], -eye / d[:, None], atol=1e-9)  # optical axis at the origin
+    assert (poses[:, 2, 1] < 0).all()  # image "down" (+y) points down in the world
+
+
+# --- shards -----------------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def col_dataset(lib_and_grasps, tmp_path_factory):
+    lib, grasps = lib_and_grasps
+    out = tmp_path_factory.mktemp("rcol") / "ds"
+    build_scenes(ScenesConfig(variant="col", library=str(lib), grasps=str(grasps), scenes=3, min_objects=4,
+                              max_objects=6, seed=2), out, progress=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def camera_file(tmp_path_factory):
+    p = tmp_path_factory.mktemp("cam") / "cam.json"
+    p.write_text(json.dumps(K.to_dict()))
+    return p
+
+
+def _rcfg(dataset, camera_file, **kw):
+    return RenderConfig(**{"dataset": str(dataset), "views_per_scene": 2, "camera": str(camera_file),
+                           "points": 1500, "scenes_per_task": 1, "seed": 4, **kw})
+
+
+@pytest.fixture(scope="module")
+def shards(col_dataset, camera_file, tmp_path_factory):
+    return render_dataset(_rcfg(col_dataset, camera_file), tmp_path_factory.mktemp("sh") / "v.zarr", progress=False)
+
+
+def test_shards_are_valid_and_consistent_with_their_scenes(shards, col_dataset):
+    assert validate_store(shards) == []
+    r = ViewReader(shards, images=True)
+    scenes = open_store(col_dataset / "scenes.zarr")
+    assert len(r) == 6 and r.scene_index.tolist() == [0, 0, 1, 1, 2, 2]
+    for i in range(len(r)):
+        v = r[i]
+        assert v["points"].shape == (1500, 3) and v["depth"].shape == (K.height, K.width)
+        # every point lies on a rendered pixel, and carries that pixel's instance
+        uv = np.rint(project(v["points"].astype(np.float64), K)).astype(int)
+        np.testing.assert_array_equal(v["segmentation"][uv[:, 1], uv[:, 0]], v["point_instance"])
+        assert (v["point_instance"] >= 0).all()
+        g = v["grasps"]
+        assert g["visible"].all()  # only visible grasps are kept by default
+        # positives inherit a collision-free grasp with a contact within 5 mm
+        pos = np.flatnonzero(v["point_grasp"] >= 0)
+        assert len(pos) > 0
+        j = v["point_grasp"][pos]
+        assert (g["col_label"][j] == 0).all()
+        d = np.linalg.norm(g["contacts"][j] - v["points"][pos, None], axis=2).min(axis=1)
+        assert d.max() <= 0.005 + 1e-6
+        # grasps are the scene's, moved into the camera frame
+        sg = g["scene_grasp"]
+        w = np.asarray(scenes["grasps"]["world_from_grasp"][:])[sg]
+        np.testing.assert_allclose(v["world_from_cam"] @ g["cam_from_grasp"], w, atol=1e-4)
+
+
+def test_same_seed_same_shards_and_a_killed_run_resumes_to_the_same_bytes(shards, col_dataset, camera_file,
+                                                                          tmp_path, monkeypatch):
+    real = render_build.render_task
+    calls = []
+
+    def dies_on_the_second_task(args):
+        calls.append(args[2])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(args)
+
+    monkeypatch.setattr(render_build, "render_task", dies_on_the_second_task)
+    out = tmp_path / "v.zarr"
+    with pytest.raises(KeyboardInterrupt):
+        render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    assert not out.exists() and (tmp_path / "v.zarr.partial").exists()
+    assert len(list((tmp_path / "v.zarr.tasks").glob("task-*.npz"))) == 1
+    monkeypatch.setattr(render_build, "render_task", real)
+    render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    assert not (tmp_path / "v.zarr.tasks").exists() and not (tmp_path / "v.zarr.partial").exists()
+    a, b = open_store(shards), open_store(out)
+    for group in ("views", "view_grasps"):
+        for key in a[group]:
+            np.testing.assert_array_equal(a[group][key][:], b[group][key][:], err_msg=f"{group}/{key}")
+    with pytest.raises(InputError, match="already exists"):
+        render_dataset(_rcfg(col_dataset, camera_file, points=1000), out, progress=False)
+
+
+def test_a_corrupted_chunk_is_reported(shards, tmp_path):
+    import shutil
+
+    copy = tmp_path / "copy.zarr"
+    shutil.copytree(shards, copy)
+    chunk = next(p for p in (copy / "views" / "points").rglob("*") if p.is_file() and p.name != "zarr.json")
+    chunk.write_bytes(b"not zstd at all")
+    problems = validate_store(copy)
+    assert any("views/points" in p and "corrupted" in p for p in problems)
+
+
+def test_reader_pickles_and_streams_in_a_seeded_order(shards):
+    r = ViewReader(shards)
+    r2 = pickle.loads(pickle.dumps(r))
+    np.testing.assert_array_equal(r[3]["points"], r2[3]["points"])
+    order = [v["view_index"] for v in r.iterate(shuffle=True, seed=1)]
+    assert sorted(order) == list(range(6)) and order == [v["view_index"] for v in r2.iterate(shuffle=True, seed=1)]
+    with pytest.raises(IndexError):
+        r[6]
+
+
+def test_cli_render_inspect_show_view(col_dataset, camera_file, tmp_path):
+    from click.testing import CliRunner
+    from grasplab_datagen.cli import cli
+
+    out = tmp_path / "v.zarr"
+    r = CliRunner().invoke(cli, ["render", "--dataset", str(col_dataset), "--scenes", "2", "--views-per-scene", "1",
+                                 "--camera", str(camera_file), "--points", "800", "--depth-noise", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    assert "views 2 of 2 scenes" in r.output
+    s = json.loads(CliRunner().invoke(cli, ["inspect", str(out), "--json"]).output)
+    assert s == views_summary(out) and s["views"] == 2 and s["chunks"]["depth"] == [1, K.height, K.width]
+    assert CliRunner().invoke(cli, ["validate", str(out)]).exit_code == 0
+    png = tmp_path / "v.png"
+    r = CliRunner().invoke(cli, ["show-view", str(out), "1", "--out", str(png)])
+    assert r.exit_code == 0, r.output
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    r = CliRunner().invoke(cli, ["render", "--dataset", str(col_dataset), "--scenes", "9", "--out", str(tmp_path / "x.zarr")])
+    assert r.exit_code != 0 and "holds only 3 scenes" in str(r.exception)
+    r = CliRunner().invoke(cli, ["render", "--dataset", str(col_dataset), "--camera", "nosuch", "--out", str(tmp_path / "y.zarr")])
+    assert r.exit_code != 0 and "not a preset" in str(r.exception)
