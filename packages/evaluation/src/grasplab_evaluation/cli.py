@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import click
 from grasplab_core.errors import GrasplabError
@@ -28,6 +29,128 @@ def info(store: str) -> None:
     st = open_store(store)
     click.echo(json.dumps({"kind": st.kind, "schema_version": st.header["schema_version"],
                            "counts": {g: st.n(g) for g in st.root.group_keys()}}, indent=2))
+
+
+@cli.command()
+@click.option("--split", required=True, help="seen | similar | novel (GraspNet-1Billion also: test, train).")
+@click.option("--data", type=click.Path(exists=True), help="Our views store (SHARDS.zarr) to evaluate on.")
+@click.option("--graspnet-root", type=click.Path(exists=True, file_okay=False), help="A GraspNet-1Billion root.")
+@click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True)
+@click.option("--predictions", required=True, type=click.Path(), help="Folder of per-frame prediction files.")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Report folder.")
+@click.option("--workers", default=1, show_default=True, help="Processes (Dask) over scenes.")
+def ap(split: str, data: str | None, graspnet_root: str | None, camera: str, predictions: str, out: str,
+       workers: int) -> None:
+    """GraspNet-1Billion AP of predictions: report.json, report.md, precision@k plot.
+
+    \b
+    evaluation ap --split novel --data data/novel-views.zarr --predictions preds/ --out report/
+    evaluation ap --split novel --graspnet-root /data/graspnet --camera realsense --predictions dump/ --out report/
+    """
+    from grasplab_evaluation.protocol import Protocol
+    from grasplab_evaluation.run import evaluate_ap, write_report
+    from grasplab_evaluation.sources import EmbeddedSource, GraspNetSource
+
+    if (data is None) == (graspnet_root is None):
+        raise click.UsageError("give exactly one of --data (our views store) or --graspnet-root")
+    if data is not None:
+        src = EmbeddedSource(data)
+        if src.split is not None and src.split != split:
+            raise click.UsageError(f"--split {split}: {data} holds '{src.split}' scenes")
+        title = f"AP on {Path(data).name} ({split})"
+    else:
+        src = GraspNetSource(graspnet_root, camera, split)
+        title = f"AP on GraspNet-1Billion {split} ({camera})"
+    rep = evaluate_ap(src, predictions, Protocol(), workers=workers)
+    write_report(rep, out, title)
+    mu = rep["AP_mu"]
+    click.echo(f"{title}: AP {rep['AP']:.2f}  AP0.8 {mu['0.8']:.2f}  AP0.4 {mu['0.4']:.2f}  over {rep['frames']} frames "
+               f"({rep['timing']['wall_seconds']:.1f} s)")
+    if rep["warning_count"]:
+        click.echo(f"  {rep['warning_count']} warnings (first: {rep['warnings'][0]})")
+    click.echo(f"  report: {Path(out) / 'report.md'}")
+
+
+@cli.command()
+@click.option("--data", required=True, type=click.Path(exists=True), help="Views store.")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Prediction folder to write.")
+@click.option("--seed", default=0, show_default=True)
+def oracle(data: str, out: str, seed: int) -> None:
+    """Write the dataset's own valid grasps as predictions (an upper reference for AP).
+
+    \b
+    evaluation oracle --data data/novel-views.zarr --out preds/oracle
+    """
+    from grasplab_evaluation.sources import write_oracle
+
+    n = write_oracle(data, out, seed=seed)
+    click.echo(f"wrote {n} prediction files to {out}")
+
+
+@cli.command()
+@click.option("--results", "results", multiple=True, required=True,
+              help="NAME=FILE.npz with per-sample 'label' (1 colliding), 'score' (higher = colliding), 'scene'.")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Report folder.")
+@click.option("--threshold", default=0.5, show_default=True, help="Decision threshold on the scores.")
+def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
+    """Collision-classifier metrics of one or more methods on the same samples, with PR curves.
+
+    \b
+    evaluation collision --results cgn=runs/cgn/test.npz --results mfcm=runs/mfcm.npz --out report/
+    """
+    import numpy as np
+
+    from grasplab_evaluation.collision import collision_metrics, plot_pr, pr_curve
+    from grasplab_evaluation.run import _atomic
+
+    outp = Path(out)
+    outp.mkdir(parents=True, exist_ok=True)
+    rep, curves = {}, {}
+    for item in results:
+        name, _, path = item.partition("=")
+        if not path:
+            name, path = Path(item).stem, item
+        try:
+            z = np.load(path)
+            label, score = z["label"], z["score"]
+            scene = z["scene"] if "scene" in z.files else None
+        except (OSError, KeyError, ValueError) as e:
+            raise click.UsageError(f"{path}: expected an .npz with 'label' and 'score' ({e})") from None
+        rep[name] = collision_metrics(label, score, scene, threshold=threshold)
+        p, r, _ = pr_curve(label.astype(np.int64), -np.asarray(score, float))
+        curves[f"{name} (valid AP {rep[name]['valid']['average_precision']:.3f})"] = (p, r)
+        m = rep[name]
+        click.echo(f"{name}: accuracy {m['accuracy']:.3f}  valid P/R {m['valid']['precision']:.3f}/{m['valid']['recall']:.3f}"
+                   f"  colliding P/R {m['colliding']['precision']:.3f}/{m['colliding']['recall']:.3f}  AUROC {m['auroc']:.3f}")
+    _atomic(outp / "collision.json", json.dumps(rep, indent=2))
+    plot_pr(curves, str(outp / "collision_pr.png"), "valid-class PR (positives = valid grasps)")
+    click.echo(f"  report: {outp / 'collision.json'}, {outp / 'collision_pr.png'}")
+
+
+@cli.command()
+@click.option("--results", required=True, type=click.Path(exists=True),
+              help="FILE.npz with per-proposal booleans attempted, accepted, collision_free, grasping.")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Report folder.")
+def refine(results: str, out: str) -> None:
+    """The refinement table: attempted, successful, non-colliding (re-checked), still grasping, fully valid.
+
+    \b
+    evaluation refine --results runs/cgn/refined.npz --out report/
+    """
+    import numpy as np
+
+    from grasplab_evaluation.collision import refinement_table
+    from grasplab_evaluation.run import _atomic
+
+    z = np.load(results)
+    try:
+        t = refinement_table(z["attempted"], z["accepted"], z["collision_free"], z["grasping"])
+    except KeyError as e:
+        raise click.UsageError(f"{results}: missing {e}; needs attempted, accepted, collision_free, grasping") from None
+    Path(out).mkdir(parents=True, exist_ok=True)
+    _atomic(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
+    click.echo(" | ".join(f"{k} {t[k]}" for k in ("attempted", "successful", "non_colliding", "still_grasping",
+                                                   "fully_valid")))
 
 
 def main() -> None:

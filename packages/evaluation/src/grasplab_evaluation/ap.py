@@ -1,0 +1,148 @@
+"""One frame of the GraspNet-1Billion AP protocol, and the AP arithmetic over frames.
+
+A *frame* is one camera view of a scene with full knowledge of it: per object its model points
+(voxelised) and its mesh pose in the camera frame, and the table grid (:class:`Frame`). See
+:mod:`grasplab_evaluation.protocol` for the steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from grasplab_evaluation.geometry import ForceClosure, collision_and_empty, grasp_nms, min_friction
+from grasplab_evaluation.protocol import Protocol
+
+
+@dataclass
+class FrameObject:
+    """One object of a frame.
+
+    Attributes:
+        name: object name or id.
+        model_points: (M, 3) voxelised model points, camera frame.
+        cam_from_object: (4, 4) object pose in the camera frame.
+        closure: force-closure tester on the object's mesh (object frame).
+    """
+
+    name: str
+    model_points: np.ndarray
+    cam_from_object: np.ndarray
+    closure: ForceClosure
+
+
+@dataclass
+class Frame:
+    """Ground truth of one view: objects and the table points (camera frame)."""
+
+    key: str
+    objects: list[FrameObject]
+    table: np.ndarray
+
+
+@dataclass
+class FrameResult:
+    """What the protocol made of one frame's predictions.
+
+    Attributes:
+        precision: (top_k, n_mu) P(k, mu).
+        scores: (n,) min friction of the evaluated grasps in confidence order (-1 failure).
+        collided: (n,) bool collision-or-empty of those grasps.
+        counts: grasps predicted, after NMS, after the per-object and top-k cuts.
+        warnings: problems with the predictions.
+    """
+
+    precision: np.ndarray
+    scores: np.ndarray
+    collided: np.ndarray
+    counts: dict[str, int] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def precision_at_k(scores: np.ndarray, proto: Protocol) -> np.ndarray:
+    """(top_k, n_mu) P(k, mu) = #{j <= min(k, n): 0 < s_j <= mu} / k (scores in confidence order)."""
+    mus = np.asarray(proto.frictions)
+    s = np.asarray(scores)[: proto.top_k]
+    ok = (s[:, None] > 0) & (s[:, None] <= mus[None] + 1e-9)
+    cum = np.zeros((proto.top_k, len(mus)))
+    if len(s):
+        c = np.cumsum(ok, axis=0)
+        cum[: len(s)] = c
+        cum[len(s):] = c[-1]
+    return cum / np.arange(1, proto.top_k + 1)[:, None]
+
+
+def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> FrameResult:
+    """Score one frame's predicted grasp rows (n, 17), camera frame, by the AP protocol."""
+    n_mu = len(proto.frictions)
+    zero = FrameResult(np.zeros((proto.top_k, n_mu)), np.zeros(0), np.zeros(0, bool), {"predicted": len(rows)})
+    if len(rows) == 0 or not frame.objects:
+        return zero
+    rows = rows.copy()
+    rows[:, 1] = np.clip(rows[:, 1], 0.0, proto.max_width)
+    keep = grasp_nms(rows, proto.nms_translation, proto.nms_rotation)
+    rows = rows[keep]
+    n_nms = len(rows)
+    # nearest model point -> object
+    from scipy.spatial import cKDTree
+
+    pts = np.concatenate([o.model_points for o in frame.objects])
+    owner = np.repeat(np.arange(len(frame.objects)), [len(o.model_points) for o in frame.objects])
+    _, idx = cKDTree(pts).query(rows[:, 13:16])
+    obj = owner[idx]
+    # per-object top 10 by confidence
+    per_obj = []
+    for k in range(len(frame.objects)):
+        sel = np.flatnonzero(obj == k)
+        sel = sel[np.argsort(-rows[sel, 0], kind="stable")][: proto.per_object]
+        per_obj.append(sel)
+    kept = np.concatenate(per_obj)
+    if not len(kept):
+        return zero
+    conf_sorted = np.sort(rows[kept, 0])[::-1]
+    min_score = conf_sorted[min(proto.top_k - 1, len(conf_sorted) - 1)]
+    scene = np.concatenate([pts, frame.table])
+    all_rows, all_scores, all_coll = [], [], []
+    for k, sel in enumerate(per_obj):
+        sel = sel[rows[sel, 0] >= min_score]
+        if not len(sel):
+            continue
+        r = rows[sel]
+        mp = frame.objects[k].model_points
+        lo, hi = mp.min(0) - proto.crop_margin, mp.max(0) + proto.crop_margin
+        crop = scene[np.all((scene > lo) & (scene < hi), axis=1)]
+        coll, empty = collision_and_empty(r, crop, proto)
+        bad = coll | empty
+        score = np.full(len(r), -1.0)
+        good = np.flatnonzero(~bad)
+        if len(good):
+            o = frame.objects[k]
+            obj_from_cam = np.linalg.inv(o.cam_from_object)
+            ro = r[good].copy()
+            rot = ro[:, 4:13].reshape(-1, 3, 3)
+            ro[:, 4:13] = (obj_from_cam[:3, :3] @ rot).reshape(-1, 9)
+            ro[:, 13:16] = ro[:, 13:16] @ obj_from_cam[:3, :3].T + obj_from_cam[:3, 3]
+            score[good] = min_friction(o.closure.contact_angles(ro), proto.frictions)
+        all_rows.append(r)
+        all_scores.append(score)
+        all_coll.append(bad)
+    if not all_rows:
+        return zero
+    r = np.concatenate(all_rows)
+    s = np.concatenate(all_scores)
+    c = np.concatenate(all_coll)
+    order = np.argsort(-r[:, 0], kind="stable")
+    return FrameResult(precision_at_k(s[order], proto), s[order], c[order],
+                       {"predicted": int(zero.counts["predicted"]), "after_nms": n_nms, "evaluated": len(r)})
+
+
+def summarise(precisions: np.ndarray, proto: Protocol) -> dict[str, Any]:
+    """AP numbers of stacked frame precisions (frames, top_k, n_mu) (in percent, as papers report)."""
+    p = np.asarray(precisions)
+    if p.size == 0:
+        return {"AP": 0.0, "AP_mu": {str(m): 0.0 for m in proto.frictions}, "frames": 0}
+    per_mu = p.mean(axis=(0, 1))
+    return {"AP": 100 * float(p.mean()), "AP_mu": {str(m): 100 * float(v) for m, v in zip(proto.frictions, per_mu, strict=True)},
+            "frames": int(len(p)), "precision_at_k": (100 * p.mean(axis=0)).tolist()}

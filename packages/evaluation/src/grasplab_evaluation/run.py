@@ -1,0 +1,152 @@
+"""Run the AP protocol over a source's frames (Dask processes over scenes) and write the report."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from grasplab_evaluation.ap import eval_frame, summarise
+from grasplab_evaluation.protocol import DEVIATIONS, Protocol
+from grasplab_evaluation.sources import load_rows
+
+
+def map_parallel(fn: Callable[[Any], Any], items: Sequence[Any], workers: int, desc: str) -> list[Any]:
+    """``[fn(x) for x in items]`` with a progress bar; ``workers`` > 1 runs a Dask process pool."""
+    from tqdm import tqdm
+
+    if workers <= 1 or len(items) <= 1:
+        return [fn(x) for x in tqdm(items, desc=desc, unit="scene", dynamic_ncols=True)]
+    import dask
+    import dask.bag as db
+    from dask.diagnostics import ProgressBar
+
+    with dask.config.set(scheduler="processes", num_workers=workers), ProgressBar(minimum=2):
+        return db.from_sequence(items, npartitions=min(len(items), workers * 4)).map(fn).compute()
+
+
+def _eval_group(args: tuple[Any, str, list[str], Protocol]) -> list[dict[str, Any]]:
+    source, predictions, keys, proto = args
+    out = []
+    for key in keys:
+        frame = source.frame(key, proto)
+        rows, warn = load_rows(source.prediction_path(predictions, key))
+        t0 = time.perf_counter()
+        r = eval_frame(rows, frame, proto)
+        out.append({"key": key, "group": source.group_of(key), "precision": r.precision, "counts": r.counts,
+                    "warnings": warn + r.warnings, "seconds": time.perf_counter() - t0})
+    return out
+
+
+def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), workers: int = 1) -> dict[str, Any]:
+    """AP report of ``predictions`` on every frame of ``source``."""
+    if not Path(predictions).is_dir():
+        from grasplab_core.errors import InputError
+
+        raise InputError(f"--predictions {predictions}: not a folder of per-frame prediction files")
+    keys = source.keys()
+    groups: dict[str, list[str]] = {}
+    for k in keys:
+        groups.setdefault(source.group_of(k), []).append(k)
+    t0 = time.perf_counter()
+    parts = map_parallel(_eval_group, [(source, predictions, ks, proto) for ks in groups.values()], workers, "evaluate")
+    wall = time.perf_counter() - t0
+    frames = [f for p in parts for f in p]
+    frames.sort(key=lambda f: f["key"])
+    prec = np.stack([f["precision"] for f in frames]) if frames else np.zeros((0, proto.top_k, len(proto.frictions)))
+    per_group = {}
+    for g in groups:
+        sel = [i for i, f in enumerate(frames) if f["group"] == g]
+        per_group[g] = summarise(prec[sel], proto) | {"frames": len(sel)}
+        per_group[g].pop("precision_at_k", None)
+    warn = [w for f in frames for w in f["warnings"]]
+    return {
+        "metric": "GraspNet-1Billion AP", **summarise(prec, proto),
+        "per_scene": per_group,
+        "protocol": proto.to_dict(), "protocol_digest": proto.digest(), "deviations": list(DEVIATIONS),
+        "dataset": source.identity, "predictions": str(Path(predictions).resolve()),
+        "warnings": warn[:200], "warning_count": len(warn),
+        "timing": {"wall_seconds": wall, "frames": len(frames), "workers": workers,
+                   "seconds_per_frame_one_core": float(np.mean([f["seconds"] for f in frames])) if frames else 0.0},
+        "versions": _versions(),
+    }
+
+
+def _versions() -> dict[str, str]:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from grasplab_core.version import SCHEMA_VERSION
+
+    out = {"schema": SCHEMA_VERSION, "python": platform.python_version()}
+    for p in ("grasplab-core", "grasplab-evaluation", "numpy", "scipy", "open3d", "trimesh"):
+        try:
+            out[p] = version(p)
+        except PackageNotFoundError:
+            out[p] = "not installed"
+    return out
+
+
+def write_report(report: dict[str, Any], out: str | Path, title: str) -> Path:
+    """``report.json``, ``report.md`` and ``precision_at_k.png`` into ``out`` (atomically each)."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    _atomic(out / "report.json", json.dumps(report, indent=2, default=_default))
+    lines = [f"# {title}", "", f"dataset: `{json.dumps(report['dataset'], default=_default)[:300]}`", "",
+             f"protocol digest `{report['protocol_digest']}`, {report['frames']} frames", "",
+             "| AP | " + " | ".join(f"AP{m}" for m in report["AP_mu"]) + " |",
+             "|---|" + "---|" * len(report["AP_mu"]),
+             f"| {report['AP']:.2f} | " + " | ".join(f"{v:.2f}" for v in report["AP_mu"].values()) + " |", "",
+             "## Per scene", "", "| scene | frames | AP | AP0.8 | AP0.4 |", "|---|---|---|---|---|"]
+    for g, s in report["per_scene"].items():
+        lines.append(f"| {g} | {s['frames']} | {s['AP']:.2f} | {s['AP_mu'].get('0.8', 0):.2f} | {s['AP_mu'].get('0.4', 0):.2f} |")
+    lines += ["", "## Deliberate deviations from graspnetAPI 1.2.11", ""] + [f"- {d}" for d in report["deviations"]]
+    if report["warning_count"]:
+        lines += ["", f"## Warnings ({report['warning_count']})", ""] + [f"- {w}" for w in report["warnings"][:50]]
+    _atomic(out / "report.md", "\n".join(lines) + "\n")
+    if report.get("precision_at_k"):
+        _plot_pk(np.asarray(report["precision_at_k"]), list(report["AP_mu"]), out / "precision_at_k.png", title)
+    return out
+
+
+def _plot_pk(pk: np.ndarray, mus: list[str], path: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    k = np.arange(1, len(pk) + 1)
+    for j, m in enumerate(mus):
+        ax.plot(k, pk[:, j], label=f"mu = {m}")
+    ax.set_xlabel("k (top-k grasps)")
+    ax.set_ylabel("precision@k (%)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    tmp = path.with_name(f".tmp-{path.name}")
+    fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    tmp.replace(path)
+
+
+def _atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, Path):
+        return str(o)
+    return str(o)

@@ -1,0 +1,236 @@
+"""GraspNet-1Billion AP: hand-built cases with known answers, the arithmetic, and both input layouts."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import trimesh
+from grasplab_evaluation.ap import Frame, FrameObject, eval_frame, precision_at_k
+from grasplab_evaluation.geometry import (
+    ForceClosure,
+    collision_and_empty,
+    grasp_nms,
+    min_friction,
+    table_points,
+    voxel_downsample,
+)
+from grasplab_evaluation.protocol import Protocol
+from grasplab_evaluation.sources import GraspNetSource, load_rows
+
+P = Protocol()
+BOX = trimesh.creation.box([0.04, 0.04, 0.04])  # centred at the origin
+
+
+def row(t, approach, width_axis, width=0.06, depth=0.03, score=1.0):
+    """A GraspNet row: R columns = approach, width axis, height = approach x width."""
+    a = np.asarray(approach, float) / np.linalg.norm(approach)
+    b = np.asarray(width_axis, float) / np.linalg.norm(width_axis)
+    r = np.stack([a, b, np.cross(a, b)], axis=1)
+    out = np.zeros(17)
+    out[0], out[1], out[2], out[3] = score, width, 0.02, depth
+    out[4:13] = r.reshape(-1)
+    out[13:16] = t
+    out[16] = -1
+    return out
+
+
+def top_grasp(z_point=0.02, width=0.06, score=1.0, yaw=0.0):
+    """Approach straight down onto the box, closing along x rotated by ``yaw``."""
+    return row([0, 0, z_point], [0, 0, -1], [np.cos(yaw), np.sin(yaw), 0], width=width, score=score)
+
+
+def box_frame(table_z=-0.02):
+    """The box resting on a table whose top is at z = table_z (camera frame = box frame here)."""
+    pts = voxel_downsample(trimesh.sample.sample_surface_even(BOX, 4000, seed=0)[0], P.model_voxel)
+    table = table_points(1.0, 1.0, P.table_thickness, P.table_grid) + [0, 0, table_z]
+    return Frame("f", [FrameObject("box", pts, np.eye(4), ForceClosure(BOX.vertices, BOX.faces))], table)
+
+
+def test_antipodal_grasp_on_a_box_passes_at_every_mu():
+    fc = ForceClosure(BOX.vertices, BOX.faces)
+    ang = fc.contact_angles(np.stack([top_grasp()]))
+    assert ang[0] < 1e-6
+    assert min_friction(ang, P.frictions)[0] == 0.2
+
+
+@pytest.mark.parametrize(("yaw_deg", "expected"), [(44.0, 1.0), (46.0, 1.2), (50.0, 1.2), (52.0, -1.0), (20.0, 0.4)])
+def test_contact_normals_at_an_angle_need_mu_of_at_least_its_tangent(yaw_deg, expected):
+    # a long bar turned by yaw about the approach: the closing line meets its long faces at yaw degrees
+    m = trimesh.creation.box([0.04, 0.2, 0.04])
+    m.apply_transform(trimesh.transformations.rotation_matrix(np.radians(yaw_deg), [0, 0, 1]))
+    fc = ForceClosure(m.vertices, m.faces)
+    ang = fc.contact_angles(np.stack([top_grasp(width=0.09)]))
+    np.testing.assert_allclose(np.degrees(ang[0]), yaw_deg, atol=1e-3)
+    assert min_friction(ang, P.frictions)[0] == expected
+
+
+def test_table_collision_and_empty_grasp():
+    f = box_frame()
+    scene = np.concatenate([f.objects[0].model_points, f.table])
+    good = top_grasp(z_point=0.02)            # fingertips 1 cm above the table, box between the fingers
+    through_table = top_grasp(z_point=0.0)    # fingertips 1 cm into the table
+    in_the_air = top_grasp(z_point=0.25)
+    through_box = top_grasp(z_point=0.02, width=0.02)  # fingers inside the box
+    coll, empty = collision_and_empty(np.stack([good, through_table, in_the_air, through_box]), scene)
+    assert coll.tolist() == [False, True, False, True]
+    assert empty.tolist()[:3] == [False, False, True]
+
+
+def test_nms_merges_near_duplicates_and_keeps_the_flipped_twin():
+    a = top_grasp(score=0.9)
+    near = top_grasp(z_point=0.03, score=0.8, yaw=np.radians(10))      # 1 cm, 10 degrees away: merged
+    turned = top_grasp(score=0.7, yaw=np.radians(40))                  # 40 degrees away: kept
+    flipped = top_grasp(score=0.6, yaw=np.pi)                          # the 180-degree twin: kept
+    far = top_grasp(score=0.95)
+    far[13:16] = [0.1, 0, 0.02]                                        # 10 cm away: kept
+    keep = grasp_nms(np.stack([a, near, turned, flipped, far]), P.nms_translation, P.nms_rotation)
+    assert keep.tolist() == [4, 0, 2, 3]
+
+
+def test_precision_arithmetic_on_a_hand_computed_example():
+    p = precision_at_k(np.array([0.2, -1.0, 0.8]), P)
+    k = np.arange(1, 51)
+    mu = list(P.frictions)
+    np.testing.assert_allclose(p[:, mu.index(0.2)], 1 / k)
+    expected_08 = np.where(k >= 3, 2 / k, 1 / k)
+    np.testing.assert_allclose(p[:, mu.index(0.8)], expected_08)
+    np.testing.assert_allclose(p[:, mu.index(1.2)], expected_08)
+
+
+def test_frame_protocol_cuts_and_scores():
+    f = box_frame()
+    rows = [top_grasp(score=1.0), top_grasp(z_point=0.0, score=0.99)]   # a good one and one into the table
+    rows += [top_grasp(score=0.5 - 0.01 * i, yaw=np.radians(35 * (i + 1))) for i in range(3)]  # distinct rotations
+    r = eval_frame(np.stack(rows), f)
+    # the 1 cm-lower duplicate survives NMS only if 1 cm >= 3 cm: it does not, it is merged into the first
+    assert r.counts["after_nms"] == 4 and r.counts["evaluated"] == 4
+    assert r.scores[0] == 0.2
+    assert r.precision[0].tolist() == [1.0] * 6  # the top grasp succeeds at every mu
+    with_many = np.stack([top_grasp(score=1 - 0.001 * i, yaw=np.radians(31 * i)) for i in range(12)])
+    assert eval_frame(with_many, f).counts["evaluated"] == P.per_object  # at most 10 per object
+    assert eval_frame(np.zeros((0, 17)), f).precision.sum() == 0
+
+
+def test_bad_prediction_files_score_zero_with_a_warning(tmp_path):
+    (tmp_path / "a.npy").write_bytes(b"garbage")
+    np.save(tmp_path / "b.npy", np.zeros((4, 3)))
+    good = np.stack([top_grasp(), top_grasp(score=0.5)])
+    good[1, 4] = np.nan
+    np.save(tmp_path / "c.npy", good)
+    squashed = np.stack([top_grasp()])
+    squashed[0, 4:13] *= 2
+    np.save(tmp_path / "d.npy", squashed)
+    for name, msg in (("a.npy", "unreadable"), ("b.npy", "shape (4, 3)"), ("x.npy", "missing")):
+        rows, warn = load_rows(tmp_path / name)
+        assert len(rows) == 0 and msg in warn[0]
+    rows, warn = load_rows(tmp_path / "c.npy")
+    assert len(rows) == 1 and "NaN" in warn[0] and "rows [1]" in warn[0]
+    rows, warn = load_rows(tmp_path / "d.npy")
+    assert len(rows) == 0 and "non-orthonormal" in warn[0]
+
+
+# --- a GraspNet-1Billion root in its published layout ---------------------------------------------
+
+def _quat(m):
+    return trimesh.transformations.quaternion_from_matrix(m)  # w x y z
+
+
+def make_graspnet_root(root, scene=160, frames=2):
+    """One scene, one box model on the table, ``frames`` camera views; a dump with known answers."""
+    d = root / "scenes" / f"scene_{scene:04d}" / "realsense"
+    (d / "annotations").mkdir(parents=True)
+    models = root / "models" / "000"
+    models.mkdir(parents=True)
+    BOX.export(models / "textured.obj")
+    trimesh.PointCloud(trimesh.sample.sample_surface_even(BOX, 5000, seed=1)[0]).export(models / "nontextured.ply")
+    table_from_obj = trimesh.transformations.translation_matrix([0.05, -0.02, 0.02])  # resting on the top
+    cam_poses = []
+    for a in range(frames):
+        # camera i: 0.6 m above the table, looking down, rotated about the vertical by 20 degrees per frame
+        table_from_cam = trimesh.transformations.rotation_matrix(np.radians(20 * a), [0, 0, 1]) @ \
+            trimesh.transformations.translation_matrix([0, 0, 0.6]) @ np.diag([1.0, -1.0, -1.0, 1.0])
+        if a == 0:
+            table_from_cam0 = table_from_cam
+        cam_poses.append(np.linalg.inv(table_from_cam0) @ table_from_cam)
+        cam_from_obj = np.linalg.inv(table_from_cam) @ table_from_obj
+        q = _quat(cam_from_obj)
+        xml = (f"<scene><obj><obj_id>0</obj_id><obj_name>box</obj_name><obj_path>models/000</obj_path>"
+               f"<pos_in_world>{' '.join(map(str, cam_from_obj[:3, 3]))}</pos_in_world>"
+               f"<ori_in_world>{' '.join(map(str, q))}</ori_in_world></obj></scene>")
+        (d / "annotations" / f"{a:04d}.xml").write_text(xml)
+    np.save(d / "camera_poses.npy", np.array(cam_poses))
+    np.save(d / "cam0_wrt_table.npy", table_from_cam0)
+    dump = root / "dump" / f"scene_{scene:04d}" / "realsense"
+    dump.mkdir(parents=True)
+    # frame 0: one antipodal grasp (box frame) moved into the camera frame; frame 1: an empty file
+    g = top_grasp(z_point=0.02)
+    cam_from_obj = np.linalg.inv(table_from_cam0) @ table_from_obj
+    r = g[4:13].reshape(3, 3)
+    g[4:13] = (cam_from_obj[:3, :3] @ r).reshape(-1)
+    g[13:16] = cam_from_obj[:3, :3] @ g[13:16] + cam_from_obj[:3, 3]
+    np.save(dump / "0000.npy", g[None])
+    np.save(dump / "0001.npy", np.zeros((0, 17)))
+    return root
+
+
+def test_graspnet_layout_end_to_end(tmp_path):
+    from click.testing import CliRunner
+    from grasplab_evaluation.cli import cli
+
+    root = make_graspnet_root(tmp_path / "gn")
+    with pytest.warns(UserWarning, match="29 scenes of the novel split are missing"):
+        src = GraspNetSource(str(root), "realsense", "novel")
+    assert src.keys() == ["0160/0000", "0160/0001"]
+    frame = src.frame("0160/0001", P)
+    # the object rests on the table in every frame: model points and table top meet in the camera frame
+    table_top = frame.table[np.argmin(np.abs(frame.table - frame.table.mean(0)).sum(1))]  # a grid point
+    lowest = frame.objects[0].model_points[:, 2].max()  # the camera looks down: the largest depth
+    assert abs(np.abs(frame.table[:, 2]).min() - lowest) < 0.01 and table_top.shape == (3,)
+    out = tmp_path / "report"
+    r = CliRunner().invoke(cli, ["ap", "--split", "novel", "--graspnet-root", str(root), "--predictions",
+                                 str(root / "dump"), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    rep = json.loads((out / "report.json").read_text())
+    harmonic = sum(1 / k for k in range(1, 51)) / 50
+    # frame 0: one success at every mu -> P(k) = 1/k; frame 1: empty -> 0
+    assert rep["AP"] == pytest.approx(100 * harmonic / 2, abs=1e-6)
+    assert rep["frames"] == 2 and rep["warning_count"] == 1 and "no grasps" in rep["warnings"][0]
+    assert rep["protocol_digest"] == P.digest() and rep["deviations"]
+    assert (out / "report.md").exists() and (out / "precision_at_k.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_embedded_dataset_oracle_beats_shuffled_predictions(lib_and_grasps, tmp_path):
+    from click.testing import CliRunner
+    from grasplab_datagen.render.build import RenderConfig, render_dataset
+    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
+    from grasplab_evaluation.cli import cli
+
+    lib, grasps = lib_and_grasps
+    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=2, min_objects=4,
+                              max_objects=5, seed=1), tmp_path / "ds", progress=False)
+    cam = tmp_path / "cam.json"
+    cam.write_text(json.dumps({"width": 160, "height": 120, "fx": 150.0, "fy": 150.0, "cx": 79.5, "cy": 59.5}))
+    views = render_dataset(RenderConfig(dataset=str(tmp_path / "ds"), views_per_scene=1, camera=str(cam),
+                                        points=2000), tmp_path / "v.zarr", progress=False)
+    run = CliRunner()
+    assert run.invoke(cli, ["oracle", "--data", str(views), "--out", str(tmp_path / "oracle")]).exit_code == 0
+    r = run.invoke(cli, ["ap", "--split", "seen", "--data", str(views), "--predictions", str(tmp_path / "oracle"),
+                         "--out", str(tmp_path / "rep")])
+    assert r.exit_code == 0, r.output
+    oracle_ap = json.loads((tmp_path / "rep" / "report.json").read_text())["AP"]
+    # the same grasps pushed 3 cm along their approach (into the objects or the table) score lower
+    pushed = tmp_path / "pushed"
+    pushed.mkdir()
+    for f in (tmp_path / "oracle").glob("*.npz"):
+        z = dict(np.load(f))
+        z["cam_from_grasp"][:, :3, 3] += 0.03 * z["cam_from_grasp"][:, :3, 2]
+        np.savez(pushed / f.name, **z)
+    r = run.invoke(cli, ["ap", "--split", "seen", "--data", str(views), "--predictions", str(pushed),
+                         "--out", str(tmp_path / "rep2")])
+    pushed_ap = json.loads((tmp_path / "rep2" / "report.json").read_text())["AP"]
+    assert oracle_ap > 5 and pushed_ap < 0.5 * oracle_ap
+    r = run.invoke(cli, ["ap", "--split", "novel", "--data", str(views), "--predictions", str(pushed), "--out",
+                         str(tmp_path / "rep3")])
+    assert r.exit_code != 0 and "holds 'seen' scenes" in r.output
