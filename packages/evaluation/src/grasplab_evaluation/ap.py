@@ -103,7 +103,12 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> 
         return zero
     conf_sorted = np.sort(rows[kept, 0])[::-1]
     min_score = conf_sorted[min(proto.top_k - 1, len(conf_sorted) - 1)]
-    scene = np.concatenate([pts, frame.table])
+    # table points that can fall in some object's crop (the union box of the crops), once per frame
+    lo_all, hi_all = pts.min(0) - proto.crop_margin, pts.max(0) + proto.crop_margin
+    t = frame.table
+    t = t[(t[:, 0] > lo_all[0]) & (t[:, 0] < hi_all[0]) & (t[:, 1] > lo_all[1]) & (t[:, 1] < hi_all[1])
+          & (t[:, 2] > lo_all[2]) & (t[:, 2] < hi_all[2])]
+    scene = np.concatenate([pts, t])
     all_rows, all_scores, all_coll = [], [], []
     for k, sel in enumerate(per_obj):
         sel = sel[rows[sel, 0] >= min_score]
@@ -112,7 +117,8 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> 
         r = rows[sel]
         mp = frame.objects[k].model_points
         lo, hi = mp.min(0) - proto.crop_margin, mp.max(0) + proto.crop_margin
-        crop = scene[np.all((scene > lo) & (scene < hi), axis=1)]
+        crop = scene[(scene[:, 0] > lo[0]) & (scene[:, 0] < hi[0]) & (scene[:, 1] > lo[1]) & (scene[:, 1] < hi[1])
+                     & (scene[:, 2] > lo[2]) & (scene[:, 2] < hi[2])]
         coll, empty = collision_and_empty(r, crop, proto)
         bad = coll | empty
         score = np.full(len(r), -1.0)

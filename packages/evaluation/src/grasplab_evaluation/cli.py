@@ -153,6 +153,23 @@ def refine(results: str, out: str) -> None:
                                                    "fully_valid")))
 
 
+@cli.command()
+@click.option("--data", required=True, type=click.Path(exists=True), help="The views store the proposals belong to.")
+@click.option("--refined", required=True, type=click.Path(exists=True), help="`models refine` output.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Results .npz for `evaluation refine`.")
+def recheck(data: str, refined: str, out: str) -> None:
+    """Re-check refined proposals on the full scene meshes (not by the model that refined them).
+
+    \b
+    evaluation recheck --data data/col-views.zarr --refined runs/refined.npz --out runs/refined-checked.npz
+    """
+    from grasplab_evaluation.meshcheck import recheck as run
+
+    s = run(data, refined, out)
+    click.echo(f"re-checked {s['proposals']} proposals ({s['attempted']} refined, {s['attempted_truly_colliding']} "
+               f"of them truly colliding before) -> {out}")
+
+
 def main() -> None:
     """Entry point: errors raised on purpose print one line and exit 2."""
     try:

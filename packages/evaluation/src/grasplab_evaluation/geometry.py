@@ -223,8 +223,13 @@ class SdfForceClosure:
         """dexnet's ``find_zero_crossing_quadratic`` for (m, 3) points and (m,) values."""
         v = x2 - x1
         v = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
-        t2 = np.linalg.norm(x2 - x1, axis=1)
-        t3 = np.einsum("ij,ij->i", x3 - x1, v)
+        # as dexnet: parameters from the first non-zero component (not a projection), so that the
+        # float32 noise of the sample coordinates bends the fit exactly as it does there
+        j = np.argmax(v != 0, axis=1)
+        r = np.arange(len(v))
+        vj = np.where(v[r, j] != 0, v[r, j], 1.0)
+        t2 = (x2 - x1)[r, j] / vj
+        t3 = (x3 - x1)[r, j] / vj
         X = np.stack([np.stack([np.zeros_like(t2), np.zeros_like(t2), np.ones_like(t2)], 1),
                       np.stack([t2 ** 2, t2, np.ones_like(t2)], 1), np.stack([t3 ** 2, t3, np.ones_like(t3)], 1)], 1)
         ok = np.abs(np.linalg.det(X)) > 1e-300
@@ -244,12 +249,7 @@ class SdfForceClosure:
             t_zc = np.where(good, np.real(r), t_zc)
         vertex = -w[:, 1] / (2 * np.where(quad, w[:, 0], 1.0))
         t_zc = np.where(np.isnan(t_zc), vertex, t_zc)
-        # Three collinear samples (a planar field within a cell): dexnet rejects |w0| < 1e-10, but in
-        # the reference float32 noise in the grid coordinates makes w0 tiny rather than zero, and
-        # the quadratic's small root is then the straight line's root. Take that root.
-        lin = ~quad & (np.abs(w[:, 1]) > 0)
-        t_zc = np.where(lin, -w[:, 2] / np.where(lin, w[:, 1], 1.0), t_zc)
-        valid = ok & (quad | lin) & (t_zc >= -1) & (t_zc <= 1)
+        valid = ok & quad & (t_zc >= -1) & (t_zc <= 1)
         return x1 + np.where(valid, t_zc, 0.0)[:, None] * v, valid
 
     def _contacts(self, start: np.ndarray, axis: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

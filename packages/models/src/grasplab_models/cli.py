@@ -30,6 +30,102 @@ def info(store: str) -> None:
                            "counts": {g: st.n(g) for g in st.root.group_keys()}}, indent=2))
 
 
+@cli.command()
+@click.option("--model", "model_name", type=click.Choice(["collision-graspnet"]), default="collision-graspnet",
+              show_default=True)
+@click.option("--preset", default="cpu-small", show_default=True,
+              help="cgn-baseline, the nine variants of Tables 5.4-5.6, cpu-small, cpu-small-fast.")
+@click.option("--data", required=True, type=click.Path(exists=True), help="COL views store (datagen render).")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Run folder (resumes when present).")
+@click.option("--steps", default=300, show_default=True, help="Optimiser steps (batches).")
+@click.option("--seed", default=0, show_default=True)
+@click.option("--max-test", default=4000, show_default=True, help="Held-out samples to test on.")
+def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: int, max_test: int) -> None:
+    """Train Collision-GraspNet on COL shards, then test it on the held-out scenes.
+
+    \b
+    models train --preset cpu-small --data data/col-views.zarr --out runs/cgn-small --steps 300
+    """
+    from grasplab_models.collision_train import train as run
+
+    m = run(data, out, preset=preset, steps=steps, seed=seed, max_test=max_test)
+    click.echo(f"{preset}: test accuracy {m['accuracy']:.3f}  colliding P/R {m['precision_colliding']:.3f}/"
+               f"{m['recall_colliding']:.3f}  valid P/R {m['precision_valid']:.3f}/{m['recall_valid']:.3f} "
+               f"on {m['test_samples']} samples ({m['proposals_per_second']:.0f} proposals/s)")
+    click.echo(f"  run: {out} (checkpoint.pt, metrics.json, test.npz, curves.png)")
+
+
+@cli.command("filter")
+@click.option("--method", type=click.Choice(["mfcm", "occlusion-aware"]), required=True)
+@click.option("--data", required=True, type=click.Path(exists=True), help="COL views store.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Results .npz (label, score, scene).")
+@click.option("--seed", default=0, show_default=True, help="The seed of the training run to compare with.")
+@click.option("--max-test", default=4000, show_default=True)
+@click.option("--collision-thresh", default=0.01, show_default=True, help="MFCM threshold (graspnet-baseline: 0.01).")
+def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, collision_thresh: float) -> None:
+    """Analytic collision check of the held-out COL samples (the same ones `models train` tests on).
+
+    \b
+    models filter --method mfcm --data data/col-views.zarr --out runs/mfcm.npz
+    """
+    from grasplab_models.collision_train import baseline_scores
+
+    m = baseline_scores(method, data, out, seed=seed, max_test=max_test, collision_thresh=collision_thresh)
+    click.echo(f"{method}: accuracy {m['accuracy']:.3f}  colliding P/R {m['precision_colliding']:.3f}/"
+               f"{m['recall_colliding']:.3f}  valid P/R {m['precision_valid']:.3f}/{m['recall_valid']:.3f} "
+               f"({m['proposals_per_second']:.0f} proposals/s) -> {out}")
+
+
+@cli.command()
+@click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Run folder or checkpoint.pt.")
+@click.option("--data", required=True, type=click.Path(exists=True), help="COL views store.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Refined proposals .npz.")
+@click.option("--tries", default=100, show_default=True)
+@click.option("--seed", default=0, show_default=True)
+@click.option("--max-test", default=4000, show_default=True)
+def refine(checkpoint: str, data: str, out: str, tries: int, seed: int, max_test: int) -> None:
+    """Refine the held-out proposals the model classifies as colliding (all tries batched).
+
+    \b
+    models refine --checkpoint runs/cgn-small --data data/col-views.zarr --tries 100 --out runs/refined.npz
+    """
+    import time
+
+    import numpy as np
+    from grasplab_core.reader import ViewReader
+
+    from grasplab_models.collision_net import classify
+    from grasplab_models.collision_train import col_samples, load_checkpoint, read_rows, test_subset
+    from grasplab_models.refine import refine as run
+
+    model = load_checkpoint(checkpoint)
+    r = ViewReader(data)
+    _, test_s = col_samples(r)
+    sub = test_subset(test_s, max_test, seed)
+    poses_arr = r.store["view_grasps"]["cam_from_grasp"]
+    rows = {k: [] for k in ("view", "grasp", "label", "original", "pose", "attempted", "accepted", "tries")}
+    t0 = time.perf_counter()
+    for v in np.unique(sub.view):
+        m = np.flatnonzero(sub.view == v)
+        pts = np.asarray(r.store["views"]["points"][int(v)])
+        poses = read_rows(poses_arr, sub.grasp[m]).astype(np.float64)
+        colliding = classify(model, pts, poses) >= 0.5
+        res = run(model, pts, poses[colliding], tries=tries, seed=seed + int(v)) if colliding.any() else None
+        refined = poses.copy()
+        acc = np.zeros(len(m), bool)
+        ntries = np.zeros(len(m), np.int64)
+        if res is not None:
+            refined[colliding], acc[colliding], ntries[colliding] = res["pose"], res["accepted"], res["tries"]
+        for k, val in (("view", sub.view[m]), ("grasp", sub.grasp[m]), ("label", sub.label[m]), ("original", poses),
+                       ("pose", refined), ("attempted", colliding), ("accepted", acc), ("tries", ntries)):
+            rows[k].append(val)
+    cat = {k: np.concatenate(v) for k, v in rows.items()}
+    np.savez(out, **cat)
+    att = int(cat["attempted"].sum())
+    click.echo(f"refined {int(cat['accepted'].sum())} of {att} proposals classified colliding "
+               f"({time.perf_counter() - t0:.1f} s) -> {out}; re-check them with `evaluation recheck`")
+
+
 def main() -> None:
     """Entry point: errors raised on purpose print one line and exit 2."""
     try:

@@ -1,0 +1,67 @@
+"""Refinement of colliding proposals (thesis §4.3.2): perturb until the classifier calls them valid.
+
+Each proposal gets ``tries`` perturbations at once: a rotation about the grasp centre by
+U[0, ``max_angle``] about a uniform random axis and a translation by U[0, ``max_translation``] in a
+uniform random direction, always relative to the *original* pose (the trust region). All tries
+of all proposals are classified as one batch; a proposal takes its first try that the model
+calls valid and that still has observed scene points between the fingers. The model's verdict
+is not the result: ``evaluation recheck`` re-checks the refined poses against the full meshes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from grasplab_core import gripper as G
+from grasplab_core.grasps import invert_transform, transform_points
+from grasplab_core.sampling import random_rotations
+
+
+def perturb(poses: np.ndarray, rng: np.random.Generator, max_angle: float = 0.261,
+            max_translation: float = 0.02) -> np.ndarray:
+    """(n, 4, 4) perturbed copies of (n, 4, 4) poses (rotation about the grasp centre)."""
+    n = len(poses)
+    centre = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]
+    rot = random_rotations(n, max_angle, rng)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d *= rng.uniform(0, max_translation, (n, 1))
+    m = np.tile(np.eye(4), (n, 1, 1))
+    m[:, :3, :3] = rot
+    m[:, :3, 3] = centre + d - (rot @ centre[:, :, None])[:, :, 0]
+    return m @ poses
+
+
+def points_between_fingers(scene: np.ndarray, poses: np.ndarray, chunk: int = 512) -> np.ndarray:
+    """(n,) observed points (N, 3) inside the closing region of each pose (n, 4, 4)."""
+    region = G.closing_region(G.MAX_OPENING)
+    out = np.zeros(len(poses), np.int64)
+    for s in range(0, len(poses), chunk):
+        local = transform_points(invert_transform(poses[s:s + chunk]), scene)
+        out[s:s + chunk] = np.all((local >= region[0]) & (local <= region[1]), axis=2).sum(axis=1)
+    return out
+
+
+def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, max_angle: float = 0.261,
+           max_translation: float = 0.02, min_points: int = 5, threshold: float = 0.5,
+           seed: int = 0, batch: int = 4096) -> dict[str, np.ndarray]:
+    """Refine (P, 4, 4) proposals against one view's points (N, 3).
+
+    Returns:
+        ``pose`` (P, 4, 4) refined (the original where refinement failed), ``accepted`` (P,) bool,
+        ``tries`` (P,) the accepted try's number (``tries`` when none), ``score`` (P,) its score.
+    """
+    from grasplab_models.collision_net import classify
+
+    rng = np.random.default_rng(seed)
+    p = len(poses)
+    cand = perturb(np.repeat(poses, tries, axis=0), rng, max_angle, max_translation)  # (P * T, 4, 4), try-major per proposal
+    score = np.concatenate([classify(model, scene, cand[i:i + batch]) for i in range(0, len(cand), batch)]) \
+        if len(cand) else np.zeros(0)
+    inside = points_between_fingers(scene, cand)
+    ok = ((score < threshold) & (inside >= min_points)).reshape(p, tries)
+    first = np.where(ok.any(1), ok.argmax(1), tries)
+    accepted = first < tries
+    pick = np.arange(p) * tries + np.minimum(first, tries - 1)
+    out = poses.copy()
+    out[accepted] = cand[pick[accepted]]
+    return {"pose": out, "accepted": accepted, "tries": first, "score": np.where(accepted, score[pick], np.nan)}
