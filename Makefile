@@ -38,6 +38,9 @@ bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.js
 	$(PY) benchmarks/bench_grasps.py reports/bench_grasps.json
 	$(PY) benchmarks/bench_scenes.py reports/bench_scenes.json
 	$(PY) benchmarks/bench_render.py reports/bench_render.json
+	$(PY) benchmarks/bench_collision.py reports/bench_collision.json
+	bash scripts/setup_graspnetapi.sh .venv-graspnetapi
+	$(PY) benchmarks/bench_eval.py reports/bench_eval.json
 
 docs: setup ## regenerate docs/schema.md from the schema definition
 	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"

@@ -21,4 +21,14 @@ $BIN/datagen render --dataset "$DATA/demo/novel" --views-per-scene 2 --out "$DAT
 $BIN/evaluation oracle --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/oracle"
 $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/oracle" \
   --out "$DATA/demo/reports/ap-oracle" --workers "$WORKERS"
+echo "== 6. Collision-GraspNet (fast, CPU preset) on the COL shards vs MFCM and the occlusion-aware check, then refinement =="
+RUNS="$DATA/demo/runs"
+$BIN/models train --preset cpu-small-fast --data "$DATA/demo/col-views.zarr" --out "$RUNS/cgn-fast" --steps 300
+$BIN/models filter --method mfcm --data "$DATA/demo/col-views.zarr" --out "$RUNS/mfcm.npz"
+$BIN/models filter --method occlusion-aware --data "$DATA/demo/col-views.zarr" --out "$RUNS/occlusion.npz"
+$BIN/evaluation collision --results cgn-fast="$RUNS/cgn-fast/test.npz" --results mfcm="$RUNS/mfcm.npz" \
+  --results occlusion-aware="$RUNS/occlusion.npz" --out "$DATA/demo/reports/collision"
+$BIN/models refine --checkpoint "$RUNS/cgn-fast" --data "$DATA/demo/col-views.zarr" --tries 100 --out "$RUNS/refined.npz"
+$BIN/evaluation recheck --data "$DATA/demo/col-views.zarr" --refined "$RUNS/refined.npz" --out "$RUNS/refined-checked.npz"
+$BIN/evaluation refine --results "$RUNS/refined-checked.npz" --out "$DATA/demo/reports/refine"
 echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png $DATA/demo/col_view0.png"

@@ -144,13 +144,17 @@ def refine(results: str, out: str) -> None:
 
     z = np.load(results)
     try:
-        t = refinement_table(z["attempted"], z["accepted"], z["collision_free"], z["grasping"])
+        t = refinement_table(z["attempted"], z["accepted"], z["collision_free"], z["grasping"],
+                             z["original_colliding"] if "original_colliding" in z.files else None)
     except KeyError as e:
         raise click.UsageError(f"{results}: missing {e}; needs attempted, accepted, collision_free, grasping") from None
     Path(out).mkdir(parents=True, exist_ok=True)
     _atomic(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
     click.echo(" | ".join(f"{k} {t[k]}" for k in ("attempted", "successful", "non_colliding", "still_grasping",
                                                    "fully_valid")))
+    if "attempted_truly_colliding" in t:
+        click.echo(f"  of the {t['attempted_truly_colliding']} attempted that truly collided: {t['rescued_truly_colliding']} "
+                   f"rescued ({t['rates']['rescued_of_truly_colliding']:.1%})")
 
 
 @cli.command()

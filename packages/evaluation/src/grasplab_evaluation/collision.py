@@ -119,7 +119,7 @@ def collision_metrics(label: np.ndarray, score: np.ndarray, scene: np.ndarray | 
 
 
 def refinement_table(attempted: np.ndarray, accepted: np.ndarray, collision_free: np.ndarray,
-                     grasping: np.ndarray) -> dict[str, Any]:
+                     grasping: np.ndarray, original_colliding: np.ndarray | None = None) -> dict[str, Any]:
     """The refinement table (thesis Table 5.9) from per-proposal booleans.
 
     Args:
@@ -127,6 +127,8 @@ def refinement_table(attempted: np.ndarray, accepted: np.ndarray, collision_free
         accepted: (n,) the refiner returned a pose it classified valid.
         collision_free: (n,) that pose is collision-free on the full meshes (independent re-check).
         grasping: (n,) that pose still has the object between the fingers.
+        original_colliding: (n,) the proposal collided before refinement (full meshes); adds the
+            rescue rate among the attempted proposals that truly collided.
     """
     a = np.asarray(attempted, bool)
     ok = np.asarray(accepted, bool) & a
@@ -134,10 +136,16 @@ def refinement_table(attempted: np.ndarray, accepted: np.ndarray, collision_free
     grasp = np.asarray(grasping, bool) & ok
     full = free & grasp
     n = max(int(a.sum()), 1)
-    return {"attempted": int(a.sum()), "successful": int(ok.sum()), "non_colliding": int(free.sum()),
-            "still_grasping": int(grasp.sum()), "fully_valid": int(full.sum()),
-            "rates": {"successful": ok.sum() / n, "non_colliding": free.sum() / n, "still_grasping": grasp.sum() / n,
-                      "fully_valid": full.sum() / n}}
+    out = {"attempted": int(a.sum()), "successful": int(ok.sum()), "non_colliding": int(free.sum()),
+           "still_grasping": int(grasp.sum()), "fully_valid": int(full.sum()),
+           "rates": {"successful": ok.sum() / n, "non_colliding": free.sum() / n, "still_grasping": grasp.sum() / n,
+                     "fully_valid": full.sum() / n}}
+    if original_colliding is not None:
+        tc = a & np.asarray(original_colliding, bool)
+        out["attempted_truly_colliding"] = int(tc.sum())
+        out["rescued_truly_colliding"] = int((full & tc).sum())
+        out["rates"]["rescued_of_truly_colliding"] = (full & tc).sum() / max(int(tc.sum()), 1)
+    return out
 
 
 def plot_pr(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str, title: str) -> None:

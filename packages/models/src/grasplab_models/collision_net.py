@@ -223,8 +223,19 @@ def classify(model: nn.Module, scene: np.ndarray, cam_from_grasp: np.ndarray, ba
     s = torch.from_numpy(np.asarray(scene, np.float32))
     poses = torch.from_numpy(np.asarray(cam_from_grasp, np.float32))
     if cfg.model == "fast":
-        out = [torch.sigmoid(model(query_inputs(s, poses[i:i + batch], cfg.k_neighbours)))
-               for i in range(0, len(poses), batch)]
+        from scipy.spatial import cKDTree
+
+        # one KD-tree per view: the k nearest scene points of every grasp centre at once
+        tree = cKDTree(np.asarray(scene, np.float32))
+        k = min(cfg.k_neighbours, len(s))
+        centres = grasp_centre(poses).numpy()
+        _, idx = tree.query(centres, k=k)
+        idx = torch.from_numpy(np.asarray(idx, np.int64).reshape(len(poses), k))
+        out = []
+        for i in range(0, len(poses), batch):
+            p = poses[i:i + batch]
+            local = (s[idx[i:i + batch]] - p[:, None, :3, 3]) @ p[:, :3, :3]
+            out.append(torch.sigmoid(model(local)))
     else:
         n = cfg.scene_points
         rng = np.random.default_rng(0)

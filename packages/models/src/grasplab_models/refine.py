@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 from grasplab_core import gripper as G
-from grasplab_core.grasps import invert_transform, transform_points
 from grasplab_core.sampling import random_rotations
 
 
@@ -31,12 +30,26 @@ def perturb(poses: np.ndarray, rng: np.random.Generator, max_angle: float = 0.26
     return m @ poses
 
 
-def points_between_fingers(scene: np.ndarray, poses: np.ndarray, chunk: int = 512) -> np.ndarray:
-    """(n,) observed points (N, 3) inside the closing region of each pose (n, 4, 4)."""
+def points_between_fingers(scene: np.ndarray, poses: np.ndarray, nearest: int = 256, chunk: int = 4096) -> np.ndarray:
+    """(n,) observed points (N, 3) inside the closing region of each pose (n, 4, 4).
+
+    Counted among the ``nearest`` scene points of each grasp centre (one KD-tree query for all
+    poses), so the count is exact up to ``nearest`` and the cost does not grow with N.
+    """
+    from scipy.spatial import cKDTree
+
     region = G.closing_region(G.MAX_OPENING)
     out = np.zeros(len(poses), np.int64)
+    if not len(poses) or not len(scene):
+        return out
+    k = min(nearest, len(scene))
+    tree = cKDTree(scene)
+    centre = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]
     for s in range(0, len(poses), chunk):
-        local = transform_points(invert_transform(poses[s:s + chunk]), scene)
+        _, idx = tree.query(centre[s:s + chunk], k=k)
+        pts = scene[np.asarray(idx).reshape(-1, k)]  # (m, k, 3)
+        p = poses[s:s + chunk]
+        local = np.einsum("mkj,mji->mki", pts - p[:, None, :3, 3], p[:, :3, :3])  # R^T (x - t)
         out[s:s + chunk] = np.all((local >= region[0]) & (local <= region[1]), axis=2).sum(axis=1)
     return out
 
