@@ -31,6 +31,12 @@ dataset-fork01: setup ## a small ACRONYM-FORK01 scene set from the embedded libr
 dataset-col: setup ## the same scenes with COL labels (Collision-GraspNet training set) -> $(DATA)/demo/col
 	bash pipelines/dataset.sh col "$(DATA)" "$(WORKERS)" $(SCENES)
 
+dataset-crv: dataset-col ## curvature channels for the default COL views (ACRONYM-FORK01-CRV) + a picture
+	.venv/bin/datagen render --dataset $(DATA)/demo/col --views-per-scene 2 --features curvature --out $(DATA)/demo/col-crv-views.zarr --workers $(WORKERS)
+	.venv/bin/datagen validate $(DATA)/demo/col-crv-views.zarr
+	.venv/bin/datagen curvature $(DATA)/demo/col --scene 0 --out $(DATA)/demo/col_scene0_crv.ply
+	.venv/bin/datagen show-scene $(DATA)/demo/col 0 --crv --out $(DATA)/demo/col_scene0_crv.png
+
 library: setup ## build the full embedded object library into $(DATA)/library
 	.venv/bin/datagen objects --source pybullet --out $(DATA)/library --workers $(WORKERS)
 
@@ -39,6 +45,7 @@ bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.js
 	$(PY) benchmarks/bench_scenes.py reports/bench_scenes.json
 	$(PY) benchmarks/bench_render.py reports/bench_render.json
 	$(PY) benchmarks/bench_collision.py reports/bench_collision.json
+	$(PY) benchmarks/bench_curvature.py reports/bench_curvature.json
 	bash scripts/setup_graspnetapi.sh .venv-graspnetapi
 	$(PY) benchmarks/bench_eval.py reports/bench_eval.json
 
@@ -48,4 +55,4 @@ docs: setup ## regenerate docs/schema.md from the schema definition
 clean: ## remove the venv and generated data
 	rm -rf .venv $(DATA) .pytest_cache
 
-.PHONY: help setup test demo dataset-fork01 dataset-col library bench docs clean
+.PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean

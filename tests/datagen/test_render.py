@@ -240,3 +240,22 @@ def test_cli_render_inspect_show_view(col_dataset, camera_file, tmp_path):
     assert r.exit_code != 0 and "holds only 3 scenes" in str(r.exception)
     r = CliRunner().invoke(cli, ["render", "--dataset", str(col_dataset), "--camera", "nosuch", "--out", str(tmp_path / "y.zarr")])
     assert r.exit_code != 0 and "not a preset" in str(r.exception)
+
+
+def test_curvature_rides_with_the_points(col_dataset, camera_file, tmp_path):
+    from grasplab_datagen.curvature.scene import scene_curvature
+
+    out = render_dataset(_rcfg(col_dataset, camera_file, features="curvature", scenes=1, views_per_scene=1),
+                         tmp_path / "c.zarr", progress=False)
+    r = ViewReader(out)
+    v = r[0]
+    f = v["point_features"]
+    assert f.shape == (1500, 3) and r.feature_names[1] == "crv_g_convexity"
+    assert f.min() >= 0 and f.max() <= 1 and (f[:, 1] > 0).any()  # box-like solids: convex edges somewhere
+    assert (f[v["point_instance"] == 0] == 0).all()  # the support carries no curvature colour
+    # a point's colour is a convex combination of its object's vertex colours
+    parts = scene_curvature(col_dataset / "scenes.zarr", 0)
+    for k in np.unique(v["point_instance"][v["point_instance"] > 0]):
+        col = parts[k - 1][2]
+        sel = v["point_instance"] == k
+        assert (f[sel].max(0) <= col.max(0) + 1e-6).all()

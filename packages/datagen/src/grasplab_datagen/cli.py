@@ -190,7 +190,8 @@ def _print_scenes(s: dict) -> None:
 @click.argument("scene", type=int)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
 @click.option("--max-grasps", default=150, show_default=True)
-def show_scene(dataset: str, scene: int, out: str, max_grasps: int) -> None:
+@click.option("--crv", is_flag=True, help="Colour the objects by curvature (red concave, green convex).")
+def show_scene(dataset: str, scene: int, out: str, max_grasps: int, crv: bool) -> None:
     """Picture of one scene with its grasps coloured by label.
 
     \b
@@ -198,7 +199,7 @@ def show_scene(dataset: str, scene: int, out: str, max_grasps: int) -> None:
     """
     from grasplab_datagen.scenes.plot import plot_scene
 
-    plot_scene(_scenes_store(dataset), scene, out, max_grasps=max_grasps)
+    plot_scene(_scenes_store(dataset), scene, out, max_grasps=max_grasps, crv=crv)
     click.echo(f"wrote {out}")
 
 
@@ -234,14 +235,15 @@ def _scenes_store(target: str) -> Path:
 @click.option("--points", default=20000, show_default=True, help="Points sampled per view.")
 @click.option("--depth-noise", is_flag=True, help="Gaussian depth noise (0.001, clip 0.005) + 3x3 blur.")
 @click.option("--all-grasps", is_flag=True, help="Keep every scene grasp per view, not only visible ones.")
+@click.option("--features", type=click.Choice(["curvature"]), help="Extra per-point channels (curvature RGB).")
 @click.option("--scenes-per-task", default=4, show_default=True, help="Scenes per parallel task.")
 @click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
 @click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--overwrite", is_flag=True, help="Replace an existing store / start over.")
 def render(dataset: str, n_scenes: int | None, views_per_scene: int, out: str, camera: str, points: int,
-           depth_noise: bool, all_grasps: bool, scenes_per_task: int, workers: int, scheduler: str | None, seed: int,
-           overwrite: bool) -> None:
+           depth_noise: bool, all_grasps: bool, features: str | None, scenes_per_task: int, workers: int,
+           scheduler: str | None, seed: int, overwrite: bool) -> None:
     """Render depth views of scenes into training shards (points, labels, visible grasps).
 
     \b
@@ -250,7 +252,7 @@ def render(dataset: str, n_scenes: int | None, views_per_scene: int, out: str, c
     from grasplab_datagen.render.build import RenderConfig, render_dataset, views_summary
 
     cfg = RenderConfig(dataset=dataset, scenes=n_scenes, views_per_scene=views_per_scene, camera=camera,
-                       points=points, depth_noise=depth_noise, all_grasps=all_grasps,
+                       points=points, depth_noise=depth_noise, all_grasps=all_grasps, features=features,
                        scenes_per_task=scenes_per_task, seed=seed)
     path = render_dataset(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
     _print_views(views_summary(path))
@@ -274,6 +276,57 @@ def _print_views(s: dict) -> None:
                    f"views/s (render {t['render_seconds_per_view'] * 1e3:.1f}, points {t['points_seconds_per_view'] * 1e3:.1f}, "
                    f"mapping {t['mapping_seconds_per_view'] * 1e3:.1f}, write {t['write_seconds_per_view'] * 1e3:.1f} ms)")
         click.echo(f"  last run: {t['last_run_wall_seconds']:.1f} s wall on {t['last_run_workers'] or 'a cluster'} worker(s)")
+
+
+@cli.command()
+@click.argument("target", type=click.Path(exists=True))
+@click.option("--scene", type=int, help="Scene index, when TARGET is a scenes dataset.")
+@click.option("--radius", default=0.01, show_default=True, help="Ball radius r, m.")
+@click.option("--bound", default=0.1, show_default=True, help="Normalisation bound b.")
+@click.option("--unmodified", is_flag=True, help="Sum every edge in the ball (no edge filter), for comparison.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help=".ply with curvature vertex colours.")
+def curvature(target: str, scene: int | None, radius: float, bound: float, unmodified: bool, out: str) -> None:
+    """Modified mean curvature measure per vertex of a mesh or a scene, as a coloured .ply.
+
+    \b
+    datagen curvature data/library/meshes/mug.obj --out mug_crv.ply
+    datagen curvature data/col --scene 0 --out scene0_crv.ply
+    """
+    import numpy as np
+
+    from grasplab_datagen.curvature.scene import mesh_curvature, scene_curvature, write_ply
+
+    p = Path(target)
+    if p.is_dir():
+        if scene is None:
+            raise click.UsageError("TARGET is a dataset: give --scene")
+        parts = scene_curvature(_scenes_store(target), scene, radius, bound, not unmodified)
+    else:
+        v, f, h, c = mesh_curvature(str(p), radius, bound, not unmodified)
+        parts = [(v, f, c)]
+        click.echo(f"measure: min {h.min():.4f}  median {np.median(h):.4f}  max {h.max():.4f}")
+    write_ply(out, parts)
+    click.echo(f"wrote {out} ({sum(len(v) for v, _, _ in parts)} vertices)")
+
+
+@cli.command()
+@click.argument("mesh", type=click.Path(exists=True, dir_okay=False))
+@click.option("--vertices", default=1000, show_default=True, help="Target vertex count.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False))
+def decimate(mesh: str, vertices: int, out: str) -> None:
+    """Quadric error metric simplification; prints the Hausdorff distance it costs.
+
+    \b
+    datagen decimate big.obj --vertices 1000 --out small.ply
+    """
+    import trimesh
+
+    from grasplab_datagen.curvature.measure import decimate as run
+
+    m = trimesh.load(mesh, force="mesh", process=False)
+    v, f, d = run(m.vertices, m.faces, vertices)
+    trimesh.Trimesh(v, f, process=False).export(out)
+    click.echo(f"{len(m.vertices)} -> {len(v)} vertices, Hausdorff distance {d * 1000:.2f} mm; wrote {out}")
 
 
 @cli.command("show-view")

@@ -57,6 +57,9 @@ class RenderConfig(Config):
     noise_sigma: float = Field(0.001, ge=0)
     noise_clip: float = Field(0.005, ge=0)
     all_grasps: bool = Field(False, description="keep every scene grasp per view, not only the visible ones")
+    features: str | None = Field(None, description="'curvature': per-point curvature RGB (ACRONYM-FORK01-CRV) as feature channels")
+    crv_radius: float = Field(0.01, gt=0, description="curvature ball radius r, m")
+    crv_bound: float = Field(0.1, gt=0, description="curvature normalisation bound b")
     scenes_per_task: int = Field(4, ge=1)
     seed: int = 0
 
@@ -107,8 +110,11 @@ def scene_geometry(st: Any, k: int) -> tuple[list[tuple[np.ndarray, np.ndarray, 
     return meshes, grasps, gs
 
 
+FEATURE_NAMES = {"curvature": ["crv_r_concavity", "crv_g_convexity", "crv_b"]}
+
+
 def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int, cfg: RenderConfig,
-                scene: int, j: int) -> dict[str, Any]:
+                scene: int, j: int, colours: list[np.ndarray | None] | None = None) -> dict[str, Any]:
     """One view of a scene: images, points, labels and grasps (camera frame), with timings."""
     from grasplab_core.grasps import invert_transform, transform_points
 
@@ -120,13 +126,28 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, j]))
     t0 = time.perf_counter()
     world_from_cam = sample_camera_poses(1, rng, cfg.distance, cfg.elevation_deg, cfg.azimuth_deg)[0]
-    depth, seg = raycaster.render(K, world_from_cam)
+    if colours is not None:
+        depth, seg, hit = raycaster.render(K, world_from_cam, hits=True)
+    else:
+        depth, seg = raycaster.render(K, world_from_cam)
     if cfg.depth_noise:
         depth = augment_depth(depth, rng, DepthNoise(cfg.noise_sigma, cfg.noise_clip, True))
     t1 = time.perf_counter()
     pix = sample_pixels(depth, cfg.points, rng)
     pts = backproject(depth, K, pix)
     inst = seg.reshape(-1)[pix]
+    feats = None
+    if colours is not None:  # interpolate the hit triangle's vertex colours at every sampled pixel
+        feats = np.zeros((len(pix), 3), np.float32)
+        geo, tri, uv = hit["geometry"][pix], hit["triangle"][pix], hit["uv"][pix]
+        for gi in np.unique(geo[geo >= 0]):
+            col = colours[gi]
+            if col is None:
+                continue
+            m = geo == gi
+            f = raycaster.faces[gi][tri[m]]
+            u, v = uv[m, 0:1], uv[m, 1:2]
+            feats[m] = (1 - u - v) * col[f[:, 0]] + u * col[f[:, 1]] + v * col[f[:, 2]]
     cam_from_world = invert_transform(world_from_cam)
     contacts = transform_points(cam_from_world, grasps["contacts"].astype(np.float64))
     t2 = time.perf_counter()
@@ -144,7 +165,7 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
           "col_label": grasps["col_label"][keep], "visible": visible[keep],
           "scene_grasp": (grasp_start + keep).astype(np.int64)}
     return {"depth": depth, "segmentation": seg, "points": pts.astype(np.float32), "point_instance": inst,
-            "point_grasp": pg, "world_from_cam": world_from_cam, "intrinsics": K.matrix, "grasps": vg,
+            "point_grasp": pg, **({"point_features": feats} if feats is not None else {}), "world_from_cam": world_from_cam, "intrinsics": K.matrix, "grasps": vg,
             "stats": {"scene": scene, "view": j, "render_seconds": t1 - t0, "points_seconds": t2 - t1,
                       "mapping_seconds": t3 - t2, "positives": int((pg >= 0).sum()),
                       "visible_grasps": int(visible.sum()), "scene_grasps": int(len(visible)),
@@ -170,12 +191,19 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
     for k in scene_ids:
         meshes, grasps, gs = scene_geometry(st, k)
         rc = SceneRaycaster(meshes, threads=1)
-        views.extend(render_view(rc, grasps, gs.start, cfg, k, j) for j in range(cfg.views_per_scene))
+        colours = None
+        if cfg.features == "curvature":
+            from grasplab_datagen.curvature.scene import scene_curvature
+
+            colours = [None] + [c for _, _, c in scene_curvature(st.path, k, cfg.crv_radius, cfg.crv_bound)]
+        views.extend(render_view(rc, grasps, gs.start, cfg, k, j, colours) for j in range(cfg.views_per_scene))
     t1 = time.perf_counter()
     v0 = t * cfg.scenes_per_task * cfg.views_per_scene
     w = RegionWriter.open(out_p)
-    w.write("views", v0, **{k: np.stack([v[k] for v in views]) for k in
-                            ("depth", "segmentation", "points", "point_instance", "point_grasp")})
+    big = ["depth", "segmentation", "points", "point_instance", "point_grasp"]
+    if cfg.features:
+        big.append("point_features")
+    w.write("views", v0, **{k: np.stack([v[k] for v in views]) for k in big})
     t2 = time.perf_counter()
     for v in views:
         v["stats"]["write_seconds"] = (t2 - t1) / len(views)
@@ -234,8 +262,13 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
     tasks_dir.mkdir(parents=True, exist_ok=True)
     cfg.save(cfg_path)
     n_views = n_scenes * cfg.views_per_scene
-    w = RegionWriter(out, "views", dims={"H": K.height, "W": K.width, "N": cfg.points}, rows={"views": n_views},
-                     overwrite=overwrite)
+    if cfg.features not in (None, *FEATURE_NAMES):
+        raise InputError(f"--features {cfg.features}: expected one of {sorted(FEATURE_NAMES)}")
+    dims = {"H": K.height, "W": K.width, "N": cfg.points}
+    if cfg.features:
+        dims["C"] = len(FEATURE_NAMES[cfg.features])
+    w = RegionWriter(out, "views", dims=dims, rows={"views": n_views},
+                     optional={"views": ["point_features"]} if cfg.features else None, overwrite=overwrite)
     p = cfg.scenes_per_task
     n_tasks = -(-n_scenes // p)
     todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
@@ -257,6 +290,7 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
     w.write("views", 0, scene_index=cat["scene_index"], intrinsics=cat["intrinsics"],
             world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))
     w.commit(attrs={"config": cfg.model_dump(mode="json"), "scenes_store": str(src.resolve()),
+                    "feature_names": FEATURE_NAMES.get(cfg.features or "", []),
                     "variant": st.header.get("variant"), "timing": _timing(stats, wall, workers, scheduler)})
     shutil.rmtree(tasks_dir, ignore_errors=True)
     return out

@@ -24,6 +24,7 @@ class SceneRaycaster:
         self._o3d = o3d
         self.scene = o3d.t.geometry.RaycastingScene()
         labels = []
+        self.faces = [np.asarray(f, np.int64) for _, f, _ in meshes]
         for v, f, label in meshes:
             self.scene.add_triangles(o3d.core.Tensor(np.asarray(v, np.float32)),
                                      o3d.core.Tensor(np.asarray(f, np.uint32)))
@@ -39,7 +40,7 @@ class SceneRaycaster:
             self._dirs[K] = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).reshape(-1, 3).astype(np.float32)
         return self._dirs[K]
 
-    def render(self, K: Intrinsics, world_from_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def render(self, K: Intrinsics, world_from_cam: np.ndarray, hits: bool = False) -> tuple[np.ndarray, ...]:
         """Depth and segmentation of one view.
 
         Args:
@@ -48,7 +49,9 @@ class SceneRaycaster:
 
         Returns:
             depth (H, W) f4 in m along the optical axis (0 where no surface), and segmentation
-            (H, W) i2 (:data:`NO_HIT` where no surface).
+            (H, W) i2 (:data:`NO_HIT` where no surface); with ``hits`` also a dict of per-pixel
+            ``geometry`` (H*W,) (mesh index, -1 none), ``triangle`` (H*W,) and barycentric ``uv``
+            (H*W, 2) (hit = (1 - u - v) a + u b + v c).
         """
         dirs = self._cam_dirs(K)
         rays = np.empty((len(dirs), 6), np.float32)
@@ -60,4 +63,9 @@ class SceneRaycaster:
         lut = np.append(self.labels, np.int16(NO_HIT))
         seg = lut[np.minimum(gid, len(self.labels))]
         depth = np.where(seg != NO_HIT, t, np.float32(0.0))
-        return depth.astype(np.float32, copy=False), seg
+        if not hits:
+            return depth.astype(np.float32, copy=False), seg
+        g = np.where(seg.reshape(-1) != NO_HIT, gid.reshape(-1).astype(np.int64), -1)
+        info = {"geometry": g, "triangle": r["primitive_ids"].numpy().reshape(-1).astype(np.int64),
+                "uv": r["primitive_uvs"].numpy().reshape(-1, 2)}
+        return depth.astype(np.float32, copy=False), seg, info

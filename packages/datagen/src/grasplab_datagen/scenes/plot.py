@@ -24,7 +24,8 @@ def _decimated(v: np.ndarray, f: np.ndarray, faces: int) -> tuple[np.ndarray, np
     return np.asarray(m.vertices), np.asarray(m.triangles)
 
 
-def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: int = 150, seed: int = 0) -> Path:
+def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: int = 150, seed: int = 0,
+               crv: bool = False) -> Path:
     """Write a PNG of scene ``scene``: support top, objects, up to ``max_grasps`` grasp markers."""
     import matplotlib
 
@@ -58,11 +59,23 @@ def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: 
                                          facecolor="0.85", edgecolor="0.5", alpha=0.6))
     cmap = plt.get_cmap("tab20")
     for j, (name, p) in enumerate(zip(names, poses, strict=True)):
+        if crv:  # per-face colour = mean of its vertices' curvature colours (grey where flat)
+            from grasplab_datagen.curvature.scene import mesh_curvature
+
+            v, f, _, c = mesh_curvature(str(lib / index[name]["mesh_path"]))
+            fc = c[f].mean(axis=1)
+            a = np.clip(fc.max(axis=1, keepdims=True) * 2, 0, 1)  # strength of the curvature colour
+            col = fc / np.maximum(fc.max(axis=1, keepdims=True), 1e-9)
+            fc = np.clip((1 - a) * 0.6 + a * col, 0, 1)  # grey where flat, pure red / green where curved
+            ax.add_collection3d(Poly3DCollection(transform_points(p, v)[f], facecolors=fc, edgecolor="none"))
+            continue
         m = trimesh.load(lib / index[name]["mesh_path"], force="mesh", process=False)
         v, f = _decimated(np.asarray(m.vertices), np.asarray(m.faces), 1500)
         tri = transform_points(p, v)[f]
         ax.add_collection3d(Poly3DCollection(tri, facecolor=cmap(j % 20), edgecolor="none", alpha=0.9))
     rng = np.random.default_rng(seed)
+    if crv:
+        max_grasps = 0  # the curvature picture shows the surfaces only
     idx = np.sort(rng.permutation(len(pose))[:max_grasps])
     lines = gripper_lines(pose[idx])
     for k in np.unique(kind[idx]):
@@ -78,7 +91,8 @@ def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: 
     ax.view_init(elev=35, azim=-60)
     ax.set_title(f"scene {scene}: {len(names)} objects, {len(pose)} grasps ({st.header.get('variant')}); "
                  f"{len(idx)} drawn", fontsize=9)
-    ax.legend(loc="upper left", fontsize=8)
+    if len(idx):
+        ax.legend(loc="upper left", fontsize=8)
     out = Path(out)
     tmp = out.with_name(f".tmp-{out.name}")
     fig.savefig(tmp, dpi=110, format="png")
