@@ -106,3 +106,27 @@ def test_decimation_reaches_the_target_and_reports_its_error():
     v, f, d = decimate(m.vertices, m.faces, 1000)
     assert 800 <= len(v) <= 1200 and 0 < d < 0.002
     assert signed_dihedral(v, f)[1].min() > -0.5  # still a convex-ish sphere
+
+
+def test_graspnet_crv_images_in_the_published_layout(tmp_path):
+    from click.testing import CliRunner
+    from grasplab_datagen.cli import cli
+    from PIL import Image
+
+    root = tmp_path / "gn"
+    d = root / "scenes" / "scene_0160" / "realsense" / "annotations"
+    d.mkdir(parents=True)
+    (root / "models" / "000").mkdir(parents=True)
+    trimesh.creation.box([0.1, 0.1, 0.1]).export(root / "models" / "000" / "textured.obj")
+    # the cube 0.5 m in front of the camera (camera frame: z forward), unrotated
+    (d / "0000.xml").write_text("<scene><obj><obj_id>0</obj_id><obj_name>cube</obj_name><obj_path>x</obj_path>"
+                                "<pos_in_world>0 0 0.5</pos_in_world><ori_in_world>1 0 0 0</ori_in_world></obj></scene>")
+    r = CliRunner().invoke(cli, ["curvature", str(root), "--graspnet", "--scene", "160"])
+    assert r.exit_code == 0, r.output
+    img = np.asarray(Image.open(d.parent / "crv" / "0000.png"))
+    assert img.shape == (720, 1280, 3)
+    centre = img[340:360, 640:660]
+    assert (centre[..., 1] > 0).all() and (centre[..., 0] == 0).all()  # a cube is convex: green, no red
+    assert (img[:50, :50] == 0).all()  # nothing hit: black
+    again = CliRunner().invoke(cli, ["curvature", str(root), "--graspnet", "--scene", "160"])
+    assert "wrote 0 curvature images" in again.output  # resumable: finished frames are skipped

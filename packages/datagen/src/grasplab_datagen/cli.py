@@ -280,27 +280,42 @@ def _print_views(s: dict) -> None:
 
 @cli.command()
 @click.argument("target", type=click.Path(exists=True))
-@click.option("--scene", type=int, help="Scene index, when TARGET is a scenes dataset.")
+@click.option("--scene", type=int, multiple=True, help="Scene index (a dataset) or scene id (a GraspNet root; repeatable).")
+@click.option("--graspnet", is_flag=True, help="TARGET is a GraspNet-1Billion root: write scenes/.../<camera>/crv/*.png.")
+@click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True)
+@click.option("--vertices", default=1000, show_default=True, help="GraspNet models are decimated to this many vertices.")
 @click.option("--radius", default=0.01, show_default=True, help="Ball radius r, m.")
 @click.option("--bound", default=0.1, show_default=True, help="Normalisation bound b.")
 @click.option("--unmodified", is_flag=True, help="Sum every edge in the ball (no edge filter), for comparison.")
-@click.option("--out", required=True, type=click.Path(dir_okay=False), help=".ply with curvature vertex colours.")
-def curvature(target: str, scene: int | None, radius: float, bound: float, unmodified: bool, out: str) -> None:
-    """Modified mean curvature measure per vertex of a mesh or a scene, as a coloured .ply.
+@click.option("--out", type=click.Path(dir_okay=False), help=".ply with curvature vertex colours.")
+def curvature(target: str, scene: tuple[int, ...], graspnet: bool, camera: str, vertices: int, radius: float,
+              bound: float, unmodified: bool, out: str | None) -> None:
+    """Modified mean curvature measure per vertex of a mesh or a scene (.ply), or GraspNet-CRV images.
 
     \b
     datagen curvature data/library/meshes/mug.obj --out mug_crv.ply
     datagen curvature data/col --scene 0 --out scene0_crv.ply
+    datagen curvature /data/graspnet --graspnet --scene 160 --scene 161 --camera realsense
     """
     import numpy as np
 
     from grasplab_datagen.curvature.scene import mesh_curvature, scene_curvature, write_ply
 
     p = Path(target)
+    if graspnet:
+        from grasplab_datagen.curvature.graspnet import graspnet_crv
+
+        if not scene:
+            raise click.UsageError("give the GraspNet scene ids with --scene")
+        n = graspnet_crv(target, list(scene), camera, vertices)
+        click.echo(f"wrote {n} curvature images under {p / 'scenes'}/scene_*/{camera}/crv/")
+        return
+    if out is None:
+        raise click.UsageError("give --out FILE.ply")
     if p.is_dir():
-        if scene is None:
-            raise click.UsageError("TARGET is a dataset: give --scene")
-        parts = scene_curvature(_scenes_store(target), scene, radius, bound, not unmodified)
+        if len(scene) != 1:
+            raise click.UsageError("TARGET is a dataset: give one --scene")
+        parts = scene_curvature(_scenes_store(target), scene[0], radius, bound, not unmodified)
     else:
         v, f, h, c = mesh_curvature(str(p), radius, bound, not unmodified)
         parts = [(v, f, c)]

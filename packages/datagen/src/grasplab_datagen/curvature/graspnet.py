@@ -1,0 +1,115 @@
+"""GraspNet-CRV: a curvature RGB image for every annotated frame of a GraspNet-1Billion root (§4.2.2).
+
+For each frame the scene is rebuilt from the frame's annotation (model -> camera poses of
+``scenes/scene_%04d/<camera>/annotations/%04d.xml``), every model (``models/%03d/textured.obj``)
+decimated by quadric error metrics to about ``target_vertices`` (1000 in the thesis) and coloured
+by the modified mean curvature measure, then ray cast with the camera's intrinsics: each pixel
+gets its hit triangle's interpolated vertex colour. Written as
+``scenes/scene_%04d/<camera>/crv/%04d.png`` next to the frame's rgb/depth, atomically.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+from grasplab_core.errors import InputError
+
+INTRINSICS = {"realsense": (1280, 720, 927.17, 927.37, 651.32, 349.62),
+              "kinect": (1280, 720, 631.55, 631.21, 638.43, 366.50)}
+"""graspnetAPI's fixed intrinsics (utils.get_camera_intrinsic): width, height, fx, fy, cx, cy."""
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = q / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def frame_poses(xml: Path) -> list[tuple[int, np.ndarray]]:
+    """(object id, 4x4 ``cam_from_model``) of each ``<obj>`` of an annotation file."""
+    try:
+        root = ET.parse(xml).getroot()
+        out = []
+        for obj in root.iter("obj"):
+            t = np.eye(4)
+            t[:3, :3] = _quat_matrix(np.array([float(x) for x in obj.findtext("ori_in_world").split()]))
+            t[:3, 3] = [float(x) for x in obj.findtext("pos_in_world").split()]
+            out.append((int(obj.findtext("obj_id")), t))
+        return out
+    except (ET.ParseError, OSError, AttributeError, ValueError) as e:
+        raise InputError(f"{xml}: not a GraspNet annotation ({type(e).__name__}: {e})") from None
+
+
+@lru_cache(maxsize=128)
+def model_colours(root: str, oid: int, target_vertices: int, radius: float, bound: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Decimated model (V, F) and its curvature colours (V, 3)."""
+    import trimesh
+
+    from grasplab_datagen.curvature.measure import curvature_colours, decimate, mean_curvature_measure
+
+    p = Path(root) / "models" / f"{oid:03d}" / "textured.obj"
+    if not p.exists():
+        raise InputError(f"{p}: missing; a GraspNet-1Billion root needs models/NNN/textured.obj")
+    m = trimesh.load(p, force="mesh", process=False)
+    v, f, _ = decimate(np.asarray(m.vertices), np.asarray(m.faces), target_vertices)
+    return v, f, curvature_colours(mean_curvature_measure(v, f, radius), bound)
+
+
+def render_crv_frame(root: str | Path, scene: int, camera: str, ann: int, target_vertices: int = 1000,
+                     radius: float = 0.01, bound: float = 0.1) -> np.ndarray:
+    """(H, W, 3) uint8 curvature image of one frame (black where nothing is hit)."""
+    from grasplab_core.grasps import transform_points
+
+    from grasplab_datagen.render.cameras import Intrinsics
+    from grasplab_datagen.render.raycast import SceneRaycaster
+
+    d = Path(root) / "scenes" / f"scene_{scene:04d}" / camera
+    meshes, cols = [], []
+    for j, (oid, t) in enumerate(frame_poses(d / "annotations" / f"{ann:04d}.xml")):
+        v, f, c = model_colours(str(root), oid, target_vertices, radius, bound)
+        meshes.append((transform_points(t, v), f, j + 1))
+        cols.append(c)
+    K = Intrinsics(*INTRINSICS[camera])
+    rc = SceneRaycaster(meshes, threads=0)
+    _, seg, hit = rc.render(K, np.eye(4), hits=True)
+    img = np.zeros((K.height * K.width, 3))
+    g, tri, uv = hit["geometry"], hit["triangle"], hit["uv"]
+    for gi in np.unique(g[g >= 0]):
+        m = g == gi
+        f = rc.faces[gi][tri[m]]
+        u, w = uv[m, 0:1], uv[m, 1:2]
+        c = cols[gi]
+        img[m] = (1 - u - w) * c[f[:, 0]] + u * c[f[:, 1]] + w * c[f[:, 2]]
+    return (img.reshape(K.height, K.width, 3) * 255).round().astype(np.uint8)
+
+
+def graspnet_crv(root: str | Path, scenes: list[int], camera: str = "realsense", target_vertices: int = 1000,
+                 progress: bool = True) -> int:
+    """Write crv/%04d.png for every annotated frame of the scenes; skips finished frames (resumable)."""
+    from PIL import Image
+    from tqdm import tqdm
+
+    if camera not in INTRINSICS:
+        raise InputError(f"--camera {camera}: GraspNet-1Billion cameras are {sorted(INTRINSICS)}")
+    jobs = []
+    for s in scenes:
+        d = Path(root) / "scenes" / f"scene_{s:04d}" / camera
+        if not (d / "annotations").is_dir():
+            raise InputError(f"{d}/annotations: missing; expected GraspNet-1Billion's layout")
+        (d / "crv").mkdir(exist_ok=True)
+        jobs += [(s, int(a.stem), d / "crv" / f"{a.stem}.png") for a in sorted((d / "annotations").glob("*.xml"))]
+    done = 0
+    for s, a, out in tqdm(jobs, desc="GraspNet-CRV frames", disable=not progress):
+        if out.exists():
+            continue
+        img = render_crv_frame(root, s, camera, a, target_vertices)
+        tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
+        Image.fromarray(img).save(tmp, format="PNG")
+        tmp.replace(out)
+        done += 1
+    return done
