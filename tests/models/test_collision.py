@@ -158,3 +158,24 @@ def test_refinement_stays_in_the_trust_region(rng, monkeypatch):
     res = R.refine(None, scene, poses, tries=30, seed=1, min_points=1)
     assert res["accepted"].all() and (res["pose"][:, 1, 3] >= 0.005).all()
     assert (points_between_fingers(scene, res["pose"]) >= 1).all()
+
+
+def test_greedy_search_stays_in_the_trust_region_and_beats_random_on_a_hard_target(monkeypatch):
+    import grasplab_models.collision_net as cn
+    from grasplab_models import refine as R
+
+    poses = np.stack([_down_grasp(x=0.01 * i) for i in range(40)])
+    c0 = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]
+    target = c0 + np.array([0.004, 0.012, -0.006])  # valid only within 4 mm of a point 1.4 cm away
+
+    def score(model, scene, p):  # a stand-in classifier whose score falls towards the pocket
+        c = p[:, :3, 3] + G.PAD_DEPTH * p[:, :3, 2]
+        i = np.argmin(((c[:, None] - c0[None]) ** 2).sum(-1), axis=1)
+        return np.clip(np.linalg.norm(c - target[i], axis=1) / 0.008, 0, 1)
+
+    monkeypatch.setattr(cn, "classify", score)
+    scene = np.random.default_rng(0).uniform(-0.05, 0.45, (20000, 3))
+    g = R.refine_greedy(None, scene, poses, tries=60, rounds=6, seed=2, min_points=0)
+    r = R.refine(None, scene, poses, tries=60, seed=2, min_points=0)
+    assert R._within(poses[g["accepted"]], g["pose"][g["accepted"]], 0.261, 0.02).all()
+    assert g["accepted"].sum() > r["accepted"].sum()  # same budget, same trust region, more rescued

@@ -81,9 +81,11 @@ def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, colli
 @click.option("--data", required=True, type=click.Path(exists=True), help="COL views store.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Refined proposals .npz.")
 @click.option("--tries", default=100, show_default=True)
+@click.option("--search", type=click.Choice(["random", "greedy"]), default="random", show_default=True,
+              help="random: the thesis' independent tries; greedy: rounds around the best try so far.")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--max-test", default=4000, show_default=True)
-def refine(checkpoint: str, data: str, out: str, tries: int, seed: int, max_test: int) -> None:
+def refine(checkpoint: str, data: str, out: str, tries: int, search: str, seed: int, max_test: int) -> None:
     """Refine the held-out proposals the model classifies as colliding (all tries batched).
 
     \b
@@ -96,7 +98,10 @@ def refine(checkpoint: str, data: str, out: str, tries: int, seed: int, max_test
 
     from grasplab_models.collision_net import classify
     from grasplab_models.collision_train import col_samples, load_checkpoint, read_rows, test_subset
-    from grasplab_models.refine import refine as run
+    from grasplab_models.refine import refine as run_random
+    from grasplab_models.refine import refine_greedy
+
+    run = refine_greedy if search == "greedy" else run_random
 
     model = load_checkpoint(checkpoint)
     r = ViewReader(data)

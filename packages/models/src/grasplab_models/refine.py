@@ -78,3 +78,57 @@ def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100
     out = poses.copy()
     out[accepted] = cand[pick[accepted]]
     return {"pose": out, "accepted": accepted, "tries": first, "score": np.where(accepted, score[pick], np.nan)}
+
+
+def _within(orig: np.ndarray, cand: np.ndarray, max_angle: float, max_translation: float) -> np.ndarray:
+    """(n,) whether each candidate stays in the trust region of its original pose."""
+    c0 = orig[:, :3, 3] + G.PAD_DEPTH * orig[:, :3, 2]
+    c1 = cand[:, :3, 3] + G.PAD_DEPTH * cand[:, :3, 2]
+    rel = np.einsum("nji,njk->nik", orig[:, :3, :3], cand[:, :3, :3])
+    ang = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))
+    return (np.linalg.norm(c1 - c0, axis=1) <= max_translation + 1e-12) & (ang <= max_angle + 1e-12)
+
+
+def refine_greedy(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, rounds: int = 5,
+                  max_angle: float = 0.261, max_translation: float = 0.02, min_points: int = 5,
+                  threshold: float = 0.5, seed: int = 0, batch: int = 4096) -> dict[str, np.ndarray]:
+    """A stronger search within the same trust region and try budget: ``rounds`` rounds of
+    ``tries / rounds`` perturbations each, every round around the lowest-scoring pose found so far
+    (a greedy descent of the classifier's score), candidates outside the trust region of the
+    original dropped. Same acceptance rule and output as :func:`refine`."""
+    from grasplab_models.collision_net import classify
+
+    rng = np.random.default_rng(seed)
+    p = len(poses)
+    per = max(1, tries // rounds)
+    best = poses.copy()
+    best_score = np.full(p, np.inf)
+    out = poses.copy()
+    accepted = np.zeros(p, bool)
+    used = np.full(p, tries)
+    for rd in range(rounds):
+        todo = np.flatnonzero(~accepted)
+        if not len(todo):
+            break
+        scale = 1.0 if rd == 0 else 0.5
+        base = np.repeat(best[todo], per, axis=0)
+        orig = np.repeat(poses[todo], per, axis=0)
+        cand = perturb(base, rng, max_angle * scale, max_translation * scale)
+        inside_tr = _within(orig, cand, max_angle, max_translation)
+        score = np.concatenate([classify(model, scene, cand[i:i + batch]) for i in range(0, len(cand), batch)])
+        score = np.where(inside_tr, score, np.inf)
+        between = points_between_fingers(scene, cand)
+        ok = ((score < threshold) & (between >= min_points)).reshape(len(todo), per)
+        sc = score.reshape(len(todo), per)
+        first = np.where(ok.any(1), ok.argmax(1), per)
+        hit = first < per
+        pick = np.arange(len(todo)) * per + np.minimum(first, per - 1)
+        out[todo[hit]] = cand[pick[hit]]
+        accepted[todo[hit]] = True
+        used[todo[hit]] = rd * per + first[hit]
+        j = sc.argmin(1)  # move the search to the best candidate of the round
+        better = sc[np.arange(len(todo)), j] < best_score[todo]
+        idx = todo[better]
+        best[idx] = cand[(np.arange(len(todo)) * per + j)[better]]
+        best_score[idx] = sc[np.arange(len(todo)), j][better]
+    return {"pose": out, "accepted": accepted, "tries": used, "score": np.where(accepted, 0.0, np.nan)}
