@@ -6,9 +6,10 @@ extra channel (1 gripper, 0 scene); MSG set-abstraction layers, a global layer, 
 dropout 0.4, a logit (BCE, eq. 4.30). Every proposal re-encodes the whole scene.
 
 **Fast** (:class:`CollisionQueryNet`, beyond the thesis): the scene is shared by all proposals of
-a view; each proposal gathers only the ``k`` scene points nearest its grasp centre, moved into the
-gripper frame (where collision is a fixed geometric question), and runs a small PointNet on
-them. Thousands of proposals are one batched tensor.
+a view; each proposal gathers only the scene points nearest four anchors of the gripper (grasp
+centre, both fingers, palm; ``k / 4`` each), moved into the gripper frame (where collision is a
+fixed geometric question), and runs a small PointNet on them. Thousands of proposals are one
+batched tensor.
 
 Points are centred on the grasp centre (the point between the finger pads) in both.
 """
@@ -112,7 +113,7 @@ PRESETS: dict[str, CollisionNetConfig] = {c.name: c for c in [
         SALayer(64, (0.04, 0.08, 0.16), (16, 16, 32), ((32, 32, 64), (32, 64, 64), (64, 64, 96))),
     ), global_mlp=(128, 256), fc=(128, 64), dropout=0.4, batch=12, lr=2e-3, decay=0.9),
     CollisionNetConfig(name="cpu-small-fast", model="fast", scene_points=20000, batch=64, lr=2e-3, decay=0.9,
-                       k_neighbours=64, fast_mlp=(32, 64, 128), fast_fc=(64,)),
+                       k_neighbours=128, fast_mlp=(32, 64, 128), fast_fc=(64,)),
 ]}
 """The ten thesis variants (Tables 5.4-5.6; 'cgn-baseline' is §4.3's default) and CPU presets."""
 
@@ -183,6 +184,17 @@ def gripper_cloud(n: int) -> np.ndarray:
     return _GRIPPER_CACHE[n]
 
 
+ANCHORS = np.array([[0.0, 0.0, 0.1034], [0.045, 0.0, 0.085], [-0.045, 0.0, 0.085], [0.0, 0.0, 0.045]],
+                   np.float32)
+"""Hand-frame points the fast model gathers scene points around: grasp centre, both fingers, palm."""
+
+
+def anchor_points(cam_from_grasp: torch.Tensor) -> torch.Tensor:
+    """(P, A, 3) the :data:`ANCHORS` of each pose, camera frame."""
+    a = torch.from_numpy(ANCHORS).to(cam_from_grasp)
+    return a[None] @ cam_from_grasp[:, :3, :3].transpose(1, 2) + cam_from_grasp[:, None, :3, 3]
+
+
 def grasp_centre(cam_from_grasp: torch.Tensor) -> torch.Tensor:
     """(P, 3) the point between the finger pads of (P, 4, 4) poses."""
     from grasplab_core.gripper import PAD_DEPTH
@@ -202,16 +214,26 @@ def faithful_inputs(scene: torch.Tensor, cam_from_grasp: torch.Tensor, n_gripper
 
 
 def query_inputs(scene: torch.Tensor, cam_from_grasp: torch.Tensor, k: int, chunk: int = 1024) -> torch.Tensor:
-    """The ``k`` scene points (N, 3) nearest each grasp centre, in each gripper frame: (P, k, 3)."""
+    """``k / 4`` scene points (N, 3) nearest each of the 4 gripper anchors, in the gripper frame: (P, k, 3).
+
+    ``scene`` is (N, 3) shared by all poses, or (P, N, 3) one per pose.
+    """
     poses = cam_from_grasp.to(scene)
-    c = grasp_centre(poses)
+    per = max(1, k // len(ANCHORS))
     out = []
     for s in range(0, len(poses), chunk):
-        d = torch.cdist(c[s:s + chunk], scene)  # (p, N)
-        idx = torch.topk(d, min(k, scene.shape[0]), dim=1, largest=False).indices
-        pts = scene[idx]  # (p, k, 3)
-        rot, t = poses[s:s + chunk, :3, :3], poses[s:s + chunk, :3, 3]
-        out.append((pts - t[:, None]) @ rot)  # R^T (p - t), hand frame
+        p = poses[s:s + chunk]
+        sc = scene if scene.dim() == 2 else scene[s:s + chunk]
+        anc = anchor_points(p)  # (p, A, 3)
+        if sc.dim() == 2:
+            d = torch.cdist(anc.reshape(-1, 3), sc).reshape(len(p), len(ANCHORS), -1)
+            idx = torch.topk(d, min(per, sc.shape[0]), dim=2, largest=False).indices.reshape(len(p), -1)
+            pts = sc[idx]
+        else:
+            d = torch.cdist(anc, sc)  # (p, A, N)
+            idx = torch.topk(d, min(per, sc.shape[1]), dim=2, largest=False).indices.reshape(len(p), -1)
+            pts = torch.gather(sc, 1, idx[..., None].expand(-1, -1, 3))
+        out.append((pts - p[:, None, :3, 3]) @ p[:, :3, :3])  # R^T (x - t), hand frame
     return torch.cat(out) if out else scene.new_zeros(0, k, 3)
 
 
@@ -227,10 +249,10 @@ def classify(model: nn.Module, scene: np.ndarray, cam_from_grasp: np.ndarray, ba
 
         # one KD-tree per view: the k nearest scene points of every grasp centre at once
         tree = cKDTree(np.asarray(scene, np.float32))
-        k = min(cfg.k_neighbours, len(s))
-        centres = grasp_centre(poses).numpy()
-        _, idx = tree.query(centres, k=k)
-        idx = torch.from_numpy(np.asarray(idx, np.int64).reshape(len(poses), k))
+        per = min(max(1, cfg.k_neighbours // len(ANCHORS)), len(s))
+        anc = anchor_points(poses).numpy().reshape(-1, 3)
+        _, idx = tree.query(anc, k=per)
+        idx = torch.from_numpy(np.asarray(idx, np.int64).reshape(len(poses), -1))
         out = []
         for i in range(0, len(poses), batch):
             p = poses[i:i + batch]

@@ -38,6 +38,7 @@ from grasplab_models.collision_net import (
     build_model,
     classify,
     faithful_inputs,
+    query_inputs,
 )
 
 
@@ -100,15 +101,8 @@ class SampleLoader:
         scene = torch.from_numpy(np.stack(pts).astype(np.float32))
         poses = torch.from_numpy(read_rows(self.poses, s.grasp).astype(np.float32))
         y = torch.from_numpy(s.label.astype(np.float32))
-        if cfg.model == "fast":
-            from grasplab_models.collision_net import grasp_centre
-
-            c = grasp_centre(poses)  # (B, 3): each sample's own view, one batched top-k
-            idx = torch.topk(torch.cdist(c[:, None], scene)[:, 0], min(cfg.k_neighbours, scene.shape[1]),
-                             dim=1, largest=False).indices
-            near = torch.gather(scene, 1, idx[..., None].expand(-1, -1, 3))
-            local = (near - poses[:, None, :3, 3]) @ poses[:, :3, :3]
-            return (local,), y
+        if cfg.model == "fast":  # each sample against its own view's points, one batched top-k
+            return (query_inputs(scene, poses, cfg.k_neighbours),), y
         return faithful_inputs(scene, poses, cfg.gripper_points), y
 
 
