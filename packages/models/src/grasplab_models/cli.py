@@ -83,9 +83,12 @@ def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, colli
 @click.option("--tries", default=100, show_default=True)
 @click.option("--search", type=click.Choice(["random", "greedy"]), default="random", show_default=True,
               help="random: the thesis' independent tries; greedy: rounds around the best try so far.")
+@click.option("--accept", default=0.5, show_default=True,
+              help="A try is accepted when its collision probability is below this (the thesis: 0.5).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--max-test", default=4000, show_default=True)
-def refine(checkpoint: str, data: str, out: str, tries: int, search: str, seed: int, max_test: int) -> None:
+def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept: float, seed: int,
+           max_test: int) -> None:
     """Refine the held-out proposals the model classifies as colliding (all tries batched).
 
     \b
@@ -115,7 +118,8 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, seed: 
         pts = np.asarray(r.store["views"]["points"][int(v)])
         poses = read_rows(poses_arr, sub.grasp[m]).astype(np.float64)
         colliding = classify(model, pts, poses) >= 0.5
-        res = run(model, pts, poses[colliding], tries=tries, seed=seed + int(v)) if colliding.any() else None
+        res = run(model, pts, poses[colliding], tries=tries, threshold=accept, seed=seed + int(v)) \
+            if colliding.any() else None
         refined = poses.copy()
         acc = np.zeros(len(m), bool)
         ntries = np.zeros(len(m), np.int64)

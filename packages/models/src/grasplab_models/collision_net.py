@@ -113,7 +113,7 @@ PRESETS: dict[str, CollisionNetConfig] = {c.name: c for c in [
         SALayer(64, (0.04, 0.08, 0.16), (16, 16, 32), ((32, 32, 64), (32, 64, 64), (64, 64, 96))),
     ), global_mlp=(128, 256), fc=(128, 64), dropout=0.4, batch=12, lr=2e-3, decay=0.9),
     CollisionNetConfig(name="cpu-small-fast", model="fast", scene_points=20000, batch=64, lr=2e-3, decay=0.9,
-                       k_neighbours=128, fast_mlp=(32, 64, 128), fast_fc=(64,)),
+                       k_neighbours=64, fast_mlp=(32, 64, 128), fast_fc=(64,)),
 ]}
 """The ten thesis variants (Tables 5.4-5.6; 'cgn-baseline' is §4.3's default) and CPU presets."""
 
