@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 import trimesh
+from grasplab_core.sampling import voxel_downsample
 from grasplab_evaluation.ap import Frame, FrameObject, eval_frame, precision_at_k
 from grasplab_evaluation.geometry import (
     ForceClosure,
@@ -14,7 +15,6 @@ from grasplab_evaluation.geometry import (
     grasp_nms,
     min_friction,
     table_points,
-    voxel_downsample,
 )
 from grasplab_evaluation.protocol import Protocol
 from grasplab_evaluation.sources import GraspNetSource, load_rows

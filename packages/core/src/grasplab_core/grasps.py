@@ -170,3 +170,11 @@ def invert_transform(transform: np.ndarray) -> np.ndarray:
     out[..., :3, 3] = -(rt @ t[..., :3, 3:4])[..., 0]
     out[..., 3, 3] = 1.0
     return out
+
+
+def quaternion_matrix(q: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of a quaternion ``(w, x, y, z)`` (normalised here; GraspNet's annotation order)."""
+    w, x, y, z = np.asarray(q, np.float64) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])

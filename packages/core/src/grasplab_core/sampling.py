@@ -74,3 +74,20 @@ def sample_triangles(triangles: np.ndarray, m: int, rng: np.random.Generator) ->
     t = triangles[idx]
     pts = (1 - r1)[:, None] * t[:, 0] + (r1 * (1 - r2))[:, None] * t[:, 1] + (r1 * r2)[:, None] * t[:, 2]
     return pts, idx
+
+
+def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
+    """(M, 3) the mean point per occupied voxel of ``points`` (n, 3).
+
+    Voxels are anchored as Open3D's ``voxel_down_sample`` anchors them (at the minimum corner
+    minus half a voxel), so the result matches what graspnetAPI and graspnet-baseline compute.
+    """
+    points = np.asarray(points, np.float64).reshape(-1, 3)
+    if len(points) == 0:
+        return points
+    origin = points.min(axis=0) - voxel / 2
+    key = np.floor((points - origin) / voxel).astype(np.int64)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    out = np.zeros((len(counts), 3))
+    np.add.at(out, inv.reshape(-1), points)
+    return out / counts[:, None]

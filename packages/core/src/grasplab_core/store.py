@@ -203,13 +203,13 @@ class StoreWriter:
             "counts": dict(self._rows),
             **self.attrs,
         }
-        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
         problems = validate_store(self.tmp, allow_incomplete=True)
         if problems:
             self.abort()
             raise StoreError(f"refusing to write {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
         header["complete"] = True
-        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
         if self.path.exists():
             shutil.rmtree(self.path)
         self.tmp.rename(self.path)
@@ -372,12 +372,12 @@ class RegionWriter:
                   "counts": {g: _group_len(self.root[g]) for g in KINDS[self.kind]},
                   **self.attrs, **(attrs or {})}
         header["layout"] = self.root.attrs[ATTR]["layout"]
-        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
         problems = validate_store(self.tmp, allow_incomplete=True)
         if problems:
             raise StoreError(f"refusing to commit {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
         header["complete"] = True
-        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=_json_default))
+        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
         if self.path.exists():
             shutil.rmtree(self.path)
         self.tmp.rename(self.path)
@@ -396,7 +396,8 @@ def _fill(spec: ArraySpec) -> Any:
     return np.zeros((), spec.np_dtype).item()
 
 
-def _json_default(o: Any) -> Any:
+def json_default(o: Any) -> Any:
+    """``json.dumps(default=...)`` for numpy scalars and arrays and paths (stores' headers, reports)."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):

@@ -47,19 +47,6 @@ def grasp_nms(rows: np.ndarray, translation: float, rotation: float, block: int 
     return order[alive]
 
 
-def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
-    """Mean point per occupied voxel, voxels anchored as Open3D's ``voxel_down_sample`` anchors them."""
-    if len(points) == 0:
-        return points.reshape(0, 3)
-    origin = points.min(axis=0) - voxel / 2
-    key = np.floor((points - origin) / voxel).astype(np.int64)
-    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    inv = inv.reshape(-1)
-    out = np.zeros((len(counts), 3))
-    np.add.at(out, inv, points)
-    return out / counts[:, None]
-
-
 def table_points(lx: float, ly: float, thickness: float, grid: float) -> np.ndarray:
     """The reference's table grid: x in [-lx/2, lx/2], y in [-ly/2, ly/2], z in [-thickness, 0] (table frame)."""
     x = np.linspace(0, lx, int(lx / grid)) - lx / 2

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasplab_core.store import json_default
 
 from grasplab_evaluation.ap import eval_frame, summarise
 from grasplab_evaluation.protocol import DEVIATIONS, Protocol
@@ -96,8 +97,8 @@ def write_report(report: dict[str, Any], out: str | Path, title: str) -> Path:
     """``report.json``, ``report.md`` and ``precision_at_k.png`` into ``out`` (atomically each)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _atomic(out / "report.json", json.dumps(report, indent=2, default=_default))
-    lines = [f"# {title}", "", f"dataset: `{json.dumps(report['dataset'], default=_default)[:300]}`", "",
+    _atomic(out / "report.json", json.dumps(report, indent=2, default=json_default))
+    lines = [f"# {title}", "", f"dataset: `{json.dumps(report['dataset'], default=json_default)[:300]}`", "",
              f"protocol digest `{report['protocol_digest']}`, {report['frames']} frames", "",
              "| AP | " + " | ".join(f"AP{m}" for m in report["AP_mu"]) + " |",
              "|---|" + "---|" * len(report["AP_mu"]),
@@ -140,13 +141,3 @@ def _atomic(path: Path, text: str) -> None:
     tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
     tmp.write_text(text)
     tmp.replace(path)
-
-
-def _default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, Path):
-        return str(o)
-    return str(o)

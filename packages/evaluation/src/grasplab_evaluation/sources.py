@@ -24,9 +24,11 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.grasps import quaternion_matrix
+from grasplab_core.sampling import voxel_downsample
 
 from grasplab_evaluation.ap import Frame, FrameObject
-from grasplab_evaluation.geometry import ForceClosure, SdfForceClosure, table_points, voxel_downsample
+from grasplab_evaluation.geometry import ForceClosure, SdfForceClosure, table_points
 from grasplab_evaluation.protocol import Protocol
 
 GRASPNET_SPLITS = {"seen": range(100, 130), "similar": range(130, 160), "novel": range(160, 190),
@@ -157,13 +159,6 @@ class EmbeddedSource:
 
 # --- GraspNet-1Billion root -----------------------------------------------------------------------
 
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def read_annotation(path: Path) -> list[tuple[int, np.ndarray]]:
     """(object id, 4x4 model->camera pose) per ``<obj>`` of a GraspNet annotation xml."""
     import xml.etree.ElementTree as ET
@@ -181,7 +176,7 @@ def read_annotation(path: Path) -> list[tuple[int, np.ndarray]]:
         except (TypeError, ValueError, AttributeError):
             raise InputError(f"{path}: an <obj> lacks obj_id / pos_in_world / ori_in_world") from None
         t = np.eye(4)
-        t[:3, :3] = _quat_matrix(quat)
+        t[:3, :3] = quaternion_matrix(quat)
         t[:3, 3] = pos
         out.append((oid, t))
     return out

@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from grasplab_core.sampling import voxel_downsample
 
 
 @dataclass(frozen=True)
@@ -30,18 +31,6 @@ class MFCMConfig:
     collision_thresh: float = 0.01
     finger_width: float = 0.01
     finger_length: float = 0.06
-
-
-def voxel_down(points: np.ndarray, voxel: float) -> np.ndarray:
-    """Mean point per occupied voxel (Open3D's voxel_down_sample anchoring)."""
-    if len(points) == 0:
-        return points.reshape(0, 3)
-    origin = points.min(axis=0) - voxel / 2
-    key = np.floor((points - origin) / voxel).astype(np.int64)
-    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    out = np.zeros((len(counts), 3))
-    np.add.at(out, inv.reshape(-1), points)
-    return out / counts[:, None]
 
 
 def _gripper_frame(rows: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -86,7 +75,7 @@ def mfcm_scores(points: np.ndarray, rows: np.ndarray, cfg: MFCMConfig = MFCMConf
     """
     from scipy.spatial import cKDTree
 
-    scene = voxel_down(np.asarray(points, np.float64), cfg.voxel)
+    scene = voxel_downsample(np.asarray(points, np.float64), cfg.voxel)
     out = np.zeros(len(rows))
     if not len(rows) or not len(scene):
         return out

@@ -17,17 +17,11 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.grasps import quaternion_matrix
 
 INTRINSICS = {"realsense": (1280, 720, 927.17, 927.37, 651.32, 349.62),
               "kinect": (1280, 720, 631.55, 631.21, 638.43, 366.50)}
 """graspnetAPI's fixed intrinsics (utils.get_camera_intrinsic): width, height, fx, fy, cx, cy."""
-
-
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
 def frame_poses(xml: Path) -> list[tuple[int, np.ndarray]]:
@@ -37,7 +31,7 @@ def frame_poses(xml: Path) -> list[tuple[int, np.ndarray]]:
         out = []
         for obj in root.iter("obj"):
             t = np.eye(4)
-            t[:3, :3] = _quat_matrix(np.array([float(x) for x in obj.findtext("ori_in_world").split()]))
+            t[:3, :3] = quaternion_matrix(np.array([float(x) for x in obj.findtext("ori_in_world").split()]))
             t[:3, 3] = [float(x) for x in obj.findtext("pos_in_world").split()]
             out.append((int(obj.findtext("obj_id")), t))
         return out
