@@ -31,4 +31,9 @@ $BIN/evaluation collision --results cgn-fast="$RUNS/cgn-fast/test.npz" --results
 $BIN/models refine --checkpoint "$RUNS/cgn-fast" --data "$DATA/demo/col-views.zarr" --tries 100 --out "$RUNS/refined.npz"
 $BIN/evaluation recheck --data "$DATA/demo/col-views.zarr" --refined "$RUNS/refined.npz" --out "$RUNS/refined-checked.npz"
 $BIN/evaluation refine --results "$RUNS/refined-checked.npz" --out "$DATA/demo/reports/refine"
+echo "== 7. Contact-GraspNet (CPU preset, a short training) on the seen-object shards, AP on the novel scenes =="
+$BIN/models train --model contact-graspnet --preset cpu-small --data "$DATA/demo/col-views.zarr" --out "$RUNS/contact" --steps 60
+$BIN/models predict --checkpoint "$RUNS/contact" --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/contact"
+$BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact" \
+  --out "$DATA/demo/reports/ap-contact" --workers "$WORKERS"
 echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png $DATA/demo/col_view0.png"

@@ -31,8 +31,8 @@ def info(store: str) -> None:
 
 
 @cli.command()
-@click.option("--model", "model_name", type=click.Choice(["collision-graspnet"]), default="collision-graspnet",
-              show_default=True)
+@click.option("--model", "model_name", type=click.Choice(["collision-graspnet", "contact-graspnet"]),
+              default="collision-graspnet", show_default=True)
 @click.option("--preset", default="cpu-small", show_default=True,
               help="cgn-baseline, the nine variants of Tables 5.4-5.6, cpu-small, cpu-small-fast.")
 @click.option("--data", required=True, type=click.Path(exists=True), help="COL views store (datagen render).")
@@ -41,11 +41,21 @@ def info(store: str) -> None:
 @click.option("--seed", default=0, show_default=True)
 @click.option("--max-test", default=4000, show_default=True, help="Held-out samples to test on.")
 def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: int, max_test: int) -> None:
-    """Train Collision-GraspNet on COL shards, then test it on the held-out scenes.
+    """Train Collision-GraspNet (COL shards) or Contact-GraspNet (any shards), then test on held-out scenes.
 
     \b
     models train --preset cpu-small --data data/col-views.zarr --out runs/cgn-small --steps 300
+    models train --model contact-graspnet --preset cpu-small --data data/col-views.zarr --out runs/contact
     """
+    if model_name == "contact-graspnet":
+        from grasplab_models.contact_train import train_contact
+
+        m = train_contact(data, out, preset=preset, steps=steps, seed=seed)
+        click.echo(f"contact-graspnet {preset}: held-out loss {m['test_total']:.3f} (bce {m['test_bce']:.3f}, "
+                   f"add-s {m['test_adds']:.4f}, width {m['test_width']:.3f}), positive centres recall "
+                   f"{m['test_positive_recall']:.3f} precision {m['test_positive_precision']:.3f} "
+                   f"({m['train_seconds_this_run']:.0f} s training)")
+        return
     from grasplab_models.collision_train import train as run
 
     m = run(data, out, preset=preset, steps=steps, seed=seed, max_test=max_test)
@@ -133,6 +143,23 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
     att = int(cat["attempted"].sum())
     click.echo(f"refined {int(cat['accepted'].sum())} of {att} proposals classified colliding "
                f"({time.perf_counter() - t0:.1f} s) -> {out}; re-check them with `evaluation recheck`")
+
+
+@cli.command()
+@click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Contact-GraspNet run folder.")
+@click.option("--data", required=True, type=click.Path(exists=True), help="Views store to predict on.")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Prediction folder (%06d.npz per view).")
+@click.option("--grasps", "n_grasps", default=200, show_default=True, help="Grasps per view.")
+def predict(checkpoint: str, data: str, out: str, n_grasps: int) -> None:
+    """Contact-GraspNet grasps for every view of a store, in the format `evaluation ap` reads.
+
+    \b
+    models predict --checkpoint runs/contact --data data/novel-views.zarr --out preds/contact
+    """
+    from grasplab_models.contact_train import predict_views
+
+    s = predict_views(checkpoint, data, out, n_grasps=n_grasps)
+    click.echo(f"{s['grasps']} grasps on {s['views']} views ({s['seconds_per_view']:.2f} s per view) -> {out}")
 
 
 def main() -> None:

@@ -97,7 +97,8 @@ class SetAbstractionMSG(nn.Module):
             g = grouped if feats is None else torch.cat([grouped, feats[:, None]], -1)
             f = self.mlps[0](g.permute(0, 3, 1, 2)).amax(-1)  # (B, C, 1)
             return xyz.new_zeros(xyz.shape[0], 1, 3), f.transpose(1, 2)
-        centres = gather(xyz, farthest_point_sample(xyz, self.npoint))
+        self.last_index = farthest_point_sample(xyz, self.npoint)  # (B, S) centres' rows in the input
+        centres = gather(xyz, self.last_index)
         out = []
         for r, k, mlp in zip(self.radii, self.nsamples, self.mlps, strict=True):
             idx = ball_query(r, k, xyz, centres)

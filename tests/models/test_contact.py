@@ -1,0 +1,84 @@
+"""Contact-GraspNet: grasp construction, Gram-Schmidt, overfitting one scene, predictions on the cloud."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import torch
+from grasplab_core import gripper as G
+from grasplab_core.grasps import pose_from_contact, transform_points
+from grasplab_models.contact_net import (
+    PRESETS,
+    ContactGraspNet,
+    centre_labels,
+    control_points,
+    gram_schmidt_torch,
+    losses,
+    predict_view,
+)
+
+TINY = replace(PRESETS["cpu-small"], name="tiny", points=64, npoints=(32, 16, 8),
+               nsamples=((8, 8, 8), (8, 8, 8), (4, 4, 4)),
+               mlps=(((8, 16),) * 3, ((16, 16),) * 3, ((16, 32),) * 3), global_mlp=(32, 32),
+               fp=((32, 32), (32, 32), (32, 32)), topk=16, batch=2, lr=5e-3)
+
+
+def test_gram_schmidt_is_orthonormal(rng):
+    a, b = gram_schmidt_torch(torch.from_numpy(rng.normal(size=(100, 3))), torch.from_numpy(rng.normal(size=(100, 3))))
+    np.testing.assert_allclose(a.norm(dim=1).numpy(), 1, atol=1e-6)
+    np.testing.assert_allclose(b.norm(dim=1).numpy(), 1, atol=1e-6)
+    np.testing.assert_allclose((a * b).sum(1).numpy(), 0, atol=1e-6)
+
+
+def test_control_points_match_the_gripper_module_s_grasp(rng):
+    c = rng.normal(size=(20, 3))
+    a, b = gram_schmidt_torch(torch.from_numpy(rng.normal(size=(20, 3))), torch.from_numpy(rng.normal(size=(20, 3))))
+    w = rng.uniform(0.01, 0.08, 20)
+    ours = control_points(torch.from_numpy(c), a, b, torch.from_numpy(w)).numpy()
+    pose = pose_from_contact(c, a.numpy(), b.numpy(), w)  # eq. 4.7 in core
+    np.testing.assert_allclose(ours, transform_points(pose, G.CONTROL_POINTS), atol=1e-9)
+
+
+def test_the_model_overfits_one_scene():
+    torch.manual_seed(0)
+    rng = np.random.default_rng(0)
+    # a scene whose labels follow local shape (the network sees only relative coordinates):
+    # a flat patch (no grasp) and a small ball (contacts of one grasp)
+    plane = np.c_[rng.uniform(-0.1, 0.1, (2, 32, 2)), np.zeros((2, 32, 1))]
+    ball = rng.normal(size=(2, 32, 3))
+    ball = 0.02 * ball / np.linalg.norm(ball, axis=2, keepdims=True) + [0.3, 0.0, 0.02]
+    pts = torch.from_numpy(np.concatenate([plane, ball], 1).astype(np.float32))
+    pg = torch.cat([torch.full((2, 32), -1), torch.zeros(2, 32, dtype=torch.long)], 1)
+    pose = torch.eye(4).repeat(2, 1, 1, 1)
+    grasps = {"cam_from_grasp": pose, "width": torch.full((2, 1), 0.04)}
+    mask = torch.ones(2, 1, dtype=torch.bool)
+    model = ContactGraspNet(TINY)
+    for m in model.modules():  # overfitting is about the fit, not the regulariser
+        if isinstance(m, torch.nn.Dropout):
+            m.p = 0.0
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    history = []
+    for _ in range(200):
+        pred = model(pts)
+        lab = centre_labels(pred["centre_idx"], pg, grasps, mask)
+        ls = losses(pred, lab, TINY)
+        history.append({k: float(v.detach()) for k, v in ls.items()})
+        opt.zero_grad()
+        ls["total"].backward()
+        opt.step()
+    first, last = history[0], history[-1]
+    assert lab["positive"].any() and (~lab["positive"]).any()
+    assert last["bce"] < 0.3 * first["bce"] and last["adds"] < 0.5 * first["adds"]
+    assert ((pred["logit"] > 0) == lab["positive"]).float().mean() > 0.95  # positives found
+
+
+def test_predicted_contacts_lie_on_the_observed_cloud(rng):
+    model = ContactGraspNet(TINY)
+    pts = rng.uniform(-0.1, 0.1, (500, 3)) + [0, 0, 0.8]
+    g = predict_view(model, pts, n_grasps=10, s_high=0.0, s_low=0.0)
+    assert len(g["score"]) == 10
+    d = np.linalg.norm(g["contact"][:, None] - pts[None], axis=2).min(1)
+    assert d.max() < 1e-5  # every grasp sits on a point of the (re-centred, then restored) cloud
+    r = g["cam_from_grasp"][:, :3, :3]
+    np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape), atol=1e-5)
