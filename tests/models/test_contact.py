@@ -82,3 +82,15 @@ def test_predicted_contacts_lie_on_the_observed_cloud(rng):
     assert d.max() < 1e-5  # every grasp sits on a point of the (re-centred, then restored) cloud
     r = g["cam_from_grasp"][:, :3, :3]
     np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape), atol=1e-5)
+
+
+def test_a_centre_at_the_second_contact_gets_the_flipped_baseline():
+    pose = torch.eye(4)[None, None]  # one grasp: baseline +x, contacts at x = -0.02 and x = +0.02
+    grasps = {"cam_from_grasp": pose, "width": torch.tensor([[0.04]]),
+              "contacts": torch.tensor([[[[-0.02, 0.0, G.PAD_DEPTH], [0.02, 0.0, G.PAD_DEPTH]]]])}
+    centres = torch.tensor([[[-0.02, 0.0, G.PAD_DEPTH], [0.02, 0.0, G.PAD_DEPTH]]])
+    lab = centre_labels(torch.tensor([[0, 1]]), torch.tensor([[0, 0]]), grasps, torch.tensor([[True]]), centres)
+    assert lab["baseline"][0, 0].tolist() == [1.0, 0.0, 0.0] and lab["baseline"][0, 1].tolist() == [-1.0, 0.0, 0.0]
+    # from either contact, c + w/2 b is the grasp centre
+    mid = centres[0] + 0.02 * lab["baseline"][0]
+    assert torch.allclose(mid[0], mid[1])

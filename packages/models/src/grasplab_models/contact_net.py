@@ -168,8 +168,13 @@ def losses(pred: dict[str, torch.Tensor], label: dict[str, torch.Tensor], cfg: C
 
 
 def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: dict[str, torch.Tensor],
-                  mask: torch.Tensor) -> dict[str, torch.Tensor]:
-    """Labels of the centres from the views' contact mapping: positive, GT approach, baseline, width."""
+                  mask: torch.Tensor, centres: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
+    """Labels of the centres from the views' contact mapping: positive, GT approach, baseline, width.
+
+    The baseline points from the centre's own contact towards the other one: a centre nearer the
+    grasp's second (+x) contact gets -x (the same grasp turned 180 degrees about its approach),
+    so that ``c + w/2 b`` is always the grasp centre.
+    """
     pg = torch.gather(point_grasp, 1, centre_idx)  # (B, M) row in the view's grasps, -1 negative
     pos = pg >= 0
     j = pg.clamp_min(0)
@@ -177,7 +182,12 @@ def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: d
     bidx = torch.arange(pg.shape[0])[:, None].expand_as(pg)
     g = pose[bidx, j]  # (B, M, 4, 4)
     valid = mask[bidx, j] & pos
-    return {"positive": valid, "approach": g[..., :3, 2], "baseline": g[..., :3, 0],
+    baseline = g[..., :3, 0]
+    if centres is not None and "contacts" in grasps:
+        c = grasps["contacts"][bidx, j].to(centres)  # (B, M, 2, 3)
+        second = (centres - c[..., 1, :]).norm(dim=-1) < (centres - c[..., 0, :]).norm(dim=-1)
+        baseline = torch.where(second[..., None], -baseline, baseline)
+    return {"positive": valid, "approach": g[..., :3, 2], "baseline": baseline,
             "width": grasps["width"][bidx, j].float()}
 
 

@@ -39,6 +39,7 @@ def _batch(ds: ViewDataset, idx: np.ndarray) -> dict[str, Any]:
     pose = b["grasps"]["cam_from_grasp"].clone()
     pose[..., :3, 3] -= mean[:, None, 0]
     b["grasps"]["cam_from_grasp"] = pose
+    b["grasps"]["contacts"] = b["grasps"]["contacts"] - mean[:, None]
     return b
 
 
@@ -85,7 +86,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
             g["lr"] = cfg.lr * cfg.decay ** (step * cfg.batch / cfg.decay_samples)
         model.train()
         pred = model(b["points"])
-        lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"])
+        lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"], pred["centres"])
         ls = losses(pred, lab, cfg)
         opt.zero_grad()
         ls["total"].backward()
@@ -117,7 +118,7 @@ def evaluate_contact(model: ContactGraspNet, ds: ViewDataset, idx: np.ndarray) -
     for i in idx:
         b = _batch(ds, np.array([i]))
         pred = model(b["points"])
-        lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"])
+        lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"], pred["centres"])
         for k, v in losses(pred, lab, model.cfg).items():
             tot[k] = tot.get(k, 0.0) + float(v) / len(idx)
         p, y = pred["logit"] > 0, lab["positive"]
