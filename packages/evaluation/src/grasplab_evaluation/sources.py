@@ -95,6 +95,16 @@ def _model(path: str, voxel: float, density: float = 5e4) -> tuple[np.ndarray, F
     return voxel_downsample(np.concatenate([pts, v]), voxel), ForceClosure(v, f)
 
 
+@lru_cache(maxsize=8)
+def _scenes_and_meshes(scenes_path: str, library: str) -> tuple[object, dict[str, str]]:
+    """The scenes store and the library's name -> mesh path, opened once per process (not per frame)."""
+    from grasplab_core.store import open_store
+
+    lib = open_store(Path(library) / "library.zarr", kind="library")
+    return (open_store(scenes_path, kind="scenes"),
+            dict(zip(lib["objects"].strings("name"), lib["objects"].strings("mesh_path"), strict=True)))
+
+
 @dataclass
 class EmbeddedSource:
     """Frames = the views of one of our views stores."""
@@ -127,12 +137,8 @@ class EmbeddedSource:
         return [f"{v:06d}" for v in range(self.n)]
 
     def frame(self, key: str, proto: Protocol) -> Frame:
-        from grasplab_core.store import open_store
-
         v = int(key)
-        sc = open_store(self.scenes_path, kind="scenes")
-        lib = open_store(Path(self.library) / "library.zarr", kind="library")
-        mesh_of = dict(zip(lib["objects"].strings("name"), lib["objects"].strings("mesh_path"), strict=True))
+        sc, mesh_of = _scenes_and_meshes(self.scenes_path, self.library)
         k = int(self.scene_index[v])
         cam_from_world = np.linalg.inv(self.world_from_cam[v])
         os_ = sc.child_slice("scenes", "object_ends", k)

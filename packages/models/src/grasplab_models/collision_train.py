@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +31,7 @@ from grasplab_core.errors import InputError
 from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
+from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 from grasplab_models.collision_net import (
     PRESETS,
     CollisionNetConfig,
@@ -130,12 +130,6 @@ def lr_at(cfg: CollisionNetConfig, samples_seen: int, total_samples: int) -> flo
     return cfg.lr * cfg.decay ** (samples_seen / cfg.decay_samples)
 
 
-def _save(obj: Any, path: Path) -> None:
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    torch.save(obj, tmp)
-    tmp.replace(path)
-
-
 def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = "cpu-small", steps: int = 300,
           seed: int = 0, test_fraction: float = 0.1, log_every: int = 10, max_test: int = 4000, progress: bool = True,
           threads: int | None = None) -> dict[str, Any]:
@@ -198,7 +192,7 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
             with open(log_path, "a") as f:
                 f.write(json.dumps({"step": step, "loss": float(loss.detach()), "accuracy": acc, "lr": lr}) + "\n")
             bar.set_postfix(loss=f"{float(loss.detach()):.3f}", acc=f"{acc:.2f}")
-            _save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+            save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
                    "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset}, ckpt)
     bar.close()
     train_s_time = time.perf_counter() - t0
@@ -212,14 +206,7 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
 
 def load_checkpoint(path: str | Path) -> torch.nn.Module:
     """A trained model from a run folder or checkpoint file (schema-version checked)."""
-    from grasplab_core.version import check_compatible
-
-    p = Path(path)
-    p = p / "checkpoint.pt" if p.is_dir() else p
-    if not p.exists():
-        raise InputError(f"{p}: no checkpoint; train one with `models train --out {p.parent}`")
-    state = torch.load(p, weights_only=False)
-    check_compatible(str(state.get("schema_version", "0.0")), str(p))
+    state = read_checkpoint(path)
     model = build_model(CollisionNetConfig.from_dict(state["config"]))
     model.load_state_dict(state["model"])
     model.eval()

@@ -21,6 +21,7 @@ from grasplab_core.errors import InputError
 from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
+from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 from grasplab_models.contact_net import PRESETS, ContactGraspNet, ContactNetConfig, centre_labels, losses, predict_view
 from grasplab_models.data import ViewDataset, collate_views
 
@@ -48,7 +49,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     """Train (or resume) Contact-GraspNet; returns the held-out metrics (loss terms, positive recall)."""
     from tqdm import tqdm
 
-    from grasplab_models.collision_train import _save, plot_curves
+    from grasplab_models.collision_train import plot_curves
 
     if isinstance(preset, ContactNetConfig):
         cfg, preset = preset, preset.name
@@ -99,7 +100,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
             with open(log_path, "a") as f:
                 f.write(json.dumps(row) + "\n")
             bar.set_postfix(loss=f"{row['loss']:.3f}")
-            _save({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "config": cfg.to_dict(),
+            save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "config": cfg.to_dict(),
                    "schema_version": SCHEMA_VERSION, "preset": preset, "model_type": "contact-graspnet"}, ckpt)
     bar.close()
     metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": time.perf_counter() - t0,
@@ -130,14 +131,7 @@ def evaluate_contact(model: ContactGraspNet, ds: ViewDataset, idx: np.ndarray) -
 
 
 def load_contact(path: str | Path) -> ContactGraspNet:
-    from grasplab_core.version import check_compatible
-
-    p = Path(path)
-    p = p / "checkpoint.pt" if p.is_dir() else p
-    if not p.exists():
-        raise InputError(f"{p}: no checkpoint; train one with `models train --model contact-graspnet`")
-    st = torch.load(p, weights_only=False)
-    check_compatible(str(st.get("schema_version", "0.0")), str(p))
+    st = read_checkpoint(path)
     model = ContactGraspNet(ContactNetConfig.from_dict(st["config"]))
     model.load_state_dict(st["model"])
     model.eval()
