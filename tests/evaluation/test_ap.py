@@ -185,9 +185,8 @@ def test_graspnet_layout_end_to_end(tmp_path):
     assert src.keys() == ["0160/0000", "0160/0001"]
     frame = src.frame("0160/0001", P)
     # the object rests on the table in every frame: model points and table top meet in the camera frame
-    table_top = frame.table[np.argmin(np.abs(frame.table - frame.table.mean(0)).sum(1))]  # a grid point
     lowest = frame.objects[0].model_points[:, 2].max()  # the camera looks down: the largest depth
-    assert abs(np.abs(frame.table[:, 2]).min() - lowest) < 0.01 and table_top.shape == (3,)
+    assert abs(np.abs(frame.table[:, 2]).min() - lowest) < 0.01  # the table's top is at the box's bottom
     out = tmp_path / "report"
     r = CliRunner().invoke(cli, ["ap", "--split", "novel", "--graspnet-root", str(root), "--predictions",
                                  str(root / "dump"), "--out", str(out)])
