@@ -115,6 +115,17 @@ def test_h5_roundtrip_and_acronym_fixture(tmp_path):
     assert a.object_file.endswith("10f6e09036350e92b3f21f1137c3c347.obj")
     assert a.object_scale == pytest.approx(0.0002682457830986903) and a.density == 150.0
     assert set(a.motion) == {"closing_linear", "closing_angular", "shaking_linear", "shaking_angular"}
+    from click.testing import CliRunner
+    from grasplab_datagen.cli import cli
+    from grasplab_datagen.grasps.register import GraspsIndex
+
+    acronym = tmp_path / "acronym"
+    acronym.mkdir()
+    f.rename(acronym / f.name)  # a folder of real ACRONYM files registers through the CLI
+    r = CliRunner().invoke(cli, ["register-grasps", str(acronym)])
+    assert r.exit_code == 0, r.output
+    idx = GraspsIndex(acronym)
+    assert idx.names == [f.stem] and idx.splits == ["unknown"] and idx.n_success(f.stem) == 2
     (tmp_path / "bad.h5").write_bytes(b"nope")
     with pytest.raises(Exception, match="not an HDF5 file"):
         read_grasps(tmp_path / "bad.h5")
@@ -150,4 +161,12 @@ def test_label_library_end_to_end(tmp_path):
     assert r.exit_code == 0, r.output
     assert png.read_bytes()[:4] == b"\x89PNG"
     r = CliRunner().invoke(cli, ["inspect", str(out)])
-    assert "grasps: 32 on 2 objects" in r.output
+    assert "grasps: 32 on 2 objects" in r.output and "grasps.zarr up to date" in r.output
+    from grasplab_datagen.grasps.register import GraspsIndex
+
+    idx = GraspsIndex(out)  # registered with the shared schema by the run itself
+    assert sorted(idx.names) == ["block", "crate"]
+    t, ok = idx.grasps("block")
+    np.testing.assert_array_equal(t, g.transforms)
+    np.testing.assert_array_equal(ok, g.success > 0)
+    assert idx.success_rate[idx.names.index("block")] == pytest.approx(np.mean(g.success > 0))

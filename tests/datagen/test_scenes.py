@@ -319,3 +319,34 @@ def test_export_cgn_places_centred_meshes_like_our_poses(fork_store, tmp_path):
     np.testing.assert_array_equal(counts, np.bincount(g["scene_object"], minlength=len(meshes)))
     np.testing.assert_allclose(z["scene_contact_points"], transform_points(lift, g["contacts"].reshape(-1, 3)).reshape(-1, 2, 3),
                                atol=1e-6)
+
+
+def test_registered_grasps_store_gives_the_same_scenes(lib_and_grasps, col_store, tmp_path):
+    """Scenes read from grasps.zarr (the shared-schema registration) equal scenes read from the .h5 files."""
+    import shutil
+
+    from grasplab_core.store import validate_store
+    from grasplab_datagen.grasps.acronym_h5 import read_grasps
+    from grasplab_datagen.grasps.register import GraspsIndex, is_registered, register_grasps
+
+    lib, grasps = lib_and_grasps
+    copy = tmp_path / "grasps"
+    shutil.copytree(grasps, copy)
+    assert not is_registered(copy)
+    path = register_grasps(copy, library=lib)
+    assert is_registered(copy) and validate_store(path) == []
+    idx = GraspsIndex(copy)
+    name = idx.names[3]
+    t, s = idx.grasps(name)
+    g = read_grasps(copy / f"{name}.h5")
+    np.testing.assert_array_equal(t, g.transforms)
+    np.testing.assert_array_equal(s, g.success > 0)
+    assert idx.splits[3] == "seen" and idx.n_success(name) == int((g.success > 0).sum())
+    other = build_scenes(_cfg(lib, copy, variant="col"), tmp_path / "ds", progress=False)
+    a, b = open_store(col_store), open_store(other)
+    for group in ("scenes", "scene_objects", "grasps"):
+        for key in a[group]:
+            np.testing.assert_array_equal(a[group][key][:], b[group][key][:], err_msg=f"{group}/{key}")
+    # a newer .h5 makes the registration stale: readers fall back to the files until it is redone
+    (copy / f"{name}.h5").touch()
+    assert not is_registered(copy)

@@ -8,6 +8,7 @@ A *store* is one Zarr v3 group on disk. Its root attributes hold ``grasplab`` =
 kind       groups                                    written by
 ========== ========================================= ==========================
 library    objects, stable_poses                     ``datagen objects``
+grasps     grasp_objects, object_grasps              ``datagen grasps`` / ``register-grasps``
 scenes     scenes, scene_objects, grasps             ``datagen scenes``
 views      views, view_grasps                        ``datagen render``
 ========== ========================================= ==========================
@@ -32,6 +33,7 @@ import numpy as np
 
 KINDS: dict[str, tuple[str, ...]] = {
     "library": ("objects", "stable_poses"),
+    "grasps": ("grasp_objects", "object_grasps"),
     "scenes": ("scenes", "scene_objects", "grasps"),
     "views": ("views", "view_grasps"),
 }
@@ -109,8 +111,8 @@ class GroupSpec:
 
 
 def _a(name: str, dtype: str, shape: tuple[int | str, ...], unit: str, frame: str, doc: str,
-       required: bool = True, chunk_rows: int | None = None) -> ArraySpec:
-    return ArraySpec(name, dtype, shape, unit, frame, doc, required, chunk_rows=chunk_rows)
+       required: bool = True, chunk_rows: int | None = None, since: str = "1.0") -> ArraySpec:
+    return ArraySpec(name, dtype, shape, unit, frame, doc, required, since=since, chunk_rows=chunk_rows)
 
 
 def chunk_rows(group: str, array: str) -> int:
@@ -152,6 +154,27 @@ GROUPS: dict[str, GroupSpec] = {
                 _a("support_from_object", "f8", T44, "m", "support<-object", "pose that rests the object on the plane z = 0 (trimesh.poses.compute_stable_poses)"),
                 _a("probability", "f8", (), "1", "", "probability of the pose under random drops (sums to 1 per object)"),
             ),
+        ),
+        GroupSpec(
+            "grasp_objects", "GO", "one object's grasp file registered in a grasps store (since 1.1)",
+            (
+                _a("name", "str", (), "", "", "object name (the library's, or the ACRONYM file stem)", since="1.1"),
+                _a("split", "str", (), "", "", "the library split of the object; 'unknown' without a library", since="1.1"),
+                _a("grasp_file", "str", (), "", "", "the object's ACRONYM-layout .h5, relative to the store's parent folder", since="1.1"),
+                _a("simulator", "str", (), "", "", "label provenance: 'pybullet' (ours) or 'flex' (ACRONYM)", since="1.1"),
+                _a("success_rate", "f8", (), "1", "", "fraction of the object's grasps that succeeded", since="1.1"),
+                _a("grasp_ends", "i8", (), "index", "", "end offsets into object_grasps", since="1.1"),
+            ),
+            chunk_rows=1024,
+        ),
+        GroupSpec(
+            "object_grasps", "OG", "one grasp of an isolated object (ACRONYM hand frame: x closing, z approach, origin at the hand base)",
+            (
+                _a("obj_from_grasp", "f8", T44, "m", "object<-grasp", "hand-base pose in the object's frame", since="1.1"),
+                _a("success", "bool", (), "label", "", "the physics label (grasps/qualities/<simulator>/object_in_gripper)", since="1.1"),
+                _a("chord_width", "f4", (), "m", "", "antipodal chord the sampler found (our files only)", required=False, since="1.1"),
+            ),
+            chunk_rows=16384,
         ),
         GroupSpec(
             "scenes", "S", "one cluttered scene: a support and objects resting on it",
@@ -230,6 +253,7 @@ class RaggedSpec:
 
 
 RAGGED: tuple[RaggedSpec, ...] = (
+    RaggedSpec("grasp_objects", "grasp_ends", "object_grasps"),
     RaggedSpec("objects", "stable_pose_ends", "stable_poses"),
     RaggedSpec("scenes", "object_ends", "scene_objects"),
     RaggedSpec("scenes", "grasp_ends", "grasps"),

@@ -14,7 +14,7 @@ import warnings
 
 from grasplab_core.errors import SchemaVersionError
 
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"
 """Version of the on-disk layout written by this package (separate from package versions)."""
 
 

@@ -98,6 +98,8 @@ def _print_grasps(s: dict) -> None:
     if s["grasps_sampled_per_second"]:
         click.echo(f"  speed per core: {s['grasps_sampled_per_second']:.1f} grasps/s sampled, "
                    f"{s['grasps_simulated_per_second']:.1f} grasps/s simulated")
+    click.echo("  shared schema: " + ("grasps.zarr up to date" if s.get("registered") else
+                                      "not registered (run `datagen register-grasps` on the folder)"))
     for f in s["failures"]:
         click.echo(f"  skipped {f['name']}: {f['reason']}")
 
@@ -117,6 +119,24 @@ def show_grasps(grasps_dir: str, object_name: str, out: str, max_grasps: int) ->
 
     plot_object_grasps(grasps_dir, object_name, out, max_grasps=max_grasps)
     click.echo(f"wrote {out}")
+
+
+@cli.command("register-grasps")
+@click.argument("grasps_dir", type=click.Path(exists=True, file_okay=False))
+@click.option("--library", type=click.Path(file_okay=False), help="Library folder whose splits to record.")
+@click.option("--simulator", help="Label source in files that hold several (e.g. flex).")
+def register_grasps_cmd(grasps_dir: str, library: str | None, simulator: str | None) -> None:
+    """Index a folder of ACRONYM-layout grasp files in the shared schema (GRASPS_DIR/grasps.zarr).
+
+    `datagen grasps` does this itself; use it for a folder of real ACRONYM files.
+
+    \b
+    datagen register-grasps data/acronym/grasps --library data/acronym-library
+    """
+    from grasplab_datagen.grasps.register import register_grasps
+
+    path = register_grasps(grasps_dir, library=library, simulator=simulator)
+    click.echo(f"wrote {path}")
 
 
 @cli.command()

@@ -162,6 +162,10 @@ def label_library(cfg: GraspsConfig, out: str | Path, workers: int = 1, schedule
     tmp = out / ".tmp-failures.json"
     tmp.write_text(json.dumps({"failures": failures, "last_run_seconds": wall}, indent=2))
     tmp.replace(out / "failures.json")
+    if any("skipped" not in s for s in results):
+        from grasplab_datagen.grasps.register import register_grasps
+
+        register_grasps(out, library=cfg.library)
     return results
 
 
@@ -189,7 +193,10 @@ def grasps_summary(folder: str | Path) -> dict[str, Any]:
     fail_path = folder / "failures.json"
     failures = json.loads(fail_path.read_text())["failures"] if fail_path.exists() else []
     rates = np.array([p["success_rate"] for p in per_object])
+    from grasplab_datagen.grasps.register import is_registered
+
     return {
+        "registered": is_registered(folder),
         "objects": len(per_object), "grasps": n_total, "simulator": SIMULATOR,
         "success_rate": {"mean": float(rates.mean()), "median": float(np.median(rates)),
                          "p10": float(np.percentile(rates, 10)), "p90": float(np.percentile(rates, 90))},

@@ -125,6 +125,40 @@ def grasp_file(grasps_dir: str | Path, name: str) -> Path:
     return Path(grasps_dir) / f"{name}.h5"
 
 
+@lru_cache(maxsize=4)
+def _cached_index(grasps_dir: str, stamp: float) -> Any:
+    from grasplab_datagen.grasps.register import GraspsIndex
+
+    return GraspsIndex(grasps_dir)
+
+
+def _index(grasps_dir: str) -> Any:
+    """The folder's registered index when it is up to date, else None (cached per store version)."""
+    from grasplab_datagen.grasps.register import STORE_NAME, is_registered
+
+    if not is_registered(grasps_dir):
+        return None
+    return _cached_index(grasps_dir, (Path(grasps_dir) / STORE_NAME / "zarr.json").stat().st_mtime)
+
+
+def object_grasps(grasps_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(obj_from_grasp (n, 4, 4), success (n,) bool)`` of object ``name``, or None without grasps.
+
+    Reads the folder's ``grasps.zarr`` (the shared-schema registration) when it is up to date,
+    else the object's ACRONYM ``.h5`` (a folder of real ACRONYM files needs no registration).
+    """
+    idx = _index(str(grasps_dir))
+    if idx is not None:
+        return idx.grasps(name) if name in idx else None
+    f = grasp_file(grasps_dir, name)
+    if not f.exists():
+        return None
+    from grasplab_datagen.grasps.acronym_h5 import read_grasps
+
+    g = read_grasps(f)
+    return g.transforms, g.success > 0
+
+
 _CACHE: dict[tuple[str, str, str], ObjectAssets] = {}
 _CACHE_MAX = 2048  # ~0.5 MB an object: a worker can hold a whole 1000-object library
 
@@ -136,20 +170,21 @@ def load_assets(library: str, grasps_dir: str, name: str) -> ObjectAssets:
         return _CACHE[key]
     import trimesh
 
-    from grasplab_datagen.grasps.acronym_h5 import read_grasps
-
     row = library_index(str(library))[name]
     mesh = trimesh.load(Path(library) / row["mesh_path"], force="mesh", process=False)
-    g = read_grasps(grasp_file(grasps_dir, name))
-    succ = np.flatnonzero(g.success > 0)
-    contacts, ok = fork_contacts(mesh.vertices, mesh.faces, g.transforms[succ])
+    got = object_grasps(grasps_dir, name)
+    if got is None:
+        raise InputError(f"{grasps_dir}: no grasps for object {name!r}")
+    transforms, success = got
+    succ = np.flatnonzero(success)
+    contacts, ok = fork_contacts(mesh.vertices, mesh.faces, transforms[succ])
     probs = np.asarray(row["stable_probs"], np.float64)
     a = ObjectAssets(
         index=row["index"], name=name, split=row["split"], mesh_path=row["mesh_path"],
         vertices=np.asarray(mesh.vertices, np.float64), faces=np.asarray(mesh.faces, np.int32),
         stable_poses=np.asarray(row["stable_poses"]), stable_probs=probs / probs.sum(),
-        obj_from_grasp=g.transforms[succ[ok]], contacts=contacts[ok], object_grasp=succ[ok].astype(np.int64),
-        n_file=len(g.success), n_success=len(succ),
+        obj_from_grasp=transforms[succ[ok]], contacts=contacts[ok], object_grasp=succ[ok].astype(np.int64),
+        n_file=len(success), n_success=len(succ),
     )
     if len(_CACHE) >= _CACHE_MAX:
         _CACHE.pop(next(iter(_CACHE)))

@@ -155,8 +155,7 @@ def eligible_objects(cfg: ScenesConfig) -> list[str]:
     Raises:
         InputError: no library, a library without grasps, a split too small, a support too small.
     """
-    from grasplab_datagen.grasps.acronym_h5 import read_grasps
-    from grasplab_datagen.scenes.assets import grasp_file, library_index
+    from grasplab_datagen.scenes.assets import library_index, object_grasps
 
     gdir = Path(cfg.grasps)
     if not gdir.is_dir():
@@ -167,11 +166,12 @@ def eligible_objects(cfg: ScenesConfig) -> list[str]:
     if not in_split:
         splits = sorted({r["split"] for r in index.values()})
         raise InputError(f"--split {cfg.split}: the library {cfg.library} has no such objects (splits: {splits})")
-    with_file = [n for n in in_split if grasp_file(gdir, n).exists()]
+    found = {n: object_grasps(gdir, n) for n in in_split}
+    with_file = [n for n in in_split if found[n] is not None]
     if not with_file:
         raise InputError(f"--grasps {gdir}: no grasp files for the {len(in_split)} '{cfg.split}' objects of "
                          f"{cfg.library}; run `datagen grasps --library {cfg.library} --split {cfg.split} --out {gdir}`")
-    names = [n for n in with_file if int((read_grasps(grasp_file(gdir, n)).success > 0).sum()) >= cfg.min_grasps]
+    names = [n for n in with_file if int(found[n][1].sum()) >= cfg.min_grasps]
     if len(names) < cfg.min_objects:
         raise InputError(f"split '{cfg.split}' too small: {len(names)} objects have >= {cfg.min_grasps} successful "
                          f"grasps in {gdir} ({len(with_file)} have grasp files), but scenes need "
