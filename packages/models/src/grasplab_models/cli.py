@@ -51,6 +51,8 @@ def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: i
         from grasplab_models.contact_train import train_contact
 
         m = train_contact(data, out, preset=preset, steps=steps, seed=seed)
+        if "rank" in m:  # a non-zero rank of a torchrun launch: rank 0 reports
+            return
         click.echo(f"contact-graspnet {preset}: held-out loss {m['test_total']:.3f} (bce {m['test_bce']:.3f}, "
                    f"add-s {m['test_adds']:.4f}, width {m['test_width']:.3f}), positive centres recall "
                    f"{m['test_positive_recall']:.3f} precision {m['test_positive_precision']:.3f} "
@@ -59,6 +61,8 @@ def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: i
     from grasplab_models.collision_train import train as run
 
     m = run(data, out, preset=preset, steps=steps, seed=seed, max_test=max_test)
+    if "rank" in m:
+        return
     click.echo(f"{preset}: test accuracy {m['accuracy']:.3f}  colliding P/R {m['precision_colliding']:.3f}/"
                f"{m['recall_colliding']:.3f}  valid P/R {m['precision_valid']:.3f}/{m['recall_valid']:.3f} "
                f"on {m['test_samples']} samples ({m['proposals_per_second']:.0f} proposals/s)")
@@ -172,3 +176,7 @@ def main() -> None:
     except GrasplabError as e:
         click.echo(f"error: {e}", err=True)
         sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -31,6 +31,7 @@ from grasplab_core.errors import InputError
 from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
+from grasplab_models import distributed as dist
 from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 from grasplab_models.collision_net import (
     PRESETS,
@@ -144,6 +145,8 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         cfg = PRESETS[preset]
     if threads:
         torch.set_num_threads(threads)
+    ctx = dist.setup()
+    ctx.check_batch(cfg.batch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     reader = ViewReader(data)
@@ -155,32 +158,43 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         old = json.loads(cfg_path.read_text())
         if old["preset"] != preset or old["data"] != run_cfg["data"] or old["seed"] != seed:
             raise InputError(f"{out} holds a run of another preset, data or seed ({cfg_path}); use another --out")
-    tmp = cfg_path.with_name(".tmp-config.json")
-    tmp.write_text(json.dumps(run_cfg, indent=2, default=str))
-    tmp.replace(cfg_path)
+    run_cfg["processes"] = ctx.world
+    if ctx.is_main:
+        tmp = cfg_path.with_name(".tmp-config.json")
+        tmp.write_text(json.dumps(run_cfg, indent=2, default=str))
+        tmp.replace(cfg_path)
     torch.manual_seed(seed)
     model = build_model(cfg)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     step = 0
     ckpt = out / "checkpoint.pt"
     log_path = out / "log.jsonl"
-    if ckpt.exists():
-        state = torch.load(ckpt, weights_only=False)
+    state = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
+    if state is not None:
         model.load_state_dict(state["model"])
-        opt.load_state_dict(state["optimizer"])
         step = int(state["step"])
+    net = dist.wrap(model, ctx)
+    model = dist.unwrap(net)  # what checkpoints store (SyncBatchNorm conversion makes a new module)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    if state is not None:
+        opt.load_state_dict(state["optimizer"])
     loader = SampleLoader(reader, cfg)
     t0 = time.perf_counter()
-    bar = tqdm(total=steps, initial=step, desc=f"train {preset}", disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=steps, initial=step, desc=f"train {preset}", disable=not (progress and ctx.is_main),
+               dynamic_ncols=True)
     while step < steps:
         rng = np.random.default_rng(np.random.SeedSequence([seed, step]))
-        torch.manual_seed(seed * 1_000_003 + step)  # dropout per step: a resumed run continues identically
-        inputs, y = loader.batch(balanced_batch(train_s, cfg.batch, rng), rng)
+        # dropout per step: a resumed run continues identically; ranks draw their own masks
+        torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
+        batch = balanced_batch(train_s, cfg.batch, rng)  # the global batch; this rank trains on its slice
+        if ctx.distributed:
+            batch = batch.take(np.arange(cfg.batch)[ctx.rank_slice(cfg.batch)])
+            rng = np.random.default_rng(np.random.SeedSequence([seed, step, ctx.rank]))
+        inputs, y = dist.to_device(loader.batch(batch, rng), ctx.device)
         lr = lr_at(cfg, step * cfg.batch, steps * cfg.batch)
         for g in opt.param_groups:
             g["lr"] = lr
-        model.train()
-        logit = model(*inputs)
+        net.train()
+        logit = net(*inputs)
         loss = torch.nn.functional.binary_cross_entropy_with_logits(logit, y)
         opt.zero_grad()
         loss.backward()
@@ -188,19 +202,28 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         step += 1
         bar.update()
         if step % log_every == 0 or step == steps:
-            acc = float(((logit > 0).float() == y).float().mean())
-            with open(log_path, "a") as f:
-                f.write(json.dumps({"step": step, "loss": float(loss.detach()), "accuracy": acc, "lr": lr}) + "\n")
-            bar.set_postfix(loss=f"{float(loss.detach()):.3f}", acc=f"{acc:.2f}")
-            save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                   "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset}, ckpt)
+            acc = dist.mean_scalar(float(((logit > 0).float() == y).float().mean()), ctx)
+            loss_v = dist.mean_scalar(float(loss.detach()), ctx)
+            if ctx.is_main:
+                with open(log_path, "a") as f:
+                    f.write(json.dumps({"step": step, "loss": loss_v, "accuracy": acc, "lr": lr}) + "\n")
+                bar.set_postfix(loss=f"{loss_v:.3f}", acc=f"{acc:.2f}")
+                save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                                 "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset}, ckpt)
     bar.close()
     train_s_time = time.perf_counter() - t0
+    dist.barrier(ctx)
+    if not ctx.is_main:
+        dist.teardown(ctx)
+        return {"rank": ctx.rank, "train_seconds_this_run": train_s_time, "param_digest": dist.param_digest(model)}
+    model = model.cpu()
     metrics = test(model, reader, test_s, out, max_test=max_test, seed=seed)
     metrics.update(preset=preset, steps=steps, train_seconds_this_run=train_s_time,
                    train_samples=int(len(train_s.label)), test_samples_total=int(len(test_s.label)))
+    metrics.update(processes=ctx.world, param_digest=dist.param_digest(model))
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     plot_curves(log_path, out / "curves.png", preset)
+    dist.teardown(ctx)
     return metrics
 
 

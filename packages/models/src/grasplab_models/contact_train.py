@@ -21,6 +21,7 @@ from grasplab_core.errors import InputError
 from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
+from grasplab_models import distributed as dist
 from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 from grasplab_models.contact_net import PRESETS, ContactGraspNet, ContactNetConfig, centre_labels, losses, predict_view
 from grasplab_models.data import ViewDataset, collate_views
@@ -57,36 +58,44 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
         raise InputError(f"--preset {preset}: unknown; Contact-GraspNet presets are {', '.join(PRESETS)}")
     else:
         cfg = PRESETS[preset]
+    ctx = dist.setup()
+    ctx.check_batch(cfg.batch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ds = ViewDataset(data, points=cfg.points, seed=seed)
     train_idx, test_idx = _split(ds.reader)
     if not len(train_idx):
         raise InputError(f"{data}: no training views")
-    (out / "config.json").write_text(json.dumps({"model": "contact-graspnet", "preset": preset, "config": cfg.to_dict(),
-                                                 "data": str(Path(data).resolve()), "steps": steps, "seed": seed,
-                                                 "schema_version": SCHEMA_VERSION}, indent=2))
+    if ctx.is_main:
+        (out / "config.json").write_text(json.dumps({
+            "model": "contact-graspnet", "preset": preset, "config": cfg.to_dict(), "data": str(Path(data).resolve()),
+            "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
     torch.manual_seed(seed)
     model = ContactGraspNet(cfg)
-    opt = torch.optim.Adam(model.parameters(), lr=cfg.lr)
     ckpt, log_path = out / "checkpoint.pt", out / "log.jsonl"
     step = 0
-    if ckpt.exists():
-        st = torch.load(ckpt, weights_only=False)
+    st = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
+    if st is not None:
         model.load_state_dict(st["model"])
-        opt.load_state_dict(st["optimizer"])
         step = int(st["step"])
+    net = dist.wrap(model, ctx)
+    model = dist.unwrap(net)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    if st is not None:
+        opt.load_state_dict(st["optimizer"])
     t0 = time.perf_counter()
-    bar = tqdm(total=steps, initial=step, desc=f"train contact-graspnet {preset}", disable=not progress, dynamic_ncols=True)
+    bar = tqdm(total=steps, initial=step, desc=f"train contact-graspnet {preset}",
+               disable=not (progress and ctx.is_main), dynamic_ncols=True)
     while step < steps:
         rng = np.random.default_rng(np.random.SeedSequence([seed, step]))
-        torch.manual_seed(seed * 1_000_003 + step)
+        torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
         ds.set_epoch(step)
-        b = _batch(ds, rng.choice(train_idx, cfg.batch))
+        views = rng.choice(train_idx, cfg.batch)  # the global batch; this rank trains on its slice
+        b = dist.to_device(_batch(ds, views[ctx.rank_slice(cfg.batch)]), ctx.device)
         for g in opt.param_groups:
             g["lr"] = cfg.lr * cfg.decay ** (step * cfg.batch / cfg.decay_samples)
-        model.train()
-        pred = model(b["points"])
+        net.train()
+        pred = net(b["points"])
         lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"], pred["centres"])
         ls = losses(pred, lab, cfg)
         opt.zero_grad()
@@ -95,18 +104,29 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
         step += 1
         bar.update()
         if step % log_every == 0 or step == steps:
-            row = {"step": step, **{k: float(v.detach()) for k, v in ls.items()}, "loss": float(ls["total"].detach()),
-                   "accuracy": float(((pred["logit"] > 0) == lab["positive"]).float().mean())}
-            with open(log_path, "a") as f:
-                f.write(json.dumps(row) + "\n")
-            bar.set_postfix(loss=f"{row['loss']:.3f}")
-            save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step, "config": cfg.to_dict(),
-                   "schema_version": SCHEMA_VERSION, "preset": preset, "model_type": "contact-graspnet"}, ckpt)
+            row = {"step": step, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()},
+                   "accuracy": dist.mean_scalar(float(((pred["logit"] > 0) == lab["positive"]).float().mean()), ctx)}
+            row["loss"] = row["total"]
+            if ctx.is_main:
+                with open(log_path, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+                bar.set_postfix(loss=f"{row['loss']:.3f}")
+                save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                                 "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset,
+                                 "model_type": "contact-graspnet"}, ckpt)
     bar.close()
-    metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": time.perf_counter() - t0,
+    train_s = time.perf_counter() - t0
+    dist.barrier(ctx)
+    if not ctx.is_main:
+        dist.teardown(ctx)
+        return {"rank": ctx.rank, "train_seconds_this_run": train_s, "param_digest": dist.param_digest(model)}
+    model = model.cpu()
+    metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": train_s, "processes": ctx.world,
+               "param_digest": dist.param_digest(model),
                **evaluate_contact(model, ds, test_idx if len(test_idx) else train_idx[:2])}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     plot_curves(log_path, out / "curves.png", f"contact-graspnet {preset}")
+    dist.teardown(ctx)
     return metrics
 
 
