@@ -42,6 +42,7 @@ library: setup ## build the full embedded object library into $(DATA)/library
 
 bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.json
 	$(PY) benchmarks/bench_grasps.py reports/bench_grasps.json
+	$(PY) benchmarks/bench_physics.py reports/bench_physics.json
 	$(PY) benchmarks/bench_scenes.py reports/bench_scenes.json
 	$(PY) benchmarks/bench_render.py reports/bench_render.json
 	$(PY) benchmarks/bench_collision.py reports/bench_collision.json
@@ -49,10 +50,29 @@ bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.js
 	bash scripts/setup_graspnetapi.sh .venv-graspnetapi
 	$(PY) benchmarks/bench_eval.py reports/bench_eval.json
 
+PROFILE ?= smoke
+
+reproduce-collision: setup ## thesis §5.3 (Tables 5.7-5.9) as a recipe: PROFILE=smoke|cpu|full -> $(DATA)/reproduce/
+	bash pipelines/reproduce_collision.sh "$(PROFILE)" "$(DATA)" "$(WORKERS)"
+
+reproduce-baseline: setup ## thesis §5.1 (Tables 5.1-5.2): Contact-GraspNet, +/- MFCM, +/- augmentation: PROFILE=smoke|cpu|full
+	bash pipelines/reproduce_baseline.sh "$(PROFILE)" "$(DATA)" "$(WORKERS)"
+
+reproduce-curvature: setup ## thesis §5.2 (Table 5.3): Contact-GraspNet vs Contact-GraspNet-CRV: PROFILE=smoke|cpu|full
+	bash pipelines/reproduce_curvature.sh "$(PROFILE)" "$(DATA)" "$(WORKERS)"
+
+lint-docker: setup ## lint docker/Dockerfile.* with hadolint (rules in .hadolint.yaml)
+	.venv/bin/hadolint docker/Dockerfile.cpu docker/Dockerfile.cuda
+
+docker-test: ## build the CPU image and run the test suite inside it (needs docker)
+	docker build -f docker/Dockerfile.cpu -t grasplab:cpu .
+	docker run --rm grasplab:cpu make test
+
 docs: setup ## regenerate docs/schema.md from the schema definition
 	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"
 
 clean: ## remove the venv and generated data
 	rm -rf .venv $(DATA) .pytest_cache
 
-.PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean
+.PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean reproduce-collision \
+	reproduce-baseline reproduce-curvature lint-docker docker-test

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import replace
 
 import numpy as np
+import pytest
 import torch
 from grasplab_core import gripper as G
 from grasplab_core.grasps import pose_from_contact, transform_points
+from grasplab_core.version import SCHEMA_VERSION
 from grasplab_models.contact_net import (
     PRESETS,
     ContactGraspNet,
@@ -94,3 +97,61 @@ def test_a_centre_at_the_second_contact_gets_the_flipped_baseline():
     # from either contact, c + w/2 b is the grasp centre
     mid = centres[0] + 0.02 * lab["baseline"][0]
     assert torch.allclose(mid[0], mid[1])
+
+
+def test_feature_channels_reach_the_prediction():
+    """CRV input: labels that depend only on a feature channel (xyz carries no signal) are learnt."""
+    torch.manual_seed(0)
+    rng = np.random.default_rng(1)
+    cfg = replace(TINY, features=3)
+    pts = torch.from_numpy(rng.uniform(-0.1, 0.1, (2, 64, 3)).astype(np.float32))
+    feats = torch.from_numpy(rng.uniform(-1, 1, (2, 64, 3)).astype(np.float32))
+    model = ContactGraspNet(cfg)
+    for m in model.modules():
+        if isinstance(m, torch.nn.Dropout):
+            m.p = 0.0
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    for _ in range(150):
+        pred = model(pts, feats)
+        idx = pred["centre_idx"]
+        target = (torch.gather(feats[..., 0], 1, idx) > 0).float()  # "red" = concave points are positive
+        loss = torch.nn.functional.binary_cross_entropy_with_logits(pred["logit"], target)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    pred = model(pts, feats)
+    target = torch.gather(feats[..., 0], 1, pred["centre_idx"]) > 0
+    assert ((pred["logit"] > 0) == target).float().mean() > 0.9
+    with pytest.raises(ValueError, match="feature channels"):
+        predict_view(model, pts[0].numpy(), n_grasps=4)
+
+
+def test_predict_with_the_mfcm_post_filter_drops_exactly_the_colliding_grasps(tmp_path):
+    from grasplab_core.errors import InputError
+    from grasplab_core.grasps import pose_to_graspnet
+    from grasplab_core.testing import make_tiny_store
+    from grasplab_models.checkpoints import save_checkpoint
+    from grasplab_models.contact_train import predict_views, train_contact
+    from grasplab_models.filters import mfcm_filter
+
+    data = make_tiny_store(tmp_path / "v.zarr", "views", n=3, seed=2, dims={"N": 64})
+    torch.manual_seed(0)
+    save_checkpoint({"model": ContactGraspNet(TINY).state_dict(), "config": TINY.to_dict(), "step": 0,
+                     "schema_version": SCHEMA_VERSION, "preset": "tiny"}, tmp_path / "checkpoint.pt")
+    kw = {"n_grasps": 20, "progress": False, "s_high": 0.0, "s_low": 0.0}
+    a = predict_views(tmp_path / "checkpoint.pt", data, tmp_path / "all", **kw)
+    b = predict_views(tmp_path / "checkpoint.pt", data, tmp_path / "mfcm", collision="mfcm", **kw)
+    from grasplab_core.reader import ViewReader
+
+    r = ViewReader(data)
+    dropped = 0
+    for i in range(len(r)):
+        full, kept = np.load(tmp_path / "all" / f"{i:06d}.npz"), np.load(tmp_path / "mfcm" / f"{i:06d}.npz")
+        col = mfcm_filter(r[i]["points"], pose_to_graspnet(full["cam_from_grasp"], full["width"]))
+        np.testing.assert_array_equal(kept["cam_from_grasp"], full["cam_from_grasp"][~col])
+        dropped += int(col.sum())
+    assert b["dropped_as_colliding"] == dropped and b["grasps"] == a["grasps"] - dropped
+    assert json.loads((tmp_path / "mfcm" / "predict.json").read_text())["collision"] == "mfcm"
+    with pytest.raises(InputError, match="no point_features"):
+        train_contact(data, tmp_path / "crv", preset=TINY, steps=1, progress=False, features=True)

@@ -127,6 +127,55 @@ def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
     click.echo(f"  report: {outp / 'collision.json'}, {outp / 'collision_pr.png'}")
 
 
+@cli.group()
+def table() -> None:
+    """Results tables in the thesis' layout, our numbers next to the thesis' (TABLE.md + TABLE.json)."""
+
+
+@table.command("collision")
+@click.option("--collision", "collision_report", required=True, type=click.Path(exists=True),
+              help="`evaluation collision` report folder (collision.json).")
+@click.option("--refine", "refine_report", type=click.Path(exists=True), help="`evaluation refine` report folder.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Table path without suffix (writes .md, .json).")
+def table_collision(collision_report: str, refine_report: str | None, out: str) -> None:
+    """Tables 5.7-5.9 and Fig. 5.5 (Collision-GraspNet vs MFCM, refinement).
+
+    \b
+    evaluation table collision --collision reports/collision --refine reports/refine --out reports/table_collision
+    """
+    from grasplab_evaluation.tables import collision_tables, write_table
+
+    md, data = collision_tables(collision_report, refine_report)
+    path = write_table(md, data, out)
+    click.echo(md)
+    click.echo(f"wrote {path} and {Path(path).with_suffix('.json')}")
+
+
+@table.command("ap")
+@click.option("--report", "reports", multiple=True, required=True,
+              help="NAME=REPORT_DIR (an `evaluation ap` report; repeat a NAME for its other splits).")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Table path without suffix (writes .md, .json).")
+def table_ap(reports: tuple[str, ...], out: str) -> None:
+    """Tables 5.1-5.3: AP per split of each model next to the thesis' rows.
+
+    \b
+    evaluation table ap --report contact-graspnet=reports/ap-seen --report contact-graspnet=reports/ap-novel --out t
+    """
+    from grasplab_evaluation.tables import _load, ap_table, write_table
+
+    rows: dict[str, dict[str, str]] = {}
+    for item in reports:
+        name, _, path = item.partition("=")
+        if not path:
+            raise click.UsageError(f"--report {item}: expected NAME=REPORT_DIR")
+        split = (_load(path, "report.json").get("dataset") or {}).get("split", path)
+        rows.setdefault(name, {})[split] = path
+    md, data = ap_table(rows)
+    path = write_table(md, data, out)
+    click.echo(md)
+    click.echo(f"wrote {path}")
+
+
 @cli.command()
 @click.option("--results", required=True, type=click.Path(exists=True),
               help="FILE.npz with per-proposal booleans attempted, accepted, collision_free, grasping.")

@@ -40,7 +40,10 @@ def info(store: str) -> None:
 @click.option("--steps", default=300, show_default=True, help="Optimiser steps (batches).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--max-test", default=4000, show_default=True, help="Held-out samples to test on.")
-def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: int, max_test: int) -> None:
+@click.option("--features", is_flag=True,
+              help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
+def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: int, max_test: int,
+          features: bool) -> None:
     """Train Collision-GraspNet (COL shards) or Contact-GraspNet (any shards), then test on held-out scenes.
 
     \b
@@ -50,7 +53,7 @@ def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: i
     if model_name == "contact-graspnet":
         from grasplab_models.contact_train import train_contact
 
-        m = train_contact(data, out, preset=preset, steps=steps, seed=seed)
+        m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features)
         if "rank" in m:  # a non-zero rank of a torchrun launch: rank 0 reports
             return
         click.echo(f"contact-graspnet {preset}: held-out loss {m['test_total']:.3f} (bce {m['test_bce']:.3f}, "
@@ -154,7 +157,11 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
 @click.option("--data", required=True, type=click.Path(exists=True), help="Views store to predict on.")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Prediction folder (%06d.npz per view).")
 @click.option("--grasps", "n_grasps", default=200, show_default=True, help="Grasps per view.")
-def predict(checkpoint: str, data: str, out: str, n_grasps: int) -> None:
+@click.option("--s-high", default=0.23, show_default=True, help="Score threshold for FPS coverage (thesis best: 0.18).")
+@click.option("--s-low", default=0.19, show_default=True, help="Score threshold for the top-up (thesis best: 0.15).")
+@click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
+def predict(checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, s_low: float,
+            collision: str | None) -> None:
     """Contact-GraspNet grasps for every view of a store, in the format `evaluation ap` reads.
 
     \b
@@ -162,8 +169,11 @@ def predict(checkpoint: str, data: str, out: str, n_grasps: int) -> None:
     """
     from grasplab_models.contact_train import predict_views
 
-    s = predict_views(checkpoint, data, out, n_grasps=n_grasps)
+    s = predict_views(checkpoint, data, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low, collision=collision)
     click.echo(f"{s['grasps']} grasps on {s['views']} views ({s['seconds_per_view']:.2f} s per view) -> {out}")
+    if collision:
+        click.echo(f"  {collision} dropped {s['dropped_as_colliding']} as colliding "
+                   f"({s['filter_seconds_per_view']:.2f} s per view)")
 
 
 def main() -> None:

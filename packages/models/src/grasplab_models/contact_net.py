@@ -193,7 +193,7 @@ def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: d
 
 @torch.no_grad()
 def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 200, s_high: float = 0.23,
-                 s_low: float = 0.19, seed: int = 0) -> dict[str, np.ndarray]:
+                 s_low: float = 0.19, seed: int = 0, features: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Grasps of one view's points (N, 3), camera frame: the inference rule of §4.1.2.3.
 
     The cloud is centred at its mean; centres with s > ``s_high`` are farthest-point sampled for
@@ -204,9 +204,15 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 200
     cfg = model.cfg
     model.eval()
     rng = np.random.default_rng(seed)
-    pts = points[rng.choice(len(points), cfg.points, replace=len(points) < cfg.points)].astype(np.float32)
+    pick_pts = rng.choice(len(points), cfg.points, replace=len(points) < cfg.points)
+    pts = points[pick_pts].astype(np.float32)
     mean = pts.mean(0)
-    out = model(torch.from_numpy(pts - mean)[None])
+    feats = None
+    if cfg.features:
+        if features is None:
+            raise ValueError(f"this model takes {cfg.features} point feature channels; pass features (N, C)")
+        feats = torch.from_numpy(np.asarray(features, np.float32)[pick_pts])[None]
+    out = model(torch.from_numpy(pts - mean)[None], feats)
     s = torch.sigmoid(out["logit"][0]).numpy()
     c = out["centres"][0].numpy() + mean
     a, b = out["approach"][0].numpy(), out["baseline"][0].numpy()

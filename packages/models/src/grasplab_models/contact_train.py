@@ -46,8 +46,13 @@ def _batch(ds: ViewDataset, idx: np.ndarray) -> dict[str, Any]:
 
 
 def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetConfig = "cpu-small", steps: int = 200,
-                  seed: int = 0, log_every: int = 10, progress: bool = True) -> dict[str, Any]:
-    """Train (or resume) Contact-GraspNet; returns the held-out metrics (loss terms, positive recall)."""
+                  seed: int = 0, log_every: int = 10, progress: bool = True, features: bool = False) -> dict[str, Any]:
+    """Train (or resume) Contact-GraspNet; returns the held-out metrics (loss terms, positive recall).
+
+    Args:
+        features: feed the store's ``point_features`` channels (e.g. curvature RGB) as input
+            features next to the xyz: the Contact-GraspNet-CRV model of §5.2.
+    """
     from tqdm import tqdm
 
     from grasplab_models.collision_train import plot_curves
@@ -58,6 +63,14 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
         raise InputError(f"--preset {preset}: unknown; Contact-GraspNet presets are {', '.join(PRESETS)}")
     else:
         cfg = PRESETS[preset]
+    if features:
+        from dataclasses import replace
+
+        fr = ViewReader(data)
+        if not fr.has_features:
+            raise InputError(f"{data}: no point_features channels; render with `datagen render --features curvature`")
+        cfg = replace(cfg, features=int(fr.store["views"]["point_features"].shape[-1]), name=f"{cfg.name}-crv")
+        preset = cfg.name
     ctx = dist.setup()
     ctx.check_batch(cfg.batch)
     out = Path(out)
@@ -95,7 +108,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
         for g in opt.param_groups:
             g["lr"] = cfg.lr * cfg.decay ** (step * cfg.batch / cfg.decay_samples)
         net.train()
-        pred = net(b["points"])
+        pred = net(b["points"], b["point_features"] if cfg.features else None)
         lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"], pred["centres"])
         ls = losses(pred, lab, cfg)
         opt.zero_grad()
@@ -138,7 +151,7 @@ def evaluate_contact(model: ContactGraspNet, ds: ViewDataset, idx: np.ndarray) -
     tp = fp = fn = 0
     for i in idx:
         b = _batch(ds, np.array([i]))
-        pred = model(b["points"])
+        pred = model(b["points"], b["point_features"] if model.cfg.features else None)
         lab = centre_labels(pred["centre_idx"], b["point_grasp"], b["grasps"], b["grasp_mask"], pred["centres"])
         for k, v in losses(pred, lab, model.cfg).items():
             tot[k] = tot.get(k, 0.0) + float(v) / len(idx)
@@ -158,19 +171,64 @@ def load_contact(path: str | Path) -> ContactGraspNet:
     return model
 
 
+def collision_post_filter(method: str) -> Any:
+    """A function ``(points (N, 3), cam_from_grasp (P, 4, 4), width (P,)) -> (P,) bool colliding``.
+
+    Args:
+        method: 'mfcm' (graspnet-baseline's model-free detector, §4.1.1.3) or a Collision-GraspNet
+            run folder / checkpoint (colliding when its probability is >= 0.5).
+    """
+    from grasplab_core.grasps import pose_to_graspnet
+
+    if method == "mfcm":
+        from grasplab_models.filters import mfcm_filter
+
+        return lambda pts, pose, w: mfcm_filter(pts, pose_to_graspnet(pose, w)) if len(pose) else np.zeros(0, bool)
+    if not Path(method).exists():
+        raise InputError(f"--collision {method}: neither 'mfcm' nor a Collision-GraspNet run folder / checkpoint")
+    from grasplab_models.collision_net import classify
+    from grasplab_models.collision_train import load_checkpoint
+
+    net = load_checkpoint(method)
+    return lambda pts, pose, w: classify(net, pts, pose) >= 0.5 if len(pose) else np.zeros(0, bool)
+
+
 def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_grasps: int = 200,
-                  progress: bool = True) -> dict[str, Any]:
-    """Predictions for every view of a store as ``%06d.npz`` (the evaluation package's format)."""
+                  progress: bool = True, s_high: float = 0.23, s_low: float = 0.19,
+                  collision: str | None = None) -> dict[str, Any]:
+    """Predictions for every view of a store as ``%06d.npz`` (the evaluation package's format).
+
+    Args:
+        s_high, s_low: the inference thresholds (thesis: 0.23 / 0.19; its best run 0.18 / 0.15).
+        collision: drop predicted grasps a collision check calls colliding: 'mfcm' or a
+            Collision-GraspNet run (Tables 5.1-5.2's "+ MFCM" rows); None keeps all.
+    """
     from tqdm import tqdm
 
     model = load_contact(checkpoint)
+    check = collision_post_filter(collision) if collision else None
     r = ViewReader(data)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    n = 0
+    n = dropped = 0
+    filter_s = 0.0
     for i in tqdm(range(len(r)), desc="predict", disable=not progress):
-        g = predict_view(model, r[i]["points"], n_grasps, seed=i)
+        item = r[i]
+        pts = item["points"]
+        feats = None
+        if model.cfg.features:
+            if "point_features" not in item:
+                raise InputError(f"{data}: the model takes {model.cfg.features} feature channels but the store has none; "
+                                 "render it with `datagen render --features curvature`")
+            feats = item["point_features"]
+        g = predict_view(model, pts, n_grasps, s_high=s_high, s_low=s_low, seed=i, features=feats)
+        if check is not None:
+            tf = time.perf_counter()
+            keep = ~check(pts, g["cam_from_grasp"], g["width"])
+            filter_s += time.perf_counter() - tf
+            dropped += int((~keep).sum())
+            g = {k: v[keep] for k, v in g.items()}
         path = out / f"{i:06d}.npz"
         tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
         with open(tmp, "wb") as f:
@@ -178,4 +236,10 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         tmp.replace(path)
         n += len(g["score"])
     secs = time.perf_counter() - t0
-    return {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1)}
+    summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "s_high": s_high,
+               "s_low": s_low, "collision": collision, "dropped_as_colliding": dropped,
+               "filter_seconds_per_view": filter_s / max(len(r), 1)}
+    tmp = out / ".tmp-predict.json"
+    tmp.write_text(json.dumps(summary, indent=2))
+    tmp.replace(out / "predict.json")
+    return summary
