@@ -14,7 +14,7 @@ BIN=.venv/bin; OUT="$DATA/reproduce/collision-$PROFILE"; RUNS="$OUT/runs"
 SCHED=(); [ -n "${SCHEDULER:-}" ] && SCHED=(--scheduler "$SCHEDULER")
 THESIS_PRESETS="cgn-baseline cgn-pts-up cgn-rad-down cgn-pts-up-rad-down cgn-lr-up cgn-decay-up cgn-pts-up-rad-downdown cgn-lr-up-decay-up cgn-lr-cosine cgn-larger"
 case "$PROFILE" in
-  smoke) LIMIT=6;  GRASPS=32;   SCENES=12;    VIEWS=1; FAST=150;   SMALL=10;  PRESETS="cgn-baseline"; THESIS_STEPS=1;     TEST=40;   REFINE=200 ;;
+  smoke) LIMIT=6;  GRASPS=32;   SCENES=12;    VIEWS=1; FAST=150;   SMALL=10;  PRESETS="cgn-baseline"; THESIS_STEPS=1;     TEST=24;   REFINE=200 ;;
   cpu)   LIMIT=40; GRASPS=128;  SCENES=400;   VIEWS=2; FAST=3000;  SMALL=300; PRESETS="$THESIS_PRESETS"; THESIS_STEPS=200; TEST=600; REFINE=2000 ;;
   full)  LIMIT=0;  GRASPS=2000; SCENES=10000; VIEWS=4; FAST=20000; SMALL=20000; PRESETS="$THESIS_PRESETS"; THESIS_STEPS=20000; TEST=4000; REFINE=50000 ;;
   *) echo "unknown PROFILE '$PROFILE': use smoke, cpu or full" >&2; exit 2 ;;

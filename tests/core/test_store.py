@@ -136,3 +136,31 @@ def test_overwrite_protection(tmp_path):
         StoreWriter(path, "library")
     header = json.loads(json.dumps(open_store(path).header))
     assert header["counts"]["objects"] == 3
+
+
+def test_readers_stream_from_an_fsspec_url_and_writers_refuse_one(tmp_path):
+    """A store copied to an object store (here fsspec's in-memory filesystem) reads the same."""
+    import uuid
+
+    import fsspec
+    from grasplab_core.reader import ViewReader
+    from grasplab_core.store import StoreWriter
+    from grasplab_core.testing import make_tiny_store
+
+    local = make_tiny_store(tmp_path / "v.zarr", "views", n=3, seed=4, dims={"N": 32})
+    name = f"/grasplab-{uuid.uuid4().hex[:8]}/v.zarr"
+    fs = fsspec.filesystem("memory")
+    fs.put(str(local), name, recursive=True)
+    try:
+        a, b = ViewReader(local), ViewReader(f"memory://{name}")
+        assert len(a) == len(b) == 3 and b.path == f"memory://{name}"
+        for i in range(3):
+            x, y = a[i], b[i]
+            np.testing.assert_array_equal(x["points"], y["points"])
+            np.testing.assert_array_equal(x["grasps"]["cam_from_grasp"], y["grasps"]["cam_from_grasp"])
+        with pytest.raises(StoreError, match="does not exist|not a Zarr store"):
+            open_store("memory:///nowhere/x.zarr")
+    finally:
+        fs.rm(name.rsplit("/", 1)[0], recursive=True)
+    with pytest.raises(StoreError, match="written to a local folder"):
+        StoreWriter("s3://bucket/v.zarr", "views")

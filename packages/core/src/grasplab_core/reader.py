@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from grasplab_core.store import Store, open_store
+from grasplab_core.store import Store, open_store, store_location
 
 POINT_ARRAYS = ("points", "point_instance", "point_grasp")
 IMAGE_ARRAYS = ("depth", "segmentation")
@@ -37,7 +37,7 @@ class ViewReader:
     """
 
     def __init__(self, path: str | Path, images: bool = False, features: bool = True) -> None:
-        self.path = Path(path)
+        self.path = store_location(path)  # a local folder or an fsspec URL (s3://, gs://, https://...)
         self.images = images
         self.features = features
         self._open()

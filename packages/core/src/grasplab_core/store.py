@@ -93,6 +93,9 @@ class StoreWriter:
 
     def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int] | None = None,
                  attrs: Mapping[str, Any] | None = None, overwrite: bool = False) -> None:
+        if is_url(path):
+            raise StoreError(f"{path}: stores are written to a local folder (an atomic rename needs one); write it "
+                             "locally, then copy the folder to the object store (e.g. `aws s3 sync`); readers open URLs")
         if kind not in KINDS:
             raise StoreError(f"unknown store kind {kind!r}; expected one of {sorted(KINDS)}")
         self.path = Path(path)
@@ -252,6 +255,9 @@ class RegionWriter:
     def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int], rows: Mapping[str, int],
                  attrs: Mapping[str, Any] | None = None, optional: Mapping[str, list[str]] | None = None,
                  overwrite: bool = False) -> None:
+        if is_url(path):
+            raise StoreError(f"{path}: stores are written to a local folder (resumable writes need one); write it "
+                             "locally, then copy the folder to the object store; readers open URLs")
         if kind not in KINDS:
             raise StoreError(f"unknown store kind {kind!r}; expected one of {sorted(KINDS)}")
         self.path = Path(path)
@@ -476,19 +482,34 @@ class Store:
         return slice(start, stop)
 
 
+def is_url(path: str | Path) -> bool:
+    """Whether ``path`` is an fsspec URL (``s3://``, ``gs://``, ``https://``, ``memory://``...)."""
+    return isinstance(path, str) and "://" in path
+
+
+def store_location(path: str | Path) -> str | Path:
+    """A local path as :class:`Path`, an fsspec URL unchanged (readers accept both)."""
+    return path if is_url(path) else Path(path)
+
+
 def read_header(path: str | Path) -> dict[str, Any]:
     """Read the root header of a store without any checks beyond it being a grasplab store.
+
+    ``path`` may be a local folder or any fsspec URL zarr can open (``s3://bucket/views.zarr``
+    with s3fs installed, ``gs://``, ``https://``, ``memory://``): stores are written locally
+    (atomic rename) and may be copied to an object store to be read from there.
 
     Raises:
         StoreError: when the path is missing or not a grasplab store.
     """
-    path = Path(path)
-    if not path.exists():
+    path = store_location(path)
+    if isinstance(path, Path) and not path.exists():
         raise StoreError(f"{path} does not exist")
     try:
         root = zarr.open_group(str(path), mode="r")
     except Exception:  # zarr raises several types for a non-store folder
-        raise StoreError(f"{path} is not a Zarr store; expected a folder written by `datagen`") from None
+        raise StoreError(f"{path} is not a Zarr store (or cannot be reached); expected a store written by "
+                         "`datagen`") from None
     header = root.attrs.get(ATTR)
     if not isinstance(header, dict) or "schema_version" not in header:
         raise StoreError(f"{path} is a Zarr store but not a grasplab store (no '{ATTR}' header)")
@@ -506,7 +527,7 @@ def open_store(path: str | Path, kind: str | None = None) -> Store:
         StoreError: missing, not a store, incomplete, or of another kind.
         SchemaVersionError: written with another schema major.
     """
-    path = Path(path)
+    path = store_location(path)
     header = read_header(path)
     check_compatible(str(header["schema_version"]), str(path))
     if not header.get("complete", False):

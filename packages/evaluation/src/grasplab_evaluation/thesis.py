@@ -8,12 +8,18 @@ Contact-GraspNet proposals on GraspNet-1Billion), Table 5.9 (refinement).
 from __future__ import annotations
 
 AP_TABLES: dict[str, dict[str, float]] = {
-    # Tables 5.1-5.2: AP (seen / similar / novel)
-    "graspnet+mfcm": {"seen": 41.96, "similar": 37.29, "novel": 12.15},
-    "contact-graspnet (best: preprocessing, th 0.18/0.15)": {"seen": 14.26, "similar": 15.417, "novel": 5.27},
+    # Table 5.1
+    "graspnet (thesis' own implementation)": {"seen": 13.411, "similar": 10.723, "novel": 3.250},
+    "graspnet": {"seen": 24.597, "similar": 20.214, "novel": 4.793},
+    "graspnet+mfcm": {"seen": 41.956, "similar": 37.293, "novel": 12.148},
+    # Table 5.2 (Contact-GraspNet trained on ACRONYM-FORK01; all GraspNet objects novel to it)
+    "contact-graspnet": {"seen": 9.642, "similar": 12.238, "novel": 3.700},
+    "contact-graspnet + th 0.18/0.15": {"seen": 9.859, "similar": 12.496, "novel": 3.997},
+    "contact-graspnet + depth augmentation": {"seen": 10.184, "similar": 11.840, "novel": 4.052},
+    "contact-graspnet + depth augmentation + th 0.18/0.15": {"seen": 14.260, "similar": 15.417, "novel": 5.270},
     # Table 5.3
     "contact-graspnet-crv": {"seen": 8.282, "similar": 11.127, "novel": 3.776},
-    "contact-graspnet-crv (preprocessing, th 0.18/0.15)": {"seen": 8.602, "similar": 11.272, "novel": 3.912},
+    "contact-graspnet-crv + depth augmentation + th 0.18/0.15": {"seen": 8.602, "similar": 11.272, "novel": 3.912},
 }
 """GraspNet-1Billion AP rows of Tables 5.1-5.3."""
 
