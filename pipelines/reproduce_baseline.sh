@@ -40,7 +40,7 @@ echo "== [$PROFILE] 5. predictions and GraspNet-1Billion AP per split =="
 TABLE=()
 row() {  # row NAME RUN EXTRA_PREDICT_ARGS...
   local name=$1 run=$2; shift 2
-  local tag; tag=$(echo "$name" | tr -c 'a-z0-9\n' '-')
+  local tag; tag=$(echo "$name" | tr -cs 'a-z0-9' '-' | sed 's/-$//')
   for split in seen similar novel; do
     $BIN/models predict --checkpoint "$RUNS/$run" --data "$OUT/test-$split.zarr" --out "$OUT/predictions/$tag-$split" "$@"
     $BIN/evaluation ap --split "$split" --data "$OUT/test-$split.zarr" --predictions "$OUT/predictions/$tag-$split" \

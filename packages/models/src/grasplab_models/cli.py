@@ -152,21 +152,58 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
                f"({time.perf_counter() - t0:.1f} s) -> {out}; re-check them with `evaluation recheck`")
 
 
+def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real depth image
+    f = click.option("--depth-scale", type=float, help="Stored depth units per metre (default: 1 for float .npy, "
+                     "1000 for 16-bit .png).")(f)
+    f = click.option("--segmap", type=click.Path(exists=True, dir_okay=False), help="Segmentation (.npy/.png), 0 = none.")(f)
+    f = click.option("--K", "K", type=click.Path(exists=True, dir_okay=False),
+                     help="Intrinsics: 3x3 .txt/.npy or .json with fx, fy, cx, cy.")(f)
+    return click.option("--depth", type=click.Path(exists=True, dir_okay=False),
+                        help="A depth image (.npy metres or 16-bit .png millimetres) instead of --data.")(f)
+
+
 @cli.command()
 @click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Contact-GraspNet run folder.")
-@click.option("--data", required=True, type=click.Path(exists=True), help="Views store to predict on.")
-@click.option("--out", required=True, type=click.Path(file_okay=False), help="Prediction folder (%06d.npz per view).")
-@click.option("--grasps", "n_grasps", default=200, show_default=True, help="Grasps per view.")
+@click.option("--data", type=click.Path(exists=True), help="Views store to predict on (every view).")
+@_depth_options
+@click.option("--local-regions", is_flag=True, help="Depth image: predict per segment in a cube around it (needs --segmap).")
+@click.option("--out", required=True, type=click.Path(),
+              help="--data: prediction folder (%06d.npz per view); --depth: one grasps .npz.")
+@click.option("--grasps", "n_grasps", default=200, show_default=True, help="Grasps per view (per segment with regions).")
 @click.option("--s-high", default=0.23, show_default=True, help="Score threshold for FPS coverage (thesis best: 0.18).")
 @click.option("--s-low", default=0.19, show_default=True, help="Score threshold for the top-up (thesis best: 0.15).")
 @click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
-def predict(checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, s_low: float,
-            collision: str | None) -> None:
-    """Contact-GraspNet grasps for every view of a store, in the format `evaluation ap` reads.
+@click.option("--seed", default=0, show_default=True)
+def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None, segmap: str | None,
+            depth_scale: float | None, local_regions: bool, out: str, n_grasps: int, s_high: float, s_low: float,
+            collision: str | None, seed: int) -> None:
+    """Contact-GraspNet grasps for every view of a store (what `evaluation ap` reads) or for one depth image.
 
     \b
     models predict --checkpoint runs/contact --data data/novel-views.zarr --out preds/contact
+    models predict --checkpoint runs/contact --depth depth.npy --K K.txt --segmap seg.png --local-regions --out g.npz
     """
+    if (data is None) == (depth is None):
+        raise click.UsageError("give either --data (a views store) or --depth with --K (a depth image)")
+    if depth is not None:
+        import time
+
+        from grasplab_core.observation import load_observation
+
+        from grasplab_models.contact_train import load_contact
+        from grasplab_models.observe import predict_observation, save_grasps
+
+        if K is None:
+            raise click.UsageError("--depth needs --K (the camera intrinsics)")
+        obs = load_observation(depth, K, segmap, depth_scale)
+        t = time.perf_counter()
+        g = predict_observation(load_contact(checkpoint), obs, n_grasps=n_grasps, local_regions=local_regions,
+                                s_high=s_high, s_low=s_low, collision=collision, seed=seed)
+        secs = time.perf_counter() - t
+        save_grasps(out, g)
+        click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, width, score, contact, "
+                   f"segment); picture: models show --grasps {out} --depth {depth} --K {K} --out grasps.png")
+        return
     from grasplab_models.contact_train import predict_views
 
     s = predict_views(checkpoint, data, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low, collision=collision)
@@ -174,6 +211,118 @@ def predict(checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, 
     if collision:
         click.echo(f"  {collision} dropped {s['dropped_as_colliding']} as colliding "
                    f"({s['filter_seconds_per_view']:.2f} s per view)")
+
+
+@cli.command()
+@click.option("--grasps", "grasps_path", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="A grasps .npz (models predict --depth, or one file of a prediction folder).")
+@click.option("--depth", type=click.Path(exists=True, dir_okay=False), help="The depth image, drawn underneath.")
+@click.option("--K", "K", type=click.Path(exists=True, dir_okay=False), help="Intrinsics of the depth image.")
+@click.option("--data", type=click.Path(exists=True), help="Or: the views store the grasps belong to.")
+@click.option("--view", default=0, show_default=True, help="With --data: which view.")
+@click.option("--depth-scale", type=float, help="As in predict.")
+@click.option("--max-grasps", default=100, show_default=True, help="Draw the best N.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
+def show(grasps_path: str, depth: str | None, K: str | None, data: str | None, view: int, depth_scale: float | None,
+         max_grasps: int, out: str) -> None:
+    """Picture from the camera: the depth in grey, the grippers coloured by score.
+
+    \b
+    models show --grasps g.npz --depth depth.npy --K K.txt --out grasps.png
+    models show --grasps preds/contact/000003.npz --data data/novel-views.zarr --view 3 --out v3.png
+    """
+    import numpy as np
+
+    from grasplab_models.observe import plot_grasps
+
+    try:
+        z = np.load(grasps_path)
+        g = {k: z[k] for k in z.files}
+        missing = {"cam_from_grasp", "width", "score"} - set(g)
+    except (OSError, ValueError) as e:
+        raise click.UsageError(f"--grasps {grasps_path}: not a grasps .npz ({e})") from None
+    if missing:
+        raise click.UsageError(f"--grasps {grasps_path}: missing {sorted(missing)}")
+    if data is not None:
+        from grasplab_core.reader import ViewReader
+
+        item = ViewReader(data, images=True)[view]
+        d, intr = item["depth"], item["intrinsics"]
+    elif depth is not None and K is not None:
+        from grasplab_core.observation import load_observation
+
+        obs = load_observation(depth, K, None, depth_scale)
+        d, intr = obs.depth, obs.K
+    else:
+        raise click.UsageError("give --depth with --K, or --data with --view")
+    plot_grasps(g, intr, out, d.shape, depth=d, max_grasps=max_grasps)
+    click.echo(f"wrote {out}")
+
+
+def _proposals(path: str) -> tuple[object, object]:
+    """(cam_from_grasp (P, 4, 4), width (P,)) from a grasps .npz or a GraspNet (P, 17) .npy."""
+    import numpy as np
+    from grasplab_core.grasps import graspnet_to_pose
+
+    try:
+        z = np.load(path)
+    except (OSError, ValueError) as e:
+        raise click.UsageError(f"--grasps {path}: cannot read it ({e})") from None
+    if isinstance(z, np.ndarray):
+        if z.ndim != 2 or z.shape[1] != 17:
+            raise click.UsageError(f"--grasps {path}: expected GraspNet rows (P, 17), got {z.shape}")
+        pose, width, _ = graspnet_to_pose(z)
+        return pose, width
+    if "cam_from_grasp" not in z.files:
+        raise click.UsageError(f"--grasps {path}: an .npz needs 'cam_from_grasp' (P, 4, 4) (and 'width')")
+    pose = z["cam_from_grasp"]
+    return pose, z["width"] if "width" in z.files else np.full(len(pose), 0.08)
+
+
+@cli.command()
+@click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Collision-GraspNet run folder.")
+@click.option("--grasps", "grasps_path", required=True, type=click.Path(exists=True, dir_okay=False),
+              help="Proposals: a grasps .npz (cam_from_grasp) or GraspNet rows (P, 17) .npy, camera frame.")
+@click.option("--data", type=click.Path(exists=True), help="The scene: a views store ...")
+@click.option("--view", default=0, show_default=True, help="... and its view.")
+@_depth_options
+@click.option("--threshold", default=0.5, show_default=True, help="Colliding when the probability is at least this.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Labelled .npz (score, colliding).")
+def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, depth: str | None, K: str | None,
+             segmap: str | None, depth_scale: float | None, threshold: float, out: str) -> None:
+    """Collision probabilities of proposals against a view of a store or a real depth image.
+
+    \b
+    models classify --checkpoint runs/cgn-fast --data data/col-views.zarr --view 0 --grasps g.npz --out labelled.npz
+    models classify --checkpoint runs/cgn-fast --depth depth.npy --K K.txt --grasps g.npz --out labelled.npz
+    """
+    import time
+
+    import numpy as np
+
+    from grasplab_models.collision_net import classify as run
+    from grasplab_models.collision_train import load_checkpoint
+    from grasplab_models.observe import save_grasps
+
+    pose, width = _proposals(grasps_path)
+    if data is not None:
+        from grasplab_core.reader import ViewReader
+
+        pts = ViewReader(data)[view]["points"]
+    elif depth is not None and K is not None:
+        from grasplab_core.observation import load_observation
+
+        pts, _ = load_observation(depth, K, segmap, depth_scale).points(20000)
+    else:
+        raise click.UsageError("give the scene: --data with --view, or --depth with --K")
+    t = time.perf_counter()
+    score = run(load_checkpoint(checkpoint), pts, pose)
+    secs = time.perf_counter() - t
+    col = score >= threshold
+    save_grasps(out, {"cam_from_grasp": np.asarray(pose), "width": np.asarray(width), "score": score,
+                      "colliding": col})
+    click.echo(f"{int(col.sum())} of {len(col)} proposals colliding at p >= {threshold} "
+               f"({len(col) / max(secs, 1e-9):.0f} proposals/s) -> {out}")
 
 
 def main() -> None:

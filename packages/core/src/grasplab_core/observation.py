@@ -1,0 +1,135 @@
+"""A real observation: a depth image + intrinsics (+ an optional segmentation) as a point cloud.
+
+The models' ``predict`` / ``classify`` / ``refine`` / ``filter`` commands take either a view of
+a store or files from a real camera; this module reads the files (torch-free) and turns them
+into the camera-frame cloud the models see.
+
+Files:
+
+* depth: ``.npy`` (H, W) float metres, or a 16-bit ``.png`` in millimetres (``depth_scale``
+  1000, RealSense / GraspNet-1Billion convention); 0 or non-finite = no return.
+* intrinsics ``K``: a ``.txt`` / ``.npy`` 3x3 matrix, or a ``.json`` with ``fx, fy, cx, cy``
+  (or ``K``).
+* segmentation: ``.npy`` or ``.png`` (H, W) integer labels, 0 = background.
+
+Frames: OpenCV camera (x right, y down, z forward), metres.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from grasplab_core.errors import InputError
+
+
+@dataclass
+class Observation:
+    """A depth image and what comes with it.
+
+    Attributes:
+        depth: (H, W) float32 depth along the optical axis, m (0 = no return).
+        K: (3, 3) float64 pinhole intrinsics.
+        segmentation: (H, W) int64 labels or None.
+    """
+
+    depth: np.ndarray
+    K: np.ndarray
+    segmentation: np.ndarray | None = None
+
+    def points(self, n: int | None = None, seed: int | np.random.Generator = 0,
+               max_depth: float = 3.0) -> tuple[np.ndarray, np.ndarray]:
+        """Back-projected camera-frame points and their segment labels.
+
+        Args:
+            n: sample this many valid pixels (with replacement only when there are fewer); None = all.
+            seed: seed or Generator for the sampling.
+            max_depth: ignore returns farther than this, m.
+
+        Returns:
+            ``points`` (M, 3) float32 and ``labels`` (M,) int64 (0 without a segmentation).
+        """
+        flat = self.depth.reshape(-1)
+        valid = np.flatnonzero((flat > 0) & (flat < max_depth))
+        if len(valid) == 0:
+            raise InputError("the depth image has no valid pixels (all 0, non-finite or beyond "
+                             f"{max_depth} m); check the file and --depth-scale")
+        if n is not None:
+            rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+            valid = np.sort(valid[rng.choice(len(valid), n, replace=len(valid) < n)])
+        w = self.depth.shape[1]
+        v, u = np.divmod(valid, w)
+        z = flat[valid].astype(np.float64)
+        K = self.K
+        pts = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
+        labels = (self.segmentation.reshape(-1)[valid].astype(np.int64) if self.segmentation is not None
+                  else np.zeros(len(valid), np.int64))
+        return pts.astype(np.float32), labels
+
+
+def _read_image(path: Path, what: str) -> np.ndarray:
+    if not path.exists():
+        raise InputError(f"--{what} {path}: no such file")
+    try:
+        if path.suffix == ".npy":
+            return np.load(path)
+        from PIL import Image
+
+        with Image.open(path) as im:
+            return np.asarray(im)
+    except Exception as e:  # noqa: BLE001 - any decoder error becomes one clear message
+        raise InputError(f"--{what} {path}: cannot read it ({type(e).__name__}: {e}); "
+                         "expected .npy or .png") from None
+
+
+def load_intrinsics(path: str | Path) -> np.ndarray:
+    """A (3, 3) pinhole matrix from ``.txt`` / ``.npy`` (3x3) or ``.json`` (``fx fy cx cy`` or ``K``)."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"--K {path}: no such file")
+    try:
+        if path.suffix == ".json":
+            d = json.loads(path.read_text())
+            K = np.asarray(d["K"], float) if "K" in d else np.array(
+                [[d["fx"], 0, d["cx"]], [0, d["fy"], d["cy"]], [0, 0, 1]], float)
+        elif path.suffix == ".npy":
+            K = np.load(path).astype(float)
+        else:
+            K = np.loadtxt(path, dtype=float)
+    except (OSError, ValueError, KeyError) as e:
+        raise InputError(f"--K {path}: cannot read intrinsics ({e}); give a 3x3 matrix (.txt/.npy) or "
+                         "a .json with fx, fy, cx, cy") from None
+    K = np.asarray(K, float).reshape(-1)
+    if K.size != 9 or K[0] <= 0 or K[4] <= 0:
+        raise InputError(f"--K {path}: expected a 3x3 pinhole matrix with positive fx, fy; got {K.tolist()}")
+    return K.reshape(3, 3)
+
+
+def load_observation(depth: str | Path, K: str | Path, segmentation: str | Path | None = None,
+                     depth_scale: float | None = None) -> Observation:
+    """Read a depth image, its intrinsics and an optional segmentation.
+
+    Args:
+        depth_scale: divide the stored values by this to get metres; None = 1 for float
+            ``.npy`` files and 1000 (millimetres) for integer images.
+
+    Raises:
+        InputError: naming the file and what is wrong with it.
+    """
+    dpath = Path(depth)
+    d = _read_image(dpath, "depth")
+    if d.ndim != 2:
+        raise InputError(f"--depth {dpath}: expected a single-channel (H, W) image, got shape {d.shape}")
+    scale = depth_scale if depth_scale is not None else (1000.0 if np.issubdtype(d.dtype, np.integer) else 1.0)
+    d = d.astype(np.float32) / np.float32(scale)
+    d[~np.isfinite(d)] = 0.0
+    seg = None
+    if segmentation is not None:
+        seg = _read_image(Path(segmentation), "segmap")
+        if seg.shape != d.shape:
+            raise InputError(f"--segmap {segmentation}: shape {seg.shape} differs from the depth's {d.shape}")
+        seg = seg.astype(np.int64)
+    return Observation(d, load_intrinsics(K), seg)

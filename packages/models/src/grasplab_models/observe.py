@@ -1,0 +1,157 @@
+"""Contact-GraspNet on a real depth image: whole-scene or local-region inference, and a picture.
+
+Local regions (thesis §4.1.2.3, Contact-GraspNet's ``--local_regions``): for every segment of
+the segmentation, a cube centred at the segment's centroid with an edge of twice the segment's
+largest extent, clamped to [0.3, 0.6] m, is cut from the whole cloud; the model predicts on the
+crop, and only grasps whose contact lies on the segment (its nearest cloud point carries the
+segment's label) are kept. Every output grasp records its segment (0 for whole-scene grasps).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from grasplab_core.errors import InputError
+from grasplab_core.observation import Observation
+
+REGION_EDGE = (0.3, 0.6)
+"""Clamp of the local-region cube edge, m."""
+
+
+def region_boxes(points: np.ndarray, labels: np.ndarray) -> dict[int, tuple[np.ndarray, float]]:
+    """Segment id -> (cube centre (3,), edge) for every segment > 0 of a labelled cloud."""
+    out = {}
+    for s in np.unique(labels[labels > 0]):
+        p = points[labels == s]
+        extent = float((p.max(0) - p.min(0)).max())
+        out[int(s)] = (p.mean(0), float(np.clip(2 * extent, *REGION_EDGE)))
+    return out
+
+
+def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local_regions: bool = False,
+                        s_high: float = 0.23, s_low: float = 0.19, collision: str | None = None,
+                        seed: int = 0, points: int = 20000) -> dict[str, np.ndarray]:
+    """Grasps for one depth image, camera frame.
+
+    Args:
+        model: a loaded Contact-GraspNet (without feature channels).
+        obs: the observation; ``local_regions`` needs its segmentation.
+        n_grasps: per scene, or per segment with local regions.
+        collision: optional post-filter ('mfcm' or a Collision-GraspNet run), as ``predict``.
+        points: cloud size sampled from the depth image (the thesis' 20000).
+
+    Returns:
+        ``cam_from_grasp`` (G, 4, 4), ``width`` (G,), ``score`` (G,), ``contact`` (G, 3),
+        ``segment`` (G,) int64, and ``points`` (N, 3) / ``point_labels`` (N,) the cloud used.
+    """
+    from scipy.spatial import cKDTree
+
+    from grasplab_models.contact_net import predict_view
+    from grasplab_models.contact_train import collision_post_filter
+
+    if model.cfg.features:
+        raise InputError("this checkpoint takes point feature channels (CRV); predict on a views store "
+                         "rendered with --features curvature instead of a depth image")
+    pts, labels = obs.points(points, seed=seed)
+    parts = []
+    if local_regions:
+        if obs.segmentation is None:
+            raise InputError("--local-regions needs --segmap (a segmentation of the depth image)")
+        boxes = region_boxes(pts, labels)
+        if not boxes:
+            raise InputError("--segmap has no segment > 0; local regions need object segments")
+        tree = cKDTree(pts)
+        for k, (seg, (c, edge)) in enumerate(sorted(boxes.items())):
+            crop = np.all(np.abs(pts - c) <= edge / 2, axis=1)
+            g = predict_view(model, pts[crop], n_grasps, s_high=s_high, s_low=s_low, seed=seed + k)
+            _, near = tree.query(g["contact"])
+            keep = labels[near] == seg
+            parts.append({**{key: v[keep] for key, v in g.items()}, "segment": np.full(int(keep.sum()), seg)})
+    else:
+        g = predict_view(model, pts, n_grasps, s_high=s_high, s_low=s_low, seed=seed)
+        parts.append({**g, "segment": np.zeros(len(g["score"]), np.int64)})
+    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    out["cam_from_grasp"] = out["cam_from_grasp"].reshape(-1, 4, 4)
+    out["contact"] = out["contact"].reshape(-1, 3)
+    if collision:
+        col = collision_post_filter(collision)(pts, out["cam_from_grasp"], out["width"])
+        out = {k: v[~col] for k, v in out.items()}
+    out["points"], out["point_labels"] = pts, labels
+    return out
+
+
+def save_grasps(path: str | Path, grasps: dict[str, np.ndarray]) -> Path:
+    """Write a grasps ``.npz`` atomically (temporary name, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    with open(tmp, "wb") as f:
+        np.savez(f, **grasps)
+    tmp.replace(path)
+    return path
+
+
+def fork_polylines(cam_from_grasp: np.ndarray, width: np.ndarray) -> np.ndarray:
+    """(G, 6, 3) camera-frame vertices of each gripper's fork: stem, palm bar, two fingers."""
+    from grasplab_core import gripper as G
+    from grasplab_core.grasps import transform_points
+
+    w = np.asarray(width, float)[:, None] / 2
+    z0, z1 = G.FINGER_BASE_DEPTH, G.TIP_DEPTH
+    zeros = np.zeros_like(w)
+    # tip L, base L, stem top, base R, tip R, plus the hand origin (stem bottom)
+    local = np.stack([np.c_[-w, zeros, zeros + z1], np.c_[-w, zeros, zeros + z0], np.c_[zeros, zeros, zeros + z0],
+                      np.c_[w, zeros, zeros + z0], np.c_[w, zeros, zeros + z1], np.c_[zeros, zeros, zeros]], axis=1)
+    return transform_points(np.asarray(cam_from_grasp, float), local)
+
+
+def plot_grasps(grasps: dict[str, np.ndarray], K: np.ndarray, out: str | Path, image_size: tuple[int, int],
+                depth: np.ndarray | None = None, max_grasps: int = 100, title: str = "") -> Path:
+    """PNG from the camera: the depth (or the cloud) in grey, grippers coloured by score.
+
+    Args:
+        grasps: as written by ``predict`` (``cam_from_grasp``, ``width``, ``score``; ``points``
+            optional when ``depth`` is given).
+        K: (3, 3) intrinsics; image_size: (H, W).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib import cm
+
+    h, w = image_size
+    fig, ax = plt.subplots(figsize=(8, 8 * h / w), dpi=100)
+    if depth is not None:
+        d = np.where(depth > 0, depth, np.nan)
+        ax.imshow(d, cmap="gray_r", interpolation="nearest")
+    elif "points" in grasps:
+        p = grasps["points"]
+        uv = p[:, :2] / p[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+        ax.scatter(uv[:, 0], uv[:, 1], s=0.3, c=p[:, 2], cmap="gray_r")
+    order = np.argsort(-grasps["score"])[:max_grasps]
+    lines = fork_polylines(grasps["cam_from_grasp"][order], grasps["width"][order])
+    scores = grasps["score"][order]
+    norm = matplotlib.colors.Normalize(vmin=float(scores.min()) if len(scores) else 0, vmax=1.0)
+    for poly, s in zip(lines, scores, strict=True):
+        if (poly[:, 2] <= 0).any():
+            continue
+        uv = poly[:, :2] / poly[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
+        col = cm.viridis(norm(s))
+        ax.plot(uv[:5, 0], uv[:5, 1], color=col, lw=1.2)
+        ax.plot(uv[[2, 5], 0], uv[[2, 5], 1], color=col, lw=1.2)
+    ax.set_xlim(0, w)
+    ax.set_ylim(h, 0)
+    ax.set_axis_off()
+    fig.colorbar(cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, fraction=0.03, label="score")
+    ax.set_title(title or f"{len(grasps['score'])} grasps (best {len(order)} drawn)")
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
+    fig.savefig(tmp, format="png", bbox_inches="tight")
+    plt.close(fig)
+    tmp.replace(out)
+    return out
