@@ -46,6 +46,7 @@ bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.js
 	$(PY) benchmarks/bench_scenes.py reports/bench_scenes.json
 	$(PY) benchmarks/bench_render.py reports/bench_render.json
 	$(PY) benchmarks/bench_collision.py reports/bench_collision.json
+	$(PY) benchmarks/bench_contact.py reports/bench_contact.json
 	$(PY) benchmarks/bench_curvature.py reports/bench_curvature.json
 	bash scripts/setup_graspnetapi.sh .venv-graspnetapi
 	$(PY) benchmarks/bench_eval.py reports/bench_eval.json

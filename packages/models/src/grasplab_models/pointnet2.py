@@ -15,17 +15,26 @@ from torch import nn
 
 
 def farthest_point_sample(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
-    """(B, npoint) indices of iterative farthest point sampling, starting from point 0."""
+    """(B, npoint) indices of iterative farthest point sampling, starting from point 0.
+
+    The coordinates are laid out as three contiguous rows and the running distance is updated
+    in place, which is ~10x faster on CPU than updating from the (B, N, 3) layout (same result:
+    the same float32 operations in the same order).
+    """
     b, n, _ = xyz.shape
     npoint = min(npoint, n)
     idx = torch.zeros(b, npoint, dtype=torch.long, device=xyz.device)
     dist = torch.full((b, n), float("inf"), device=xyz.device, dtype=xyz.dtype)
     far = torch.zeros(b, dtype=torch.long, device=xyz.device)
     ar = torch.arange(b, device=xyz.device)
+    rows = xyz.permute(2, 0, 1).contiguous()  # (3, B, N): each coordinate one contiguous block
     for i in range(npoint):
         idx[:, i] = far
-        c = xyz[ar, far][:, None]  # (B, 1, 3)
-        dist = torch.minimum(dist, ((xyz - c) ** 2).sum(-1))
+        c = xyz[ar, far]  # (B, 3)
+        d = (rows[0] - c[:, 0:1]) ** 2
+        d += (rows[1] - c[:, 1:2]) ** 2
+        d += (rows[2] - c[:, 2:3]) ** 2
+        torch.minimum(dist, d, out=dist)
         far = dist.argmax(-1)
     return idx
 
