@@ -31,10 +31,11 @@ def info(store: str) -> None:
 
 
 @cli.command()
-@click.option("--model", "model_name", type=click.Choice(["collision-graspnet", "contact-graspnet"]),
+@click.option("--model", "model_name", type=click.Choice(["collision-graspnet", "contact-graspnet", "graspnet"]),
               default="collision-graspnet", show_default=True)
 @click.option("--preset", default="cpu-small", show_default=True,
-              help="cgn-baseline, the nine variants of Tables 5.4-5.6, cpu-small, cpu-small-fast.")
+              help="Collision-GraspNet: cgn-baseline, the nine variants of Tables 5.4-5.6, cpu-small, cpu-small-fast; "
+              "Contact-GraspNet: thesis, cpu-small; GraspNet: released, thesis, cpu-small.")
 @click.option("--data", required=True, type=click.Path(exists=True), help="COL views store (datagen render).")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Run folder (resumes when present).")
 @click.option("--steps", default=300, show_default=True, help="Optimiser steps (batches).")
@@ -50,6 +51,16 @@ def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: i
     models train --preset cpu-small --data data/col-views.zarr --out runs/cgn-small --steps 300
     models train --model contact-graspnet --preset cpu-small --data data/col-views.zarr --out runs/contact
     """
+    if model_name == "graspnet":
+        from grasplab_models.graspnet_train import train_graspnet
+
+        m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed)
+        if "rank" in m:
+            return
+        click.echo(f"graspnet {preset}: held-out loss {m['test_total']:.3f} (objectness {m['test_objectness']:.3f}, "
+                   f"view {m['test_view']:.4f}, angle {m['test_angle']:.3f}), objectness accuracy "
+                   f"{m['test_objectness_accuracy']:.3f} ({m['train_seconds_this_run']:.0f} s training)")
+        return
     if model_name == "contact-graspnet":
         from grasplab_models.contact_train import train_contact
 
@@ -203,6 +214,16 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
         save_grasps(out, g)
         click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, width, score, contact, "
                    f"segment); picture: models show --grasps {out} --depth {depth} --K {K} --out grasps.png")
+        return
+    from grasplab_models.checkpoints import read_checkpoint
+
+    if read_checkpoint(checkpoint).get("model_type") == "graspnet":
+        from grasplab_models.graspnet_train import predict_views_graspnet
+
+        s = predict_views_graspnet(checkpoint, data, out, collision=collision)
+        click.echo(f"{s['grasps']} grasps on {s['views']} views ({s['seconds_per_view']:.2f} s per view) -> {out}")
+        if collision:
+            click.echo(f"  {collision} dropped {s['dropped_as_colliding']} as colliding")
         return
     from grasplab_models.contact_train import predict_views
 

@@ -1,0 +1,221 @@
+"""Train the GraspNet baseline on views shards and write predictions the evaluation package reads.
+
+Labels come from the shards' grasps (see :func:`graspnet_net.graspnet_labels`); scenes are
+split as for the other models (the last 10 % held out). In training, stage 2 crops each labelled
+seed along its ground-truth view (as the release does) and every other seed along its predicted
+top view. Run folder: ``config.json``, ``checkpoint.pt`` (atomic; config and schema version),
+``log.jsonl``, ``curves.png``, ``metrics.json``. Several processes: ``torchrun`` (see
+:mod:`grasplab_models.distributed`).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from grasplab_core.errors import InputError
+from grasplab_core.reader import ViewReader
+from grasplab_core.version import SCHEMA_VERSION
+
+from grasplab_models import distributed as dist
+from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
+from grasplab_models.data import ViewDataset, collate_views
+from grasplab_models.graspnet_net import PRESETS, GraspNet, GraspNetConfig, decode, graspnet_labels, graspnet_losses
+
+
+def _split(reader: ViewReader, test_fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    scenes = np.unique(reader.scene_index)
+    n_test = max(1, int(round(test_fraction * len(scenes)))) if len(scenes) > 1 else 0
+    test = np.isin(reader.scene_index, scenes[len(scenes) - n_test:])
+    return np.flatnonzero(~test), np.flatnonzero(test)
+
+
+def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig) -> tuple[dict, dict, dict]:
+    net = dist.unwrap(model)
+    s1 = net.stage1(b["points"])
+    inst = torch.gather(b["point_instance"], 1, s1["seed_idx"])
+    lab = graspnet_labels(cfg, s1["seeds"].detach().cpu(), inst.cpu(), {k: v.cpu() for k, v in b["grasps"].items()},
+                          b["grasp_mask"].cpu())
+    lab = dist.to_device(lab, s1["seeds"].device)
+    top, top_rot = net.top_view_rot(s1["view_score"].detach())
+    rot = torch.where(lab["labelled"][..., None, None], lab["rot"], top_rot)
+    s1["top_view"] = top
+    pred = {**s1, **net.stage2(b["points"], s1["seeds"], rot)}
+    return pred, lab, graspnet_losses(pred, lab, cfg)
+
+
+def train_graspnet(data: str | Path, out: str | Path, preset: str | GraspNetConfig = "cpu-small", steps: int = 200,
+                   seed: int = 0, log_every: int = 10, progress: bool = True) -> dict[str, Any]:
+    """Train (or resume) the GraspNet baseline; returns held-out losses and objectness accuracy.
+
+    The learning rate drops by ``lr_gamma`` at the config's milestones (fractions of ``steps``:
+    the release's epochs 8, 12 and 16 of 18).
+    """
+    from tqdm import tqdm
+
+    from grasplab_models.collision_train import plot_curves
+
+    if isinstance(preset, GraspNetConfig):
+        cfg, preset = preset, preset.name
+    elif preset not in PRESETS:
+        raise InputError(f"--preset {preset}: unknown; GraspNet presets are {', '.join(PRESETS)}")
+    else:
+        cfg = PRESETS[preset]
+    ctx = dist.setup()
+    ctx.check_batch(cfg.batch)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    ds = ViewDataset(data, points=cfg.points, seed=seed)
+    train_idx, test_idx = _split(ds.reader)
+    if not len(train_idx):
+        raise InputError(f"{data}: no training views")
+    if ctx.is_main:
+        (out / "config.json").write_text(json.dumps({
+            "model": "graspnet", "preset": preset, "config": cfg.to_dict(), "data": str(Path(data).resolve()),
+            "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
+    torch.manual_seed(seed)
+    model = GraspNet(cfg)
+    ckpt, log_path = out / "checkpoint.pt", out / "log.jsonl"
+    step = 0
+    st = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
+    if st is not None:
+        model.load_state_dict(st["model"])
+        step = int(st["step"])
+    net = dist.wrap(model, ctx)
+    model = dist.unwrap(net)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+    if st is not None:
+        opt.load_state_dict(st["optimizer"])
+    t0 = time.perf_counter()
+    bar = tqdm(total=steps, initial=step, desc=f"train graspnet {preset}", disable=not (progress and ctx.is_main),
+               dynamic_ncols=True)
+    while step < steps:
+        rng = np.random.default_rng(np.random.SeedSequence([seed, step]))
+        torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
+        ds.set_epoch(step)
+        views = rng.choice(train_idx, cfg.batch)
+        b = dist.to_device(collate_views([ds[int(i)] for i in views[ctx.rank_slice(cfg.batch)]]), ctx.device)
+        lr = cfg.lr * cfg.lr_gamma ** sum(step >= m * steps for m in cfg.lr_milestones)
+        for g in opt.param_groups:
+            g["lr"] = lr
+        model.set_bn_momentum(max(cfg.bn_momentum * 0.5 ** int(step / max(cfg.bn_decay_every * steps, 1)),
+                                  cfg.bn_momentum_min))
+        net.train()
+        pred, lab, ls = _step(net, b, cfg)
+        opt.zero_grad()
+        ls["total"].backward()
+        opt.step()
+        step += 1
+        bar.update()
+        if step % log_every == 0 or step == steps:
+            row = {"step": step, "lr": lr, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()}}
+            row["loss"] = row["total"]
+            row["accuracy"] = dist.mean_scalar(float((pred["objectness"].argmax(-1) == lab["objectness"])
+                                                     .float().mean()), ctx)
+            if ctx.is_main:
+                with open(log_path, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+                bar.set_postfix(loss=f"{row['loss']:.3f}")
+                save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
+                                 "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset,
+                                 "model_type": "graspnet"}, ckpt)
+    bar.close()
+    train_s = time.perf_counter() - t0
+    dist.barrier(ctx)
+    if not ctx.is_main:
+        dist.teardown(ctx)
+        return {"rank": ctx.rank, "train_seconds_this_run": train_s, "param_digest": dist.param_digest(model)}
+    model = model.cpu()
+    metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": train_s, "processes": ctx.world,
+               "param_digest": dist.param_digest(model),
+               **evaluate_graspnet(model, ds, test_idx if len(test_idx) else train_idx[:2])}
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    plot_curves(log_path, out / "curves.png", f"graspnet {preset}")
+    dist.teardown(ctx)
+    return metrics
+
+
+@torch.no_grad()
+def evaluate_graspnet(model: GraspNet, ds: ViewDataset, idx: np.ndarray) -> dict[str, float]:
+    """Held-out loss terms, objectness accuracy and the top-view error of labelled seeds (degrees)."""
+    model.eval()
+    tot: dict[str, float] = {}
+    acc = []
+    err = []
+    for i in idx:
+        b = collate_views([ds[int(i)]])
+        pred, lab, ls = _step(model, b, model.cfg)
+        for k, v in ls.items():
+            tot[k] = tot.get(k, 0.0) + float(v) / len(idx)
+        acc.append(float((pred["objectness"].argmax(-1) == lab["objectness"]).float().mean()))
+        if lab["labelled"].any():
+            v_pred = model.views[pred["top_view"][lab["labelled"]]]
+            v_true = model.views[lab["view"][lab["labelled"]]]
+            err.append(torch.rad2deg(torch.arccos((v_pred * v_true).sum(-1).clamp(-1, 1))).mean().item())
+    return {**{f"test_{k}": v for k, v in tot.items()}, "test_objectness_accuracy": float(np.mean(acc)),
+            "test_top_view_error_deg": float(np.mean(err)) if err else None, "test_views": int(len(idx))}
+
+
+def load_graspnet(path: str | Path) -> GraspNet:
+    st = read_checkpoint(path)
+    if st.get("model_type") != "graspnet":
+        raise InputError(f"{path}: not a GraspNet checkpoint (model_type {st.get('model_type')!r})")
+    model = GraspNet(GraspNetConfig.from_dict(st["config"]))
+    model.load_state_dict(st["model"])
+    model.eval()
+    return model
+
+
+@torch.no_grad()
+def predict_graspnet_view(model: GraspNet, points: np.ndarray, seed: int = 0) -> dict[str, np.ndarray]:
+    """Decoded grasps of one view's points (N, 3), camera frame, as Panda poses + GraspNet rows."""
+    from grasplab_core.grasps import graspnet_to_pose
+
+    rng = np.random.default_rng(seed)
+    n = model.cfg.points
+    pts = points[rng.choice(len(points), n, replace=len(points) < n)].astype(np.float32)
+    model.eval()
+    pred = model(torch.from_numpy(pts)[None])
+    rows = decode(model, pred)[0]
+    pose, width, score = graspnet_to_pose(rows) if len(rows) else (np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0))
+    return {"cam_from_grasp": pose, "width": width, "score": score, "rows": rows}
+
+
+def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | Path, collision: str | None = None,
+                           progress: bool = True) -> dict[str, Any]:
+    """Predictions for every view of a store as ``%06d.npz`` (optionally MFCM / Collision-GraspNet filtered)."""
+    from tqdm import tqdm
+
+    from grasplab_models.contact_train import collision_post_filter
+
+    model = load_graspnet(checkpoint)
+    check = collision_post_filter(collision) if collision else None
+    r = ViewReader(data)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    n = dropped = 0
+    for i in tqdm(range(len(r)), desc="predict graspnet", disable=not progress):
+        pts = r[i]["points"]
+        g = predict_graspnet_view(model, pts, seed=i)
+        if check is not None and len(g["score"]):
+            keep = ~check(pts, g["cam_from_grasp"], g["width"])
+            dropped += int((~keep).sum())
+            g = {k: v[keep] for k, v in g.items()}
+        path = out / f"{i:06d}.npz"
+        tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+        with open(tmp, "wb") as f:
+            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"])
+        tmp.replace(path)
+        n += len(g["score"])
+    secs = time.perf_counter() - t0
+    summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,
+               "dropped_as_colliding": dropped}
+    (out / "predict.json").write_text(json.dumps(summary, indent=2))
+    return summary
+

@@ -1,0 +1,134 @@
+"""The GraspNet baseline: cylinder query, view/angle conventions, labels on a box, overfitting, decoding."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+import torch
+from grasplab_core import gripper as G
+from grasplab_core.grasps import graspnet_to_pose, pose_to_graspnet
+from grasplab_models.graspnet_net import (
+    PRESETS,
+    GraspNet,
+    cylinder_query,
+    decode,
+    grasp_views,
+    graspnet_labels,
+    graspnet_losses,
+    view_angle_to_matrix,
+)
+
+TINY = replace(PRESETS["cpu-small"], name="tiny", points=400, sa_npoints=(128, 64, 32, 16), sa_nsamples=(8, 8, 8, 8),
+               sa_radii=(0.02, 0.05, 0.1, 0.2), sa_mlps=((16, 32), (32, 32), (32, 32), (32, 32)),
+               fp_mlps=((32,), (32,)), crop_nsample=16, crop_mlp=(16, 32), op_mlp=(32,), tol_mlp=(32,), num_view=60)
+
+
+def test_cylinder_query_matches_brute_force(rng):
+    xyz = torch.from_numpy(rng.uniform(-0.1, 0.1, (1, 500, 3)))
+    centres = xyz[:, :7]
+    rot = view_angle_to_matrix(torch.from_numpy(rng.normal(size=(1, 7, 3))), torch.from_numpy(rng.uniform(0, 3, (1, 7))))
+    got = cylinder_query(xyz, centres, rot, 0.03, -0.02, (0.01, 0.04), 16, chunk=3)
+    for h, g in zip((0.01, 0.04), got, strict=True):
+        for s in range(7):
+            local = (xyz[0] - centres[0, s]) @ rot[0, s]
+            inside = np.flatnonzero(((local[:, 1] ** 2 + local[:, 2] ** 2 < 0.03 ** 2) & (local[:, 0] > -0.02)
+                                     & (local[:, 0] < h)).numpy())[:16]
+            ref = np.concatenate([inside, np.full(16 - len(inside), inside[0] if len(inside) else 0)])
+            assert g[0, s].tolist() == ref.tolist()
+
+
+def test_views_and_rotations_follow_graspnet_conventions(rng):
+    v = grasp_views(300)
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 1.0, atol=1e-12)
+    np.testing.assert_allclose(v[:, 2], (2 * np.arange(300) + 1) / 300 - 1)  # the lattice's evenly spaced heights
+    assert abs(v.mean(0)).max() < 0.01  # a uniform covering of the sphere
+    towards = torch.from_numpy(rng.normal(size=(50, 3)))
+    ang = torch.from_numpy(rng.uniform(0, math.pi, 50))
+    r = view_angle_to_matrix(towards, ang)
+    np.testing.assert_allclose((r.transpose(-1, -2) @ r).numpy(), np.broadcast_to(np.eye(3), (50, 3, 3)), atol=1e-12)
+    np.testing.assert_allclose(torch.det(r).numpy(), 1.0, atol=1e-12)
+    np.testing.assert_allclose(r[..., 0].numpy(), torch.nn.functional.normalize(towards, dim=-1).numpy(), atol=1e-12)
+    r0 = view_angle_to_matrix(towards, torch.zeros(50))
+    assert abs(r0[:, 2, 1]).max() < 1e-12  # at angle 0 the closing axis is horizontal: (-x_y, x_x, 0)
+    down = view_angle_to_matrix(torch.tensor([[0.0, 0.0, 1.0]]), torch.zeros(1))[0]
+    np.testing.assert_allclose(down[:, 1].numpy(), [0, 1, 0])  # the degenerate case takes y = (0, 1, 0)
+    # decoded rows turn into Panda poses that the core's conversion maps back to the same rows
+    rows = np.zeros((50, 17))
+    rows[:, 1], rows[:, 2], rows[:, 3] = 0.05, 0.02, 0.03
+    rows[:, 4:13] = r.numpy().reshape(50, 9)
+    rows[:, 13:16] = rng.normal(size=(50, 3))
+    pose, width, _ = graspnet_to_pose(rows)
+    back = pose_to_graspnet(pose, width, depth=0.03)
+    np.testing.assert_allclose(back[:, 4:16], rows[:, 4:16], atol=1e-12)
+
+
+def _box_grasp(closing: str, centre=(0.0, 0.0), top=0.5, into=0.02):
+    """A top-down Panda grasp (camera looks down +z) on a box top at z = ``top``."""
+    p = np.eye(4)
+    x = np.array([1.0, 0, 0]) if closing == "x" else np.array([0, 1.0, 0])
+    p[:3, 0], p[:3, 2] = x, [0, 0, 1]
+    p[:3, 1] = np.cross(p[:3, 2], p[:3, 0])
+    p[:3, 3] = [centre[0], centre[1], top + into - G.TIP_DEPTH]
+    return p
+
+
+def test_labels_on_a_box_give_the_analytic_view_angle_and_depth():
+    cfg = replace(TINY, num_view=300)
+    poses = np.stack([_box_grasp("x", (0.0, 0.0)), _box_grasp("y", (0.05, 0.0))])
+    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "width": torch.tensor([[0.04, 0.06]]),
+              "col_label": torch.zeros(1, 2, dtype=torch.int8)}
+    seeds = torch.tensor([[[0.0, 0.0, 0.5], [0.05, 0.0, 0.5], [0.3, 0.3, 0.6]]])
+    inst = torch.tensor([[1, 1, 0]])
+    lab = graspnet_labels(cfg, seeds, inst, grasps, torch.ones(1, 2, dtype=torch.bool))
+    views = grasp_views(300)
+    assert lab["labelled"][0].tolist() == [True, True, False] and lab["objectness"][0].tolist() == [1, 1, 0]
+    assert (lab["view"][0, :2] == int(np.argmax(views @ [0, 0, -1.0]))).all()  # the view straight above
+    # towards (0, 0, 1) has y = (0, 1, 0), z = (-1, 0, 0): closing along x is 90 degrees (bin 6), along y 0
+    assert lab["angle"][0, :2].tolist() == [6, 0]
+    assert lab["depth"][0, :2].tolist() == [1, 1]  # the fingertips 2 cm beyond the seed: the 0.02 m bin
+    np.testing.assert_allclose(lab["width"][0, :2].numpy(), [0.04, 0.06])
+    assert lab["view_target"][0, 0].max() == pytest.approx(np.exp(-np.arccos(views[lab["view"][0, 0]] @ [0, 0, -1.0]) ** 2
+                                                                  / (2 * np.radians(8.0) ** 2)), rel=1e-5)
+    assert (lab["tolerance"][0, :2] >= 0).all() and lab["tolerance"][0, :2].max() <= 0.05
+
+
+def test_the_model_overfits_one_scene_and_decodes_its_grasps(rng):
+    torch.manual_seed(0)
+    table = np.c_[rng.uniform(-0.08, 0.08, (250, 2)), np.full(250, 0.6)]
+    box = np.c_[rng.uniform(-0.04, 0.04, (150, 2)), np.full(150, 0.5)]
+    pts = torch.from_numpy(np.concatenate([box, table]).astype(np.float32))[None]
+    inst = torch.cat([torch.ones(1, 150, dtype=torch.long), torch.zeros(1, 250, dtype=torch.long)], 1)
+    centres = [(x, y) for x in np.linspace(-0.03, 0.03, 5) for y in np.linspace(-0.03, 0.03, 5)]
+    poses = np.stack([_box_grasp("x", c) for c in centres])
+    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "width": torch.full((1, 25), 0.06),
+              "col_label": torch.zeros(1, 25, dtype=torch.int8)}
+    mask = torch.ones(1, 25, dtype=torch.bool)
+    cfg = replace(TINY, label_radius=0.02)
+    model = GraspNet(cfg)
+    opt = torch.optim.Adam(model.parameters(), lr=5e-3)
+    hist = []
+    for _ in range(80):
+        s1 = model.stage1(pts)
+        lab = graspnet_labels(cfg, s1["seeds"].detach(), torch.gather(inst, 1, s1["seed_idx"]), grasps, mask)
+        top, top_rot = model.top_view_rot(s1["view_score"].detach())
+        rot = torch.where(lab["labelled"][..., None, None], lab["rot"], top_rot)
+        pred = {**s1, "top_view": top, **model.stage2(pts, s1["seeds"], rot)}
+        ls = graspnet_losses(pred, lab, cfg)
+        hist.append({k: float(v.detach()) for k, v in ls.items()})
+        opt.zero_grad()
+        ls["total"].backward()
+        opt.step()
+    assert lab["labelled"].sum() > 5
+    assert hist[-1]["objectness"] < 0.3 * hist[0]["objectness"] and hist[-1]["angle"] < 0.3 * hist[0]["angle"]
+    model.eval()
+    with torch.no_grad():
+        pred = model(pts)
+    rows = decode(model, pred)[0]
+    assert len(rows) > 0 and np.all(rows[:, 1] <= 0.1) and np.all(rows[:, 3] > 0)
+    r = rows[:, 4:13].reshape(-1, 3, 3)
+    # kept seeds are box seeds, approached from above, closing along x
+    assert np.all(rows[:, 15] < 0.55)
+    assert np.mean(r[:, 2, 0] > 0.9) > 0.8 and np.mean(np.abs(r[:, 0, 1]) > 0.9) > 0.8
