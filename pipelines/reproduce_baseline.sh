@@ -2,17 +2,17 @@
 # Thesis §5.1 as a recipe (Table 5.2 rows): Contact-GraspNet trained on ACRONYM-FORK01 views, with and
 # without depth augmentation, inferred with the default (0.23/0.19) and the lowered (0.18/0.15)
 # thresholds, and with the MFCM post-filter; GraspNet-1Billion AP on seen / similar / novel test scenes
-# of the embedded library, next to the thesis' rows. (The thesis tested on real GraspNet-1Billion
-# scenes; the GraspNet baseline rows stay thesis-only until that model is built.)
+# of the embedded library, next to the thesis' rows (Table 5.1: the GraspNet baseline with and without
+# the MFCM post-filter, trained on the same views). The thesis tested on real GraspNet-1Billion scenes.
 # Usage: pipelines/reproduce_baseline.sh PROFILE DATA_DIR WORKERS     PROFILE: smoke | cpu | full
 set -euo pipefail
 PROFILE=${1:-smoke}; DATA=${2:-data}; WORKERS=${3:-2}
 BIN=.venv/bin; OUT="$DATA/reproduce/baseline-$PROFILE"; RUNS="$OUT/runs"
 SCHED=(); [ -n "${SCHEDULER:-}" ] && SCHED=(--scheduler "$SCHEDULER")
 case "$PROFILE" in
-  smoke) LIMIT=8;  GRASPS=32;   TRAIN=12;    TEST=2;   VIEWS=1; STEPS=20;     PRESET=cpu-small ;;
-  cpu)   LIMIT=40; GRASPS=128;  TRAIN=400;   TEST=20;  VIEWS=2; STEPS=3000;   PRESET=cpu-small ;;
-  full)  LIMIT=0;  GRASPS=2000; TRAIN=10000; TEST=100; VIEWS=4; STEPS=200000; PRESET=thesis ;;
+  smoke) LIMIT=8;  GRASPS=32;   TRAIN=12;    TEST=2;   VIEWS=1; STEPS=20;     PRESET=cpu-small; GN_PRESET=cpu-small ;;
+  cpu)   LIMIT=40; GRASPS=128;  TRAIN=400;   TEST=20;  VIEWS=2; STEPS=3000;   PRESET=cpu-small; GN_PRESET=cpu-small ;;
+  full)  LIMIT=0;  GRASPS=2000; TRAIN=10000; TEST=100; VIEWS=4; STEPS=200000; PRESET=thesis;    GN_PRESET=released ;;
   *) echo "unknown PROFILE '$PROFILE': use smoke, cpu or full" >&2; exit 2 ;;
 esac
 LIMIT_ARG=(); [ "$LIMIT" -gt 0 ] && LIMIT_ARG=(--limit "$LIMIT")
@@ -33,9 +33,10 @@ for split in seen similar novel; do
   $BIN/datagen render --dataset "$OUT/test-$split" --views-per-scene "$VIEWS" --seed 1000 --out "$OUT/test-$split.zarr" \
     --workers "$WORKERS"
 done
-echo "== [$PROFILE] 4. Contact-GraspNet, plain and with depth augmentation =="
+echo "== [$PROFILE] 4. Contact-GraspNet, plain and with depth augmentation; the GraspNet baseline =="
 $BIN/models train --model contact-graspnet --preset "$PRESET" --data "$OUT/train-views.zarr" --out "$RUNS/cgn" --steps "$STEPS"
 $BIN/models train --model contact-graspnet --preset "$PRESET" --data "$OUT/train-views-aug.zarr" --out "$RUNS/cgn-aug" --steps "$STEPS"
+$BIN/models train --model graspnet --preset "$GN_PRESET" --data "$OUT/train-views.zarr" --out "$RUNS/graspnet" --steps "$STEPS"
 echo "== [$PROFILE] 5. predictions and GraspNet-1Billion AP per split =="
 TABLE=()
 row() {  # row NAME RUN EXTRA_PREDICT_ARGS...
@@ -48,6 +49,8 @@ row() {  # row NAME RUN EXTRA_PREDICT_ARGS...
     TABLE+=(--report "$name=$OUT/reports/ap-$tag-$split")
   done
 }
+row "graspnet" graspnet
+row "graspnet+mfcm" graspnet --collision mfcm
 row "contact-graspnet" cgn
 row "contact-graspnet + th 0.18/0.15" cgn --s-high 0.18 --s-low 0.15
 row "contact-graspnet + depth augmentation" cgn-aug
