@@ -36,4 +36,16 @@ $BIN/models train --model contact-graspnet --preset cpu-small --data "$DATA/demo
 $BIN/models predict --checkpoint "$RUNS/contact" --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/contact"
 $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact" \
   --out "$DATA/demo/reports/ap-contact" --workers "$WORKERS"
-echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png $DATA/demo/col_view0.png"
+for filter in mfcm cgn-fast; do  # Tables 5.1-5.2: the same predictions, collision-filtered
+  check=$filter; [ "$filter" = cgn-fast ] && check="$RUNS/cgn-fast"
+  $BIN/models predict --checkpoint "$RUNS/contact" --data "$DATA/demo/novel-views.zarr" --collision "$check" \
+    --out "$DATA/demo/predictions/contact-$filter"
+  $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact-$filter" \
+    --out "$DATA/demo/reports/ap-contact-$filter" --workers "$WORKERS"
+done
+$BIN/evaluation table ap --report "contact-graspnet=$DATA/demo/reports/ap-contact" \
+  --report "contact-graspnet + mfcm=$DATA/demo/reports/ap-contact-mfcm" \
+  --report "contact-graspnet + collision-graspnet=$DATA/demo/reports/ap-contact-cgn-fast" --out "$DATA/demo/reports/table_ap"
+first_view=$(ls "$DATA/demo/predictions/contact"/*.npz | head -1)
+$BIN/models show --grasps "$first_view" --data "$DATA/demo/novel-views.zarr" --view 0 --out "$DATA/demo/contact_view0.png"
+echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png $DATA/demo/col_view0.png $DATA/demo/contact_view0.png"

@@ -203,6 +203,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         collision: drop predicted grasps a collision check calls colliding: 'mfcm' or a
             Collision-GraspNet run (Tables 5.1-5.2's "+ MFCM" rows); None keeps all.
     """
+    from grasplab_core.grasps import pose_to_graspnet
     from tqdm import tqdm
 
     model = load_contact(checkpoint)
@@ -232,7 +233,8 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         path = out / f"{i:06d}.npz"
         tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
         with open(tmp, "wb") as f:
-            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"], contact=g["contact"])
+            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"], contact=g["contact"],
+                     rows=pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"]))
         tmp.replace(path)
         n += len(g["score"])
     secs = time.perf_counter() - t0

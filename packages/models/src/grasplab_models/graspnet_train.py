@@ -210,7 +210,7 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
         path = out / f"{i:06d}.npz"
         tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
         with open(tmp, "wb") as f:
-            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"])
+            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"], rows=g["rows"])
         tmp.replace(path)
         n += len(g["score"])
     secs = time.perf_counter() - t0

@@ -45,7 +45,8 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local
 
     Returns:
         ``cam_from_grasp`` (G, 4, 4), ``width`` (G,), ``score`` (G,), ``contact`` (G, 3),
-        ``segment`` (G,) int64, and ``points`` (N, 3) / ``point_labels`` (N,) the cloud used.
+        ``segment`` (G,) int64, ``rows`` (G, 17) GraspNet-1Billion rows, and ``points`` (N, 3) /
+        ``point_labels`` (N,) the cloud used.
     """
     from scipy.spatial import cKDTree
 
@@ -79,6 +80,9 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local
     if collision:
         col = collision_post_filter(collision)(pts, out["cam_from_grasp"], out["width"])
         out = {k: v[~col] for k, v in out.items()}
+    from grasplab_core.grasps import pose_to_graspnet
+
+    out["rows"] = pose_to_graspnet(out["cam_from_grasp"], out["width"], out["score"])  # GraspNet-1Billion (G, 17)
     out["points"], out["point_labels"] = pts, labels
     return out
 
