@@ -132,3 +132,69 @@ def test_the_model_overfits_one_scene_and_decodes_its_grasps(rng):
     # kept seeds are box seeds, approached from above, closing along x
     assert np.all(rows[:, 15] < 0.55)
     assert np.mean(r[:, 2, 0] > 0.9) > 0.8 and np.mean(np.abs(r[:, 0, 1]) > 0.9) > 0.8
+
+
+def _graspnet_root(tmp_path):
+    """A GraspNet-1Billion root: one frame, one object (id 0, pose = identity) with hand-set labels."""
+    import scipy.io
+    from PIL import Image
+
+    d = tmp_path / "scenes" / "scene_0000" / "realsense"
+    for sub in ("depth", "label", "meta"):
+        (d / sub).mkdir(parents=True)
+    depth = np.full((120, 160), 700, np.uint16)  # the table at 0.7 m
+    label = np.zeros((120, 160), np.uint8)
+    depth[40:80, 60:100], label[40:80, 60:100] = 500, 1  # object 0's face at 0.5 m
+    Image.fromarray(depth).save(d / "depth" / "0000.png")
+    Image.fromarray(label).save(d / "label" / "0000.png")
+    K = np.array([[500.0, 0, 80], [0, 500.0, 60], [0, 0, 1]])
+    scipy.io.savemat(d / "meta" / "0000.mat", {"poses": np.eye(4)[:3, :, None], "cls_indexes": np.array([[1]]),
+                                               "intrinsic_matrix": K, "factor_depth": np.array([[1000]])})
+    (tmp_path / "scenes" / "scene_0000" / "object_id_list.txt").write_text("0\n")
+    pts = np.array([[0.0, 0.0, 0.5], [0.01, 0.0, 0.5], [0.0, 0.01, 0.5], [0.01, 0.01, 0.5]])
+    shape = (4, 300, 12, 4)
+    scores, coll = np.full(shape, -1.0), np.zeros(shape, bool)
+    offsets = np.zeros((*shape, 3))
+    offsets[..., 2] = 0.05
+    scores[0, 7, 3, 2], scores[1, 7, 3, 2], scores[2, 11, 5, 1] = 0.2, 0.8, 0.4
+    scores[0, 9, 1, 0], coll[0, 9, 1, 0] = 0.1, True  # better, but colliding with its own object
+    scores[3, 7, 3, 2] = 0.3  # good, but colliding with the scene (below)
+    offsets[2, 11, 5, 1, 2] = 0.07
+    (tmp_path / "grasp_label").mkdir()
+    np.savez(tmp_path / "grasp_label" / "000_labels.npz", points=pts, offsets=offsets, scores=scores, collision=coll)
+    (tmp_path / "collision_label" / "scene_0000").mkdir(parents=True)
+    scene_coll = np.zeros(shape, bool)
+    scene_coll[3, 7, 3, 2] = True
+    np.savez(tmp_path / "collision_label" / "scene_0000" / "collision_labels.npz", arr_0=scene_coll)
+    return tmp_path, pts
+
+
+def test_graspnet_root_labels_follow_the_release(tmp_path):
+    from grasplab_models.graspnet_root import GraspNetRoot, root_labels
+
+    root_dir, pts = _graspnet_root(tmp_path)
+    root = GraspNetRoot(root_dir, points=500)
+    item = root.item(0, np.random.default_rng(0))
+    assert set(np.unique(item["point_instance"])) == {0, 1} and item["objects"][0][0] == 0
+    seeds = torch.from_numpy(np.concatenate([pts, [[0.2, 0.2, 0.7]]]).astype(np.float32))[None]
+    lab = root_labels(replace(TINY, num_view=300), root, [item], seeds, torch.tensor([[1, 1, 1, 1, 0]]))
+    # mu 0.2 -> log(0.8 / 0.2); the self-colliding mu 0.1 does not count
+    assert lab["labelled"][0].tolist() == [True, False, True, False, False]
+    assert (lab["view"][0, 0].item(), lab["angle"][0, 0].item(), lab["depth"][0, 0].item()) == (7, 3, 2)
+    assert (lab["view"][0, 2].item(), lab["angle"][0, 2].item(), lab["depth"][0, 2].item()) == (11, 5, 1)
+    assert lab["width"][0, 2].item() == pytest.approx(0.07)
+    assert lab["view_target"][0, 0, 7].item() == pytest.approx(math.log(4.0), rel=1e-5)
+    assert lab["view_target"][0, 1].max().item() == 0.0  # the batch's worst good grasp scores 0 (log(mu_max / mu))
+    assert lab["view_target"][0, 3].max().item() == 0.0  # scene collision removes point 3's only grasp
+    assert torch.isnan(lab["tolerance"]).all()  # no tolerance labels downloaded: the loss skips them
+
+
+def test_training_on_a_graspnet_root_runs(tmp_path):
+    from grasplab_models.graspnet_train import train_graspnet
+
+    root_dir, _ = _graspnet_root(tmp_path / "gn")
+    m = train_graspnet(None, tmp_path / "run", preset=replace(TINY, num_view=300), steps=2, log_every=1, progress=False,
+                       graspnet_root=root_dir)
+    assert m["steps"] == 2 and np.isfinite(m["test_total"])
+    with pytest.raises(Exception, match="either a views store"):
+        train_graspnet(None, tmp_path / "run2", preset=TINY, steps=1, progress=False)

@@ -36,15 +36,18 @@ def info(store: str) -> None:
 @click.option("--preset", default="cpu-small", show_default=True,
               help="Collision-GraspNet: cgn-baseline, the nine variants of Tables 5.4-5.6, cpu-small, cpu-small-fast; "
               "Contact-GraspNet: thesis, cpu-small; GraspNet: released, thesis, cpu-small.")
-@click.option("--data", required=True, type=click.Path(exists=True), help="COL views store (datagen render).")
+@click.option("--data", type=click.Path(exists=True), help="Views store (datagen render; COL for Collision-GraspNet).")
+@click.option("--graspnet-root", type=click.Path(exists=True, file_okay=False),
+              help="GraspNet baseline only: train on a GraspNet-1Billion root with its own labels (scenes 0-99).")
+@click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True)
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Run folder (resumes when present).")
 @click.option("--steps", default=300, show_default=True, help="Optimiser steps (batches).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--max-test", default=4000, show_default=True, help="Held-out samples to test on.")
 @click.option("--features", is_flag=True,
               help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
-def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: int, max_test: int,
-          features: bool) -> None:
+def train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
+          steps: int, seed: int, max_test: int, features: bool) -> None:
     """Train Collision-GraspNet (COL shards) or Contact-GraspNet (any shards), then test on held-out scenes.
 
     \b
@@ -54,13 +57,16 @@ def train(model_name: str, preset: str, data: str, out: str, steps: int, seed: i
     if model_name == "graspnet":
         from grasplab_models.graspnet_train import train_graspnet
 
-        m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed)
+        m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed, graspnet_root=graspnet_root, camera=camera)
         if "rank" in m:
             return
         click.echo(f"graspnet {preset}: held-out loss {m['test_total']:.3f} (objectness {m['test_objectness']:.3f}, "
                    f"view {m['test_view']:.4f}, angle {m['test_angle']:.3f}), objectness accuracy "
                    f"{m['test_objectness_accuracy']:.3f} ({m['train_seconds_this_run']:.0f} s training)")
         return
+    if data is None or graspnet_root is not None:
+        raise click.UsageError(f"--model {model_name} trains on a views store: give --data (--graspnet-root is for "
+                               "--model graspnet)")
     if model_name == "contact-graspnet":
         from grasplab_models.contact_train import train_contact
 

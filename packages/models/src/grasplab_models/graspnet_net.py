@@ -336,7 +336,10 @@ def graspnet_losses(pred: dict[str, torch.Tensor], lab: dict[str, torch.Tensor],
         target[rows, d] = 1.0
         l_score = f.smooth_l1_loss(score[rows, :, a], target)
         l_width = f.smooth_l1_loss(pred["width"][pos][rows, d, a] / 0.1, lab["width"][pos] / 0.1)
-        l_tol = f.smooth_l1_loss(pred["tolerance"][pos][rows, d, a] / 0.05, lab["tolerance"][pos] / 0.05)
+        tol_t = lab["tolerance"][pos]
+        known = torch.isfinite(tol_t)  # GraspNet-1Billion roots without tolerance labels carry NaN
+        l_tol = f.smooth_l1_loss(pred["tolerance"][pos][rows, d, a][known] / 0.05, tol_t[known] / 0.05) \
+            if known.any() else pred["tolerance"].sum() * 0
     else:
         l_angle = l_score = l_width = l_tol = pred["score"].sum() * 0
     total = (cfg.w_obj * l_obj + cfg.w_view * l_view

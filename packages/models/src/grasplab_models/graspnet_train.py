@@ -35,12 +35,17 @@ def _split(reader: ViewReader, test_fraction: float = 0.1) -> tuple[np.ndarray, 
     return np.flatnonzero(~test), np.flatnonzero(test)
 
 
-def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig) -> tuple[dict, dict, dict]:
+def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig, root: Any = None) -> tuple[dict, dict, dict]:
     net = dist.unwrap(model)
     s1 = net.stage1(b["points"])
     inst = torch.gather(b["point_instance"], 1, s1["seed_idx"])
-    lab = graspnet_labels(cfg, s1["seeds"].detach().cpu(), inst.cpu(), {k: v.cpu() for k, v in b["grasps"].items()},
-                          b["grasp_mask"].cpu())
+    if root is not None:  # a GraspNet-1Billion root: the dataset's own labels
+        from grasplab_models.graspnet_root import root_labels
+
+        lab = root_labels(cfg, root, b["items"], s1["seeds"].detach().cpu(), inst.cpu())
+    else:
+        lab = graspnet_labels(cfg, s1["seeds"].detach().cpu(), inst.cpu(),
+                              {k: v.cpu() for k, v in b["grasps"].items()}, b["grasp_mask"].cpu())
     lab = dist.to_device(lab, s1["seeds"].device)
     top, top_rot = net.top_view_rot(s1["view_score"].detach())
     rot = torch.where(lab["labelled"][..., None, None], lab["rot"], top_rot)
@@ -49,9 +54,41 @@ def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig) -> tup
     return pred, lab, graspnet_losses(pred, lab, cfg)
 
 
-def train_graspnet(data: str | Path, out: str | Path, preset: str | GraspNetConfig = "cpu-small", steps: int = 200,
-                   seed: int = 0, log_every: int = 10, progress: bool = True) -> dict[str, Any]:
+class _RootData:
+    """A GraspNet-1Billion root behind the interface the loop uses (``reader``-free)."""
+
+    def __init__(self, root: str | Path, camera: str, points: int, seed: int) -> None:
+        from grasplab_models.graspnet_root import GraspNetRoot
+
+        self.root = GraspNetRoot(root, camera, range(100), points)
+        self.seed, self.epoch = seed, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def split(self) -> tuple[np.ndarray, np.ndarray]:
+        scenes = np.array([s for s, _ in self.root.frames])
+        u = np.unique(scenes)
+        n_test = max(1, int(round(0.1 * len(u)))) if len(u) > 1 else 0
+        test = np.isin(scenes, u[len(u) - n_test:])
+        return np.flatnonzero(~test), np.flatnonzero(test)
+
+    def batch(self, idx: np.ndarray) -> dict[str, Any]:
+        items = [self.root.item(int(i), np.random.default_rng(np.random.SeedSequence([self.seed, int(i), self.epoch])))
+                 for i in idx]
+        return {"points": torch.from_numpy(np.stack([it["points"] for it in items])),
+                "point_instance": torch.from_numpy(np.stack([it["point_instance"] for it in items])), "items": items}
+
+
+def train_graspnet(data: str | Path | None, out: str | Path, preset: str | GraspNetConfig = "cpu-small",
+                   steps: int = 200, seed: int = 0, log_every: int = 10, progress: bool = True,
+                   graspnet_root: str | Path | None = None, camera: str = "realsense") -> dict[str, Any]:
     """Train (or resume) the GraspNet baseline; returns held-out losses and objectness accuracy.
+
+    Args:
+        data: a views store (labels derived from its grasps), or None with ``graspnet_root``.
+        graspnet_root: train on a GraspNet-1Billion root's frames of scenes 0-99 with the
+            dataset's own grasp and collision labels (:mod:`grasplab_models.graspnet_root`).
 
     The learning rate drops by ``lr_gamma`` at the config's milestones (fractions of ``steps``:
     the release's epochs 8, 12 and 16 of 18).
@@ -70,13 +107,22 @@ def train_graspnet(data: str | Path, out: str | Path, preset: str | GraspNetConf
     ctx.check_batch(cfg.batch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ds = ViewDataset(data, points=cfg.points, seed=seed)
-    train_idx, test_idx = _split(ds.reader)
+    if (data is None) == (graspnet_root is None):
+        raise InputError("give either a views store (--data) or a GraspNet-1Billion root (--graspnet-root)")
+    root = None
+    if graspnet_root is not None:
+        rd = _RootData(graspnet_root, camera, cfg.points, seed)
+        root, ds = rd.root, rd
+        train_idx, test_idx = rd.split()
+    else:
+        ds = ViewDataset(data, points=cfg.points, seed=seed)
+        train_idx, test_idx = _split(ds.reader)
     if not len(train_idx):
-        raise InputError(f"{data}: no training views")
+        raise InputError(f"{data or graspnet_root}: no training views")
     if ctx.is_main:
         (out / "config.json").write_text(json.dumps({
-            "model": "graspnet", "preset": preset, "config": cfg.to_dict(), "data": str(Path(data).resolve()),
+            "model": "graspnet", "preset": preset, "config": cfg.to_dict(),
+            "data": str(Path(data or graspnet_root).resolve()), "graspnet_root": graspnet_root is not None,
             "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
     torch.manual_seed(seed)
     model = GraspNet(cfg)
@@ -99,14 +145,16 @@ def train_graspnet(data: str | Path, out: str | Path, preset: str | GraspNetConf
         torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
         ds.set_epoch(step)
         views = rng.choice(train_idx, cfg.batch)
-        b = dist.to_device(collate_views([ds[int(i)] for i in views[ctx.rank_slice(cfg.batch)]]), ctx.device)
+        mine = views[ctx.rank_slice(cfg.batch)]
+        b = ds.batch(mine) if root is not None else collate_views([ds[int(i)] for i in mine])
+        b = dist.to_device(b, ctx.device)
         lr = cfg.lr * cfg.lr_gamma ** sum(step >= m * steps for m in cfg.lr_milestones)
         for g in opt.param_groups:
             g["lr"] = lr
         model.set_bn_momentum(max(cfg.bn_momentum * 0.5 ** int(step / max(cfg.bn_decay_every * steps, 1)),
                                   cfg.bn_momentum_min))
         net.train()
-        pred, lab, ls = _step(net, b, cfg)
+        pred, lab, ls = _step(net, b, cfg, root)
         opt.zero_grad()
         ls["total"].backward()
         opt.step()
@@ -133,7 +181,7 @@ def train_graspnet(data: str | Path, out: str | Path, preset: str | GraspNetConf
     model = model.cpu()
     metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": train_s, "processes": ctx.world,
                "param_digest": dist.param_digest(model),
-               **evaluate_graspnet(model, ds, test_idx if len(test_idx) else train_idx[:2])}
+               **evaluate_graspnet(model, ds, test_idx if len(test_idx) else train_idx[:2], root)}
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     plot_curves(log_path, out / "curves.png", f"graspnet {preset}")
     dist.teardown(ctx)
@@ -141,15 +189,15 @@ def train_graspnet(data: str | Path, out: str | Path, preset: str | GraspNetConf
 
 
 @torch.no_grad()
-def evaluate_graspnet(model: GraspNet, ds: ViewDataset, idx: np.ndarray) -> dict[str, float]:
+def evaluate_graspnet(model: GraspNet, ds: Any, idx: np.ndarray, root: Any = None) -> dict[str, float]:
     """Held-out loss terms, objectness accuracy and the top-view error of labelled seeds (degrees)."""
     model.eval()
     tot: dict[str, float] = {}
     acc = []
     err = []
     for i in idx:
-        b = collate_views([ds[int(i)]])
-        pred, lab, ls = _step(model, b, model.cfg)
+        b = ds.batch(np.array([i])) if root is not None else collate_views([ds[int(i)]])
+        pred, lab, ls = _step(model, b, model.cfg, root)
         for k, v in ls.items():
             tot[k] = tot.get(k, 0.0) + float(v) / len(idx)
         acc.append(float((pred["objectness"].argmax(-1) == lab["objectness"]).float().mean()))
