@@ -43,7 +43,18 @@ for filter in mfcm cgn-fast; do  # Tables 5.1-5.2: the same predictions, collisi
   $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact-$filter" \
     --out "$DATA/demo/reports/ap-contact-$filter" --workers "$WORKERS"
 done
-$BIN/evaluation table ap --report "contact-graspnet=$DATA/demo/reports/ap-contact" \
+echo "== 8. the GraspNet baseline (CPU preset, a short training) on the same shards, AP with and without MFCM =="
+$BIN/models train --model graspnet --preset cpu-small --data "$DATA/demo/col-views.zarr" --out "$RUNS/graspnet" --steps 40
+$BIN/models predict --checkpoint "$RUNS/graspnet" --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/graspnet"
+$BIN/models predict --checkpoint "$RUNS/graspnet" --data "$DATA/demo/novel-views.zarr" --collision mfcm \
+  --out "$DATA/demo/predictions/graspnet-mfcm"
+for p in graspnet graspnet-mfcm; do
+  $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/$p" \
+    --out "$DATA/demo/reports/ap-$p" --workers "$WORKERS"
+done
+$BIN/evaluation table ap --report "graspnet=$DATA/demo/reports/ap-graspnet" \
+  --report "graspnet+mfcm=$DATA/demo/reports/ap-graspnet-mfcm" \
+  --report "contact-graspnet=$DATA/demo/reports/ap-contact" \
   --report "contact-graspnet + mfcm=$DATA/demo/reports/ap-contact-mfcm" \
   --report "contact-graspnet + collision-graspnet=$DATA/demo/reports/ap-contact-cgn-fast" --out "$DATA/demo/reports/table_ap"
 first_view=$(ls "$DATA/demo/predictions/contact"/*.npz | head -1)
