@@ -190,10 +190,13 @@ def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real
 @click.option("--s-high", default=0.23, show_default=True, help="Score threshold for FPS coverage (thesis best: 0.18).")
 @click.option("--s-low", default=0.19, show_default=True, help="Score threshold for the top-up (thesis best: 0.15).")
 @click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
+@click.option("--opening", default="0.08", show_default=True,
+              help="Contact-GraspNet: the opening written as width (the Panda approaches open); 'contact' writes the "
+                   "predicted contact distance instead.")
 @click.option("--seed", default=0, show_default=True)
 def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None, segmap: str | None,
             depth_scale: float | None, local_regions: bool, out: str, n_grasps: int, s_high: float, s_low: float,
-            collision: str | None, seed: int) -> None:
+            collision: str | None, opening: str, seed: int) -> None:
     """Contact-GraspNet grasps for every view of a store (what `evaluation ap` reads) or for one depth image.
 
     \b
@@ -233,7 +236,12 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
         return
     from grasplab_models.contact_train import predict_views
 
-    s = predict_views(checkpoint, data, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low, collision=collision)
+    try:
+        open_w = None if opening == "contact" else float(opening)
+    except ValueError:
+        raise click.UsageError(f"--opening {opening}: a width in m or 'contact'") from None
+    s = predict_views(checkpoint, data, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low, collision=collision,
+                      opening=open_w)
     click.echo(f"{s['grasps']} grasps on {s['views']} views ({s['seconds_per_view']:.2f} s per view) -> {out}")
     if collision:
         click.echo(f"  {collision} dropped {s['dropped_as_colliding']} as colliding "

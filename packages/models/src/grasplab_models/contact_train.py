@@ -195,13 +195,17 @@ def collision_post_filter(method: str) -> Any:
 
 def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_grasps: int = 200,
                   progress: bool = True, s_high: float = 0.23, s_low: float = 0.19,
-                  collision: str | None = None) -> dict[str, Any]:
+                  collision: str | None = None, opening: float | None = 0.08) -> dict[str, Any]:
     """Predictions for every view of a store as ``%06d.npz`` (the evaluation package's format).
 
     Args:
         s_high, s_low: the inference thresholds (thesis: 0.23 / 0.19; its best run 0.18 / 0.15).
         collision: drop predicted grasps a collision check calls colliding: 'mfcm' or a
             Collision-GraspNet run (Tables 5.1-5.2's "+ MFCM" rows); None keeps all.
+        opening: the gripper opening written as each grasp's ``width`` (what the evaluation and
+            the collision filter check): the Panda approaches fully open (0.08 m) and closes on
+            the object, so the predicted contact distance (kept as ``contact_width``) would put
+            the fingers on the surface and count as a collision. None writes the contact distance.
     """
     from grasplab_core.grasps import pose_to_graspnet
     from tqdm import tqdm
@@ -224,6 +228,9 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
                                  "render it with `datagen render --features curvature`")
             feats = item["point_features"]
         g = predict_view(model, pts, n_grasps, s_high=s_high, s_low=s_low, seed=i, features=feats)
+        g["contact_width"] = g["width"]
+        if opening is not None:  # the Panda approaches open and closes on the object: score that opening
+            g["width"] = np.full(len(g["width"]), float(opening))
         if check is not None:
             tf = time.perf_counter()
             keep = ~check(pts, g["cam_from_grasp"], g["width"])
@@ -234,12 +241,13 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
         with open(tmp, "wb") as f:
             np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"], contact=g["contact"],
+                     contact_width=g["contact_width"],
                      rows=pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"]))
         tmp.replace(path)
         n += len(g["score"])
     secs = time.perf_counter() - t0
     summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "s_high": s_high,
-               "s_low": s_low, "collision": collision, "dropped_as_colliding": dropped,
+               "s_low": s_low, "collision": collision, "opening": opening, "dropped_as_colliding": dropped,
                "filter_seconds_per_view": filter_s / max(len(r), 1)}
     tmp = out / ".tmp-predict.json"
     tmp.write_text(json.dumps(summary, indent=2))

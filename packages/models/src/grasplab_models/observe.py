@@ -33,7 +33,7 @@ def region_boxes(points: np.ndarray, labels: np.ndarray) -> dict[int, tuple[np.n
 
 def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local_regions: bool = False,
                         s_high: float = 0.23, s_low: float = 0.19, collision: str | None = None,
-                        seed: int = 0, points: int = 20000) -> dict[str, np.ndarray]:
+                        seed: int = 0, points: int = 20000, opening: float | None = 0.08) -> dict[str, np.ndarray]:
     """Grasps for one depth image, camera frame.
 
     Args:
@@ -42,6 +42,8 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local
         n_grasps: per scene, or per segment with local regions.
         collision: optional post-filter ('mfcm' or a Collision-GraspNet run), as ``predict``.
         points: cloud size sampled from the depth image (the thesis' 20000).
+        opening: the opening written as ``width`` (the Panda approaches open); the predicted
+            contact distance is kept as ``contact_width``. None writes the contact distance.
 
     Returns:
         ``cam_from_grasp`` (G, 4, 4), ``width`` (G,), ``score`` (G,), ``contact`` (G, 3),
@@ -77,6 +79,9 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local
     out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     out["cam_from_grasp"] = out["cam_from_grasp"].reshape(-1, 4, 4)
     out["contact"] = out["contact"].reshape(-1, 3)
+    out["contact_width"] = out["width"]
+    if opening is not None:
+        out["width"] = np.full(len(out["width"]), float(opening))
     if collision:
         col = collision_post_filter(collision)(pts, out["cam_from_grasp"], out["width"])
         out = {k: v[~col] for k, v in out.items()}
