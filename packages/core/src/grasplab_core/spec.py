@@ -19,8 +19,7 @@ Layout rules (diffusion_policy style):
 * Ragged relations are flat child groups plus an ``*_ends`` array in the parent: the rows of
   child group ``C`` that belong to parent row ``i`` are ``ends[i-1]:ends[i]`` (``ends[-1]`` of
   the first row is 0). See :data:`RAGGED`.
-* Chunks run along the leading axis only; arrays are zstd-compressed (per-view image and point
-  arrays: Blosc LZ4 with byte shuffle).
+* Chunks run along the leading axis only; every array is zstd-compressed.
 * Transforms are named ``<to>_from_<from>``: ``world_from_cam @ p_cam = p_world``.
 * Trailing dimensions given as letters (``"H"``, ``"W"``, ``"N"``, ``"C"``) are fixed per store
   and recorded in the ``dims`` attribute.

@@ -226,10 +226,7 @@ class StoreWriter:
 
 
 PARTIAL_SUFFIX = ".partial"
-_FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated arrays: same ratio as level 3, faster
-_PER_ROW = zarr.codecs.BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
-"""Codec of the one-row-per-chunk arrays (depth, segmentation, points...): byte shuffle + LZ4 writes
-a view in ~40 % less time than zstd-1 and stores it ~20 % smaller (benchmarks/bench_render.py)."""
+_FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated (image-sized) arrays: same ratio, faster than level 3
 
 
 class RegionWriter:
@@ -298,7 +295,7 @@ class RegionWriter:
                     trailing = spec.trailing_shape(self.dims)
                     zg.create_array(spec.name, shape=(int(rows[g]), *trailing), dtype=spec.np_dtype,
                                     chunks=(chunk_rows(g, spec.name), *trailing), fill_value=_fill(spec),
-                                    compressors=_PER_ROW if chunk_rows(g, spec.name) == 1 else _FAST_ZSTD,
+                                    compressors=_FAST_ZSTD,
                                     attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
             self.root.attrs[ATTR] = {"schema_version": SCHEMA_VERSION, "kind": kind, "dims": self.dims,
                                      "complete": False, "layout": layout}

@@ -5,7 +5,6 @@ All points and contacts here are in the OpenCV camera frame, metres.
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -97,23 +96,15 @@ def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005
     flat = contacts.reshape(-1, 3)
     owner = np.repeat(np.arange(g), 2)
     pos = np.ones(g, bool) if positive is None else np.asarray(positive, bool)
+    keep = pos[owner]
+    if keep.any():
+        tree = cKDTree(flat[keep], balanced_tree=False, compact_nodes=False)
+        dist, idx = tree.query(points, k=1, distance_upper_bound=radius)
+        hit = np.isfinite(dist)
+        point_grasp[hit] = owner[keep][idx[hit]]
     ptree = cKDTree(points, balanced_tree=False, compact_nodes=False)
     dist, _ = ptree.query(flat, k=1, distance_upper_bound=radius)
-    near = np.isfinite(dist)
-    visible = near.reshape(g, 2).any(axis=1)
-    # only a positive contact with a point within the radius can label points: gather its
-    # neighbours from the points' tree, then every point keeps its nearest such contact
-    src = np.flatnonzero(near & pos[owner])
-    if len(src):
-        lists = ptree.query_ball_point(flat[src], radius)
-        lens = np.fromiter((len(x) for x in lists), np.int64, len(lists))
-        pi = np.fromiter(itertools.chain.from_iterable(lists), np.int64, int(lens.sum()))
-        cj = np.repeat(src, lens)
-        d2 = ((points[pi] - flat[cj]) ** 2).sum(1)
-        o = np.lexsort((cj, d2, pi))  # per point by distance (ties: the lower contact)
-        pi, cj = pi[o], cj[o]
-        first = np.r_[True, pi[1:] != pi[:-1]]
-        point_grasp[pi[first]] = owner[cj[first]]
+    visible = np.isfinite(dist).reshape(g, 2).any(axis=1)
     return point_grasp, visible
 
 
