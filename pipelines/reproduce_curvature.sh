@@ -32,7 +32,7 @@ for split in seen similar novel; do
 done
 echo "== [$PROFILE] 3. the same views, with and without the curvature input =="
 $BIN/models train --model contact-graspnet --preset "$PRESET" --data "$OUT/train-crv.zarr" --out "$RUNS/cgn" --steps "$STEPS"
-$BIN/models train --model contact-graspnet --preset "$PRESET" --features --data "$OUT/train-crv.zarr" --out "$RUNS/cgn-crv" \
+$BIN/models train --model contact-graspnet --preset "$PRESET" --features curvature --data "$OUT/train-crv.zarr" --out "$RUNS/cgn-crv" \
   --steps "$STEPS"
 TABLE=()
 for pair in "contact-graspnet + depth augmentation + th 0.18/0.15:cgn" \

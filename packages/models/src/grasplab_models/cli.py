@@ -44,10 +44,10 @@ def info(store: str) -> None:
 @click.option("--steps", default=300, show_default=True, help="Optimiser steps (batches).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--max-test", default=4000, show_default=True, help="Held-out samples to test on.")
-@click.option("--features", is_flag=True,
+@click.option("--features", type=click.Choice(["curvature"]),
               help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
 def train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
-          steps: int, seed: int, max_test: int, features: bool) -> None:
+          steps: int, seed: int, max_test: int, features: str | None) -> None:
     """Train Collision-GraspNet (COL shards) or Contact-GraspNet (any shards), then test on held-out scenes.
 
     \b
@@ -70,7 +70,7 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
     if model_name == "contact-graspnet":
         from grasplab_models.contact_train import train_contact
 
-        m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features)
+        m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features is not None)
         if "rank" in m:  # a non-zero rank of a torchrun launch: rank 0 reports
             return
         click.echo(f"contact-graspnet {preset}: held-out loss {m['test_total']:.3f} (bce {m['test_bce']:.3f}, "
@@ -190,13 +190,15 @@ def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real
 @click.option("--s-high", default=0.23, show_default=True, help="Score threshold for FPS coverage (thesis best: 0.18).")
 @click.option("--s-low", default=0.19, show_default=True, help="Score threshold for the top-up (thesis best: 0.15).")
 @click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
+@click.option("--split", type=click.Choice(["seen", "similar", "novel"]),
+              help="With --data: refuse a store rendered from scenes of another split.")
 @click.option("--opening", default="0.08", show_default=True,
               help="Contact-GraspNet: the opening written as width (the Panda approaches open); 'contact' writes the "
                    "predicted contact distance instead.")
 @click.option("--seed", default=0, show_default=True)
 def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None, segmap: str | None,
             depth_scale: float | None, local_regions: bool, out: str, n_grasps: int, s_high: float, s_low: float,
-            collision: str | None, opening: str, seed: int) -> None:
+            collision: str | None, split: str | None, opening: str, seed: int) -> None:
     """Contact-GraspNet grasps for every view of a store (what `evaluation ap` reads) or for one depth image.
 
     \b
@@ -224,6 +226,18 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
         click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, width, score, contact, "
                    f"segment); picture: models show --grasps {out} --depth {depth} --K {K} --out grasps.png")
         return
+    if split is not None:
+        from grasplab_core.errors import StoreError
+        from grasplab_core.store import read_header
+
+        found = None
+        try:
+            scenes = read_header(data).get("scenes_store")
+            found = (read_header(scenes).get("config") or {}).get("split") if scenes else None
+        except StoreError:
+            pass  # the scenes store moved: nothing to check against
+        if found is not None and found != split:
+            raise click.UsageError(f"--split {split}: {data} was rendered from '{found}' scenes")
     from grasplab_models.checkpoints import read_checkpoint
 
     if read_checkpoint(checkpoint).get("model_type") == "graspnet":
