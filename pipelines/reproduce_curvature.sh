@@ -7,17 +7,9 @@ set -euo pipefail
 PROFILE=${1:-smoke}; DATA=${2:-data}; WORKERS=${3:-2}
 BIN=.venv/bin; OUT="$DATA/reproduce/curvature-$PROFILE"; RUNS="$OUT/runs"
 SCHED=(); [ -n "${SCHEDULER:-}" ] && SCHED=(--scheduler "$SCHEDULER")
-case "$PROFILE" in
-  smoke) LIMIT=8;  GRASPS=32;   TRAIN=12;    TEST=2;   VIEWS=1; STEPS=20;     PRESET=cpu-small ;;
-  cpu)   LIMIT=40; GRASPS=128;  TRAIN=400;   TEST=20;  VIEWS=2; STEPS=3000;   PRESET=cpu-small ;;
-  full)  LIMIT=0;  GRASPS=2000; TRAIN=10000; TEST=100; VIEWS=4; STEPS=200000; PRESET=thesis ;;
-  *) echo "unknown PROFILE '$PROFILE': use smoke, cpu or full" >&2; exit 2 ;;
-esac
-LIMIT_ARG=(); [ "$LIMIT" -gt 0 ] && LIMIT_ARG=(--limit "$LIMIT")
+source "$(dirname "$0")/grasp_profiles.sh"
 SECONDS=0
-echo "== [$PROFILE] 1. library and physics-labelled object grasps (all splits) =="
-$BIN/datagen objects --source pybullet "${LIMIT_ARG[@]}" --out "$OUT/library" --workers "$WORKERS"
-$BIN/datagen grasps --library "$OUT/library" --grasps-per-object "$GRASPS" --out "$OUT/grasps" --workers "$WORKERS" "${SCHED[@]}"
+library_and_grasps
 echo "== [$PROFILE] 2. ACRONYM-FORK01-CRV: training views with curvature channels and depth augmentation =="
 $BIN/datagen scenes --variant fork01 --scenes "$TRAIN" --min-objects 4 --library "$OUT/library" --grasps "$OUT/grasps" \
   --out "$OUT/train" --workers "$WORKERS" "${SCHED[@]}"

@@ -60,14 +60,25 @@ class Observation:
         if n is not None:
             rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
             valid = np.sort(valid[rng.choice(len(valid), n, replace=len(valid) < n)])
-        w = self.depth.shape[1]
-        v, u = np.divmod(valid, w)
-        z = flat[valid].astype(np.float64)
-        K = self.K
-        pts = np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
+        pts = backproject(self.depth, self.K, valid)
         labels = (self.segmentation.reshape(-1)[valid].astype(np.int64) if self.segmentation is not None
                   else np.zeros(len(valid), np.int64))
         return pts.astype(np.float32), labels
+
+
+def backproject(depth: np.ndarray, K: np.ndarray, pixels: np.ndarray | None = None) -> np.ndarray:
+    """(M, 3) float64 camera-frame points of flat pixel indices of ``depth`` (all valid pixels when None).
+
+    Args:
+        depth: (H, W) depth along the optical axis, m.
+        K: (3, 3) pinhole intrinsics.
+    """
+    flat = depth.reshape(-1)
+    if pixels is None:
+        pixels = np.flatnonzero(flat > 0)
+    v, u = np.divmod(pixels, depth.shape[1])
+    z = flat[pixels].astype(np.float64)
+    return np.stack([(u - K[0, 2]) * z / K[0, 0], (v - K[1, 2]) * z / K[1, 1], z], axis=1)
 
 
 def _read_image(path: Path, what: str) -> np.ndarray:

@@ -32,7 +32,8 @@ from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
-from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
+from grasplab_models import runs
+from grasplab_models.checkpoints import read_checkpoint
 from grasplab_models.collision_net import (
     PRESETS,
     CollisionNetConfig,
@@ -67,10 +68,7 @@ def col_samples(reader: ViewReader, test_fraction: float = 0.1) -> tuple[Samples
     grasp = np.arange(len(label))
     keep = label >= 0
     s = Samples(view[keep], grasp[keep], label[keep], scene[keep])
-    scenes = np.unique(s.scene)
-    n_test = max(1, int(round(test_fraction * len(scenes)))) if len(scenes) > 1 else 0
-    test_scenes = scenes[len(scenes) - n_test:]
-    is_test = np.isin(s.scene, test_scenes)
+    is_test = runs.held_out(s.scene, test_fraction)
     return s.take(~is_test), s.take(is_test)
 
 
@@ -137,12 +135,7 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
     """Train (or resume) a preset on COL shards; test it on the held-out scenes; returns the metrics."""
     from tqdm import tqdm
 
-    if isinstance(preset, CollisionNetConfig):
-        cfg, preset = preset, preset.name
-    elif preset not in PRESETS:
-        raise InputError(f"--preset {preset}: unknown; presets are {', '.join(PRESETS)}")
-    else:
-        cfg = PRESETS[preset]
+    cfg, preset = runs.resolve_preset(preset, PRESETS, CollisionNetConfig, "Collision-GraspNet")
     if threads:
         torch.set_num_threads(threads)
     ctx = dist.setup()
@@ -165,13 +158,7 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         tmp.replace(cfg_path)
     torch.manual_seed(seed)
     model = build_model(cfg)
-    step = 0
-    ckpt = out / "checkpoint.pt"
-    log_path = out / "log.jsonl"
-    state = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
-    if state is not None:
-        model.load_state_dict(state["model"])
-        step = int(state["step"])
+    state, step = runs.resume(model, out / "checkpoint.pt")
     net = dist.wrap(model, ctx)
     model = dist.unwrap(net)  # what checkpoints store (SyncBatchNorm conversion makes a new module)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
@@ -204,27 +191,13 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         if step % log_every == 0 or step == steps:
             acc = dist.mean_scalar(float(((logit > 0).float() == y).float().mean()), ctx)
             loss_v = dist.mean_scalar(float(loss.detach()), ctx)
-            if ctx.is_main:
-                with open(log_path, "a") as f:
-                    f.write(json.dumps({"step": step, "loss": loss_v, "accuracy": acc, "lr": lr}) + "\n")
-                bar.set_postfix(loss=f"{loss_v:.3f}", acc=f"{acc:.2f}")
-                save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                                 "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset}, ckpt)
+            bar.set_postfix(loss=f"{loss_v:.3f}", acc=f"{acc:.2f}")
+            runs.log_step(ctx, out, {"step": step, "loss": loss_v, "accuracy": acc, "lr": lr}, model, opt, cfg,
+                          preset, None)
     bar.close()
-    train_s_time = time.perf_counter() - t0
-    dist.barrier(ctx)
-    if not ctx.is_main:
-        dist.teardown(ctx)
-        return {"rank": ctx.rank, "train_seconds_this_run": train_s_time, "param_digest": dist.param_digest(model)}
-    model = model.cpu()
-    metrics = test(model, reader, test_s, out, max_test=max_test, seed=seed)
-    metrics.update(preset=preset, steps=steps, train_seconds_this_run=train_s_time,
-                   train_samples=int(len(train_s.label)), test_samples_total=int(len(test_s.label)))
-    metrics.update(processes=ctx.world, param_digest=dist.param_digest(model))
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    plot_curves(log_path, out / "curves.png", preset)
-    dist.teardown(ctx)
-    return metrics
+    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps, "train_samples": int(len(train_s.label)),
+                                             "test_samples_total": int(len(test_s.label))},
+                       lambda m: test(m, reader, test_s, out, max_test=max_test, seed=seed), preset)
 
 
 def load_checkpoint(path: str | Path) -> torch.nn.Module:

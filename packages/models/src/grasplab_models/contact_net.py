@@ -53,10 +53,9 @@ class ContactNetConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> ContactNetConfig:
-        def tup(x):  # noqa: ANN001, ANN202
-            return tuple(tup(y) for y in x) if isinstance(x, list | tuple) else x
+        from grasplab_models.runs import config_from_dict
 
-        return cls(**{k: tup(v) for k, v in d.items()})
+        return config_from_dict(cls, d)
 
 
 PRESETS: dict[str, ContactNetConfig] = {

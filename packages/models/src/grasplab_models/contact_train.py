@@ -10,7 +10,6 @@ split as for Collision-GraspNet (the last 10 % held out). Run folder: ``config.j
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -22,16 +21,10 @@ from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
-from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
+from grasplab_models import runs
+from grasplab_models.checkpoints import read_checkpoint
 from grasplab_models.contact_net import PRESETS, ContactGraspNet, ContactNetConfig, centre_labels, losses, predict_view
 from grasplab_models.data import ViewDataset, collate_views
-
-
-def _split(reader: ViewReader, test_fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    scenes = np.unique(reader.scene_index)
-    n_test = max(1, int(round(test_fraction * len(scenes)))) if len(scenes) > 1 else 0
-    test = np.isin(reader.scene_index, scenes[len(scenes) - n_test:])
-    return np.flatnonzero(~test), np.flatnonzero(test)
 
 
 def _batch(ds: ViewDataset, idx: np.ndarray) -> dict[str, Any]:
@@ -55,14 +48,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     """
     from tqdm import tqdm
 
-    from grasplab_models.collision_train import plot_curves
-
-    if isinstance(preset, ContactNetConfig):
-        cfg, preset = preset, preset.name
-    elif preset not in PRESETS:
-        raise InputError(f"--preset {preset}: unknown; Contact-GraspNet presets are {', '.join(PRESETS)}")
-    else:
-        cfg = PRESETS[preset]
+    cfg, preset = runs.resolve_preset(preset, PRESETS, ContactNetConfig, "Contact-GraspNet")
     if features:
         from dataclasses import replace
 
@@ -76,7 +62,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     ds = ViewDataset(data, points=cfg.points, seed=seed)
-    train_idx, test_idx = _split(ds.reader)
+    train_idx, test_idx = runs.split_views(ds.reader.scene_index)
     if not len(train_idx):
         raise InputError(f"{data}: no training views")
     if ctx.is_main:
@@ -85,12 +71,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
             "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
     torch.manual_seed(seed)
     model = ContactGraspNet(cfg)
-    ckpt, log_path = out / "checkpoint.pt", out / "log.jsonl"
-    step = 0
-    st = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
-    if st is not None:
-        model.load_state_dict(st["model"])
-        step = int(st["step"])
+    st, step = runs.resume(model, out / "checkpoint.pt")
     net = dist.wrap(model, ctx)
     model = dist.unwrap(net)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
@@ -120,27 +101,12 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
             row = {"step": step, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()},
                    "accuracy": dist.mean_scalar(float(((pred["logit"] > 0) == lab["positive"]).float().mean()), ctx)}
             row["loss"] = row["total"]
-            if ctx.is_main:
-                with open(log_path, "a") as f:
-                    f.write(json.dumps(row) + "\n")
-                bar.set_postfix(loss=f"{row['loss']:.3f}")
-                save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                                 "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset,
-                                 "model_type": "contact-graspnet"}, ckpt)
+            bar.set_postfix(loss=f"{row['loss']:.3f}")
+            runs.log_step(ctx, out, row, model, opt, cfg, preset, "contact-graspnet")
     bar.close()
-    train_s = time.perf_counter() - t0
-    dist.barrier(ctx)
-    if not ctx.is_main:
-        dist.teardown(ctx)
-        return {"rank": ctx.rank, "train_seconds_this_run": train_s, "param_digest": dist.param_digest(model)}
-    model = model.cpu()
-    metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": train_s, "processes": ctx.world,
-               "param_digest": dist.param_digest(model),
-               **evaluate_contact(model, ds, test_idx if len(test_idx) else train_idx[:2])}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    plot_curves(log_path, out / "curves.png", f"contact-graspnet {preset}")
-    dist.teardown(ctx)
-    return metrics
+    held = test_idx if len(test_idx) else train_idx[:2]
+    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps},
+                       lambda m: evaluate_contact(m, ds, held), f"contact-graspnet {preset}")
 
 
 @torch.no_grad()
@@ -210,6 +176,8 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
     from grasplab_core.grasps import pose_to_graspnet
     from tqdm import tqdm
 
+    from grasplab_models.observe import save_grasps
+
     model = load_contact(checkpoint)
     check = collision_post_filter(collision) if collision else None
     r = ViewReader(data)
@@ -237,13 +205,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
             filter_s += time.perf_counter() - tf
             dropped += int((~keep).sum())
             g = {k: v[keep] for k, v in g.items()}
-        path = out / f"{i:06d}.npz"
-        tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-        with open(tmp, "wb") as f:
-            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"], contact=g["contact"],
-                     contact_width=g["contact_width"],
-                     rows=pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"]))
-        tmp.replace(path)
+        save_grasps(out / f"{i:06d}.npz", {**g, "rows": pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"])})
         n += len(g["score"])
     secs = time.perf_counter() - t0
     summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "s_high": s_high,

@@ -75,10 +75,9 @@ class GraspNetConfig:
 
     @classmethod
     def from_dict(cls, d: dict) -> GraspNetConfig:
-        def tup(x):  # noqa: ANN001, ANN202
-            return tuple(tup(y) for y in x) if isinstance(x, list | tuple) else x
+        from grasplab_models.runs import config_from_dict
 
-        return cls(**{k: tup(v) for k, v in d.items()})
+        return config_from_dict(cls, d)
 
 
 PRESETS: dict[str, GraspNetConfig] = {

@@ -11,7 +11,6 @@ top view. Run folder: ``config.json``, ``checkpoint.pt`` (atomic; config and sch
 from __future__ import annotations
 
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -23,16 +22,10 @@ from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
-from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
+from grasplab_models import runs
+from grasplab_models.checkpoints import read_checkpoint
 from grasplab_models.data import ViewDataset, collate_views
 from grasplab_models.graspnet_net import PRESETS, GraspNet, GraspNetConfig, decode, graspnet_labels, graspnet_losses
-
-
-def _split(reader: ViewReader, test_fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
-    scenes = np.unique(reader.scene_index)
-    n_test = max(1, int(round(test_fraction * len(scenes)))) if len(scenes) > 1 else 0
-    test = np.isin(reader.scene_index, scenes[len(scenes) - n_test:])
-    return np.flatnonzero(~test), np.flatnonzero(test)
 
 
 def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig, root: Any = None) -> tuple[dict, dict, dict]:
@@ -67,11 +60,7 @@ class _RootData:
         self.epoch = epoch
 
     def split(self) -> tuple[np.ndarray, np.ndarray]:
-        scenes = np.array([s for s, _ in self.root.frames])
-        u = np.unique(scenes)
-        n_test = max(1, int(round(0.1 * len(u)))) if len(u) > 1 else 0
-        test = np.isin(scenes, u[len(u) - n_test:])
-        return np.flatnonzero(~test), np.flatnonzero(test)
+        return runs.split_views(np.array([s for s, _ in self.root.frames]))
 
     def batch(self, idx: np.ndarray) -> dict[str, Any]:
         items = [self.root.item(int(i), np.random.default_rng(np.random.SeedSequence([self.seed, int(i), self.epoch])))
@@ -95,14 +84,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
     """
     from tqdm import tqdm
 
-    from grasplab_models.collision_train import plot_curves
-
-    if isinstance(preset, GraspNetConfig):
-        cfg, preset = preset, preset.name
-    elif preset not in PRESETS:
-        raise InputError(f"--preset {preset}: unknown; GraspNet presets are {', '.join(PRESETS)}")
-    else:
-        cfg = PRESETS[preset]
+    cfg, preset = runs.resolve_preset(preset, PRESETS, GraspNetConfig, "GraspNet")
     ctx = dist.setup()
     ctx.check_batch(cfg.batch)
     out = Path(out)
@@ -116,7 +98,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
         train_idx, test_idx = rd.split()
     else:
         ds = ViewDataset(data, points=cfg.points, seed=seed)
-        train_idx, test_idx = _split(ds.reader)
+        train_idx, test_idx = runs.split_views(ds.reader.scene_index)
     if not len(train_idx):
         raise InputError(f"{data or graspnet_root}: no training views")
     if ctx.is_main:
@@ -126,12 +108,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
             "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
     torch.manual_seed(seed)
     model = GraspNet(cfg)
-    ckpt, log_path = out / "checkpoint.pt", out / "log.jsonl"
-    step = 0
-    st = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
-    if st is not None:
-        model.load_state_dict(st["model"])
-        step = int(st["step"])
+    st, step = runs.resume(model, out / "checkpoint.pt")
     net = dist.wrap(model, ctx)
     model = dist.unwrap(net)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
@@ -165,27 +142,12 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
             row["loss"] = row["total"]
             row["accuracy"] = dist.mean_scalar(float((pred["objectness"].argmax(-1) == lab["objectness"])
                                                      .float().mean()), ctx)
-            if ctx.is_main:
-                with open(log_path, "a") as f:
-                    f.write(json.dumps(row) + "\n")
-                bar.set_postfix(loss=f"{row['loss']:.3f}")
-                save_checkpoint({"model": model.state_dict(), "optimizer": opt.state_dict(), "step": step,
-                                 "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset,
-                                 "model_type": "graspnet"}, ckpt)
+            bar.set_postfix(loss=f"{row['loss']:.3f}")
+            runs.log_step(ctx, out, row, model, opt, cfg, preset, "graspnet")
     bar.close()
-    train_s = time.perf_counter() - t0
-    dist.barrier(ctx)
-    if not ctx.is_main:
-        dist.teardown(ctx)
-        return {"rank": ctx.rank, "train_seconds_this_run": train_s, "param_digest": dist.param_digest(model)}
-    model = model.cpu()
-    metrics = {"preset": preset, "steps": steps, "train_seconds_this_run": train_s, "processes": ctx.world,
-               "param_digest": dist.param_digest(model),
-               **evaluate_graspnet(model, ds, test_idx if len(test_idx) else train_idx[:2], root)}
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    plot_curves(log_path, out / "curves.png", f"graspnet {preset}")
-    dist.teardown(ctx)
-    return metrics
+    held = test_idx if len(test_idx) else train_idx[:2]
+    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps},
+                       lambda m: evaluate_graspnet(m, ds, held, root), f"graspnet {preset}")
 
 
 @torch.no_grad()
@@ -240,6 +202,7 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
     from tqdm import tqdm
 
     from grasplab_models.contact_train import collision_post_filter
+    from grasplab_models.observe import save_grasps
 
     model = load_graspnet(checkpoint)
     check = collision_post_filter(collision) if collision else None
@@ -255,11 +218,7 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
             keep = ~check(pts, g["cam_from_grasp"], g["width"])
             dropped += int((~keep).sum())
             g = {k: v[keep] for k, v in g.items()}
-        path = out / f"{i:06d}.npz"
-        tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-        with open(tmp, "wb") as f:
-            np.savez(f, cam_from_grasp=g["cam_from_grasp"], width=g["width"], score=g["score"], rows=g["rows"])
-        tmp.replace(path)
+        save_grasps(out / f"{i:06d}.npz", g)
         n += len(g["score"])
     secs = time.perf_counter() - t0
     summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,

@@ -47,12 +47,9 @@ def augment_depth(depth: np.ndarray, rng: np.random.Generator, cfg: DepthNoise =
 
 def backproject(depth: np.ndarray, K: Intrinsics, pixels: np.ndarray | None = None) -> np.ndarray:
     """Camera-frame points of the given flat pixel indices (all valid pixels when None): (M, 3)."""
-    flat = depth.reshape(-1)
-    if pixels is None:
-        pixels = np.flatnonzero(flat > 0)
-    v, u = np.divmod(pixels, K.width)
-    z = flat[pixels].astype(np.float64)
-    return np.stack([(u - K.cx) * z / K.fx, (v - K.cy) * z / K.fy, z], axis=1)
+    from grasplab_core.observation import backproject as core_backproject
+
+    return core_backproject(depth, K.matrix, pixels)
 
 
 def project(points: np.ndarray, K: Intrinsics) -> np.ndarray:

@@ -1,0 +1,99 @@
+"""What every training run shares: presets, the held-out split, logging, checkpoints, the end of a run.
+
+A run folder holds ``config.json``, ``checkpoint.pt`` (model, optimiser, step, config, schema
+version; written atomically), ``log.jsonl``, ``curves.png`` and ``metrics.json``. Under
+``torchrun`` only rank 0 writes (see :mod:`grasplab_models.distributed`).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import torch
+from grasplab_core.errors import InputError
+from grasplab_core.version import SCHEMA_VERSION
+
+from grasplab_models import distributed as dist
+from grasplab_models.checkpoints import save_checkpoint
+
+C = TypeVar("C")
+
+
+def config_from_dict(cls: type[C], d: dict) -> C:
+    """A frozen config dataclass from its ``asdict`` form (JSON lists back to tuples)."""
+    def tup(x: Any) -> Any:
+        return tuple(tup(y) for y in x) if isinstance(x, list | tuple) else x
+
+    return cls(**{k: tup(v) for k, v in d.items()})
+
+
+def resolve_preset(preset: Any, presets: dict[str, Any], cls: type, model: str) -> tuple[Any, str]:
+    """``(config, name)`` from a preset name or a config object.
+
+    Raises:
+        InputError: an unknown preset name, listing the model's presets.
+    """
+    if isinstance(preset, cls):
+        return preset, preset.name
+    if preset not in presets:
+        raise InputError(f"--preset {preset}: unknown; {model} presets are {', '.join(presets)}")
+    return presets[preset], preset
+
+
+def held_out(scene_index: np.ndarray, test_fraction: float = 0.1) -> np.ndarray:
+    """(n,) bool: rows whose scene is among the last ``test_fraction`` of the scenes (none with one scene)."""
+    scenes = np.unique(scene_index)
+    n_test = max(1, int(round(test_fraction * len(scenes)))) if len(scenes) > 1 else 0
+    return np.isin(scene_index, scenes[len(scenes) - n_test:])
+
+
+def split_views(scene_index: np.ndarray, test_fraction: float = 0.1) -> tuple[np.ndarray, np.ndarray]:
+    """Train and test row indices, split by scene with :func:`held_out`."""
+    test = held_out(scene_index, test_fraction)
+    return np.flatnonzero(~test), np.flatnonzero(test)
+
+
+def resume(model: torch.nn.Module, ckpt: Path) -> tuple[dict | None, int]:
+    """Load a run's checkpoint into ``model`` when there is one: ``(state or None, step)``."""
+    state = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
+    if state is None:
+        return None, 0
+    model.load_state_dict(state["model"])
+    return state, int(state["step"])
+
+
+def log_step(ctx: dist.DistContext, out: Path, row: dict[str, Any], model: torch.nn.Module,
+             opt: torch.optim.Optimizer, cfg: Any, preset: str, model_type: str | None) -> None:
+    """Rank 0 appends ``row`` to ``log.jsonl`` and writes the checkpoint."""
+    if not ctx.is_main:
+        return
+    with open(out / "log.jsonl", "a") as f:
+        f.write(json.dumps(row) + "\n")
+    state = {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": row["step"],
+             "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset}
+    if model_type is not None:
+        state["model_type"] = model_type
+    save_checkpoint(state, out / "checkpoint.pt")
+
+
+def finish(ctx: dist.DistContext, model: torch.nn.Module, out: Path, t0: float, metrics: dict[str, Any],
+           evaluate: Any, title: str) -> dict[str, Any]:
+    """End a run: non-zero ranks return their digest; rank 0 evaluates and writes metrics and curves."""
+    from grasplab_models.collision_train import plot_curves
+
+    train_s = time.perf_counter() - t0
+    dist.barrier(ctx)
+    if not ctx.is_main:
+        dist.teardown(ctx)
+        return {"rank": ctx.rank, "train_seconds_this_run": train_s, "param_digest": dist.param_digest(model)}
+    model = model.cpu()
+    metrics = {**metrics, "train_seconds_this_run": train_s, "processes": ctx.world,
+               "param_digest": dist.param_digest(model), **evaluate(model)}
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    plot_curves(out / "log.jsonl", out / "curves.png", title)
+    dist.teardown(ctx)
+    return metrics

@@ -1,0 +1,18 @@
+# Shared by reproduce_baseline.sh and reproduce_curvature.sh (sourced): the grasp-learning profile
+# sizes and stage 1 (library + physics-labelled object grasps of every split).
+# Needs PROFILE, OUT, WORKERS, BIN, SCHED; sets LIMIT GRASPS TRAIN TEST VIEWS STEPS PRESET GN_PRESET.
+case "$PROFILE" in
+  smoke) LIMIT=8;  GRASPS=32;   TRAIN=12;    TEST=2;   VIEWS=1; STEPS=20;     PRESET=cpu-small; GN_PRESET=cpu-small ;;
+  cpu)   LIMIT=40; GRASPS=128;  TRAIN=400;   TEST=20;  VIEWS=2; STEPS=3000;   PRESET=cpu-small; GN_PRESET=cpu-small ;;
+  full)  LIMIT=0;  GRASPS=2000; TRAIN=10000; TEST=100; VIEWS=4; STEPS=200000; PRESET=thesis;    GN_PRESET=released ;;
+  *) echo "unknown PROFILE '$PROFILE': use smoke, cpu or full" >&2; exit 2 ;;
+esac
+
+library_and_grasps() {
+  local limit_arg=()
+  [ "$LIMIT" -gt 0 ] && limit_arg=(--limit "$LIMIT")
+  echo "== [$PROFILE] 1. library and physics-labelled object grasps (all splits) =="
+  $BIN/datagen objects --source pybullet "${limit_arg[@]}" --out "$OUT/library" --workers "$WORKERS"
+  $BIN/datagen grasps --library "$OUT/library" --grasps-per-object "$GRASPS" --out "$OUT/grasps" --workers "$WORKERS" \
+    "${SCHED[@]}"
+}
