@@ -223,6 +223,8 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
     secs = time.perf_counter() - t0
     summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,
                "dropped_as_colliding": dropped}
-    (out / "predict.json").write_text(json.dumps(summary, indent=2))
+    tmp = out / ".tmp-predict.json"
+    tmp.write_text(json.dumps(summary, indent=2))
+    tmp.replace(out / "predict.json")
     return summary
 

@@ -126,19 +126,24 @@ def grasp_file(grasps_dir: str | Path, name: str) -> Path:
 
 
 @lru_cache(maxsize=4)
-def _cached_index(grasps_dir: str, stamp: float) -> Any:
-    from grasplab_datagen.grasps.register import GraspsIndex
+def _cached_index(grasps_dir: str, folder_stamp: int, store_stamp: int) -> Any:
+    from grasplab_datagen.grasps.register import GraspsIndex, is_registered
 
-    return GraspsIndex(grasps_dir)
+    return GraspsIndex(grasps_dir) if is_registered(grasps_dir) else None
 
 
 def _index(grasps_dir: str) -> Any:
-    """The folder's registered index when it is up to date, else None (cached per store version)."""
-    from grasplab_datagen.grasps.register import STORE_NAME, is_registered
+    """The folder's registered index when it is up to date, else None.
 
-    if not is_registered(grasps_dir):
+    The check (every ``.h5`` against the store) runs once per version of the folder: grasp files
+    are written under a temporary name and renamed, which changes the folder's mtime.
+    """
+    from grasplab_datagen.grasps.register import STORE_NAME
+
+    header = Path(grasps_dir) / STORE_NAME / "zarr.json"
+    if not header.exists():
         return None
-    return _cached_index(grasps_dir, (Path(grasps_dir) / STORE_NAME / "zarr.json").stat().st_mtime)
+    return _cached_index(grasps_dir, Path(grasps_dir).stat().st_mtime_ns, header.stat().st_mtime_ns)
 
 
 def object_grasps(grasps_dir: str | Path, name: str) -> tuple[np.ndarray, np.ndarray] | None:
