@@ -17,7 +17,7 @@ from __future__ import annotations
 import json
 import shutil
 import uuid
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -227,6 +227,12 @@ class StoreWriter:
 
 PARTIAL_SUFFIX = ".partial"
 _FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated (image-sized) arrays: same ratio, faster than level 3
+# Float images: LZ4 after byte shuffle. On rendered 640 x 480 depth it is both faster and smaller
+# than zstd level 1: 0.78 vs 1.13 ms and 131 vs 150 kB per view noise-free, 0.93 vs 2.09 ms and
+# 346 vs 473 kB with depth noise. Points and integer arrays compress better with zstd.
+_FAST_CODECS = {("views", "depth"): zarr.codecs.BloscCodec(cname="lz4", clevel=5, shuffle="shuffle", typesize=4)}
+# Preallocated rows are always written whole, so the scan for chunks that equal the fill value is
+# only a cost: those arrays are created with write_empty_chunks.
 
 
 class RegionWriter:
@@ -245,6 +251,9 @@ class RegionWriter:
         kind, dims, attrs: as for :class:`StoreWriter`.
         rows: leading length of each preallocated group, e.g. ``{"views": 4000}``.
         optional: optional arrays to allocate per group, e.g. ``{"views": ["point_features"]}``.
+        shard_rows: rows per shard file of a preallocated group's one-row-chunk arrays, e.g.
+            ``{"views": 16}`` (Zarr sharding: one file holds 16 views' chunks, each still read on
+            its own). Writers then fill whole shards: set it to the rows one writer writes.
         overwrite: replace an existing complete store at ``path`` on commit.
 
     Raises:
@@ -254,7 +263,7 @@ class RegionWriter:
 
     def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int], rows: Mapping[str, int],
                  attrs: Mapping[str, Any] | None = None, optional: Mapping[str, list[str]] | None = None,
-                 overwrite: bool = False) -> None:
+                 overwrite: bool = False, shard_rows: Mapping[str, int] | None = None) -> None:
         if is_url(path):
             raise StoreError(f"{path}: stores are written to a local folder (resumable writes need one); write it "
                              "locally, then copy the folder to the object store; readers open URLs")
@@ -267,7 +276,8 @@ class RegionWriter:
         self.attrs = dict(attrs or {})
         self.overwrite = overwrite
         layout = {"kind": kind, "dims": self.dims, "rows": {k: int(v) for k, v in rows.items()},
-                  "optional": {k: sorted(v) for k, v in (optional or {}).items()}}
+                  "optional": {k: sorted(v) for k, v in (optional or {}).items()},
+                  "shard_rows": {k: int(v) for k, v in (shard_rows or {}).items()}}
         if self.path.exists() and not overwrite:
             raise StoreError(f"{self.path} already exists; pass overwrite (--overwrite) or remove it")
         if self.tmp.exists():
@@ -293,14 +303,18 @@ class RegionWriter:
                     if not spec.required and spec.name not in layout["optional"].get(g, []):
                         continue
                     trailing = spec.trailing_shape(self.dims)
+                    shard = _shard(layout, g, spec.name)
                     zg.create_array(spec.name, shape=(int(rows[g]), *trailing), dtype=spec.np_dtype,
                                     chunks=(chunk_rows(g, spec.name), *trailing), fill_value=_fill(spec),
-                                    compressors=_FAST_ZSTD,
+                                    shards=(shard, *trailing) if shard else None,
+                                    compressors=_FAST_CODECS.get((g, spec.name), _FAST_ZSTD),
+                                    config={"write_empty_chunks": True},
                                     attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
             self.root.attrs[ATTR] = {"schema_version": SCHEMA_VERSION, "kind": kind, "dims": self.dims,
                                      "complete": False, "layout": layout}
             self.resumed = False
         self.rows = layout["rows"]
+        self.layout = layout
         self._appended: set[str] = set()
 
     @classmethod
@@ -310,7 +324,8 @@ class RegionWriter:
         if not tmp.exists():
             raise StoreError(f"{tmp}: no partial store to write into (create it with RegionWriter first)")
         layout = zarr.open_group(str(tmp), mode="r").attrs[ATTR]["layout"]
-        return cls(path, layout["kind"], layout["dims"], layout["rows"], optional=layout["optional"], overwrite=True)
+        return cls(path, layout["kind"], layout["dims"], layout["rows"], optional=layout["optional"], overwrite=True,
+                   shard_rows=layout.get("shard_rows"))
 
     def write(self, group: str, start: int, **arrays: Any) -> None:
         """Write rows ``start : start + n`` of a preallocated group (chunk-aligned).
@@ -327,9 +342,9 @@ class RegionWriter:
         if start < 0 or stop > total:
             raise StoreError(f"{group}: rows {start}:{stop} outside 0:{total}")
         for name in coerced:
-            chunk = chunk_rows(group, name)
+            chunk = _shard(self.layout, group, name) or chunk_rows(group, name)
             if start % chunk or (stop % chunk and stop != total):
-                raise StoreError(f"{group}/{name}: rows {start}:{stop} are not aligned to its chunks of {chunk} rows")
+                raise StoreError(f"{group}/{name}: rows {start}:{stop} are not aligned to its chunks (shards) of {chunk} rows")
         zg = self.root[group]
         for name, arr in coerced.items():
             if name not in zg:
@@ -379,7 +394,12 @@ class RegionWriter:
                   **self.attrs, **(attrs or {})}
         header["layout"] = self.root.attrs[ATTR]["layout"]
         self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
-        problems = validate_store(self.tmp, allow_incomplete=True)
+        # structure, lengths and ragged offsets of everything, but not the data of the one-row-chunk
+        # arrays the workers filled (decoding every view again costs about 5% of rendering it, and
+        # runs on one core after the parallel part: `datagen validate` reads them all)
+        problems = validate_store(self.tmp, allow_incomplete=True, read_data=[
+            f"{g}/{spec.name}" for g in KINDS[self.kind] for spec in GROUPS[g].arrays
+            if not (g in self.rows and chunk_rows(g, spec.name) == 1)])
         if problems:
             raise StoreError(f"refusing to commit {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
         header["complete"] = True
@@ -388,6 +408,13 @@ class RegionWriter:
             shutil.rmtree(self.path)
         self.tmp.rename(self.path)
         return self.path
+
+
+def _shard(layout: Mapping[str, Any], group: str, name: str) -> int | None:
+    """Rows per shard of ``group/name`` in a RegionWriter layout (None: not sharded). Only arrays
+    of one-row chunks are sharded (the per-view images and points)."""
+    rows = layout.get("shard_rows", {}).get(group)
+    return int(rows) if rows and rows > 1 and chunk_rows(group, name) == 1 else None
 
 
 def _group_len(zg: Any) -> int:
@@ -419,12 +446,13 @@ class Group(Mapping[str, zarr.Array]):
     def __init__(self, zgroup: zarr.Group, name: str) -> None:
         self._g = zgroup
         self.name = name
-        self._names = sorted(k for k, _ in zgroup.arrays())
+        self._arrays: dict[str, zarr.Array] = dict(zgroup.arrays())  # type: ignore[arg-type]
+        self._names = sorted(self._arrays)
 
     def __getitem__(self, key: str) -> zarr.Array:
-        if key not in self._names:
+        if key not in self._arrays:
             raise KeyError(f"{self.name}/{key} is not in this store (has {self._names})")
-        return self._g[key]  # type: ignore[return-value]
+        return self._arrays[key]
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._names)
@@ -432,14 +460,14 @@ class Group(Mapping[str, zarr.Array]):
     def __len__(self) -> int:
         return len(self._names)
 
-    def strings(self, key: str) -> list[str]:
-        """A ``str`` array as a list of Python strings."""
-        return [str(x) for x in self[key][:].tolist()]
+    def strings(self, key: str, rows: slice = slice(None)) -> list[str]:
+        """A ``str`` array (or its ``rows``) as a list of Python strings."""
+        return [str(x) for x in self[key][rows].tolist()]
 
     @property
     def n_rows(self) -> int:
         """Length of the leading axis."""
-        return int(self._g[self._names[0]].shape[0]) if self._names else 0
+        return int(self._arrays[self._names[0]].shape[0]) if self._names else 0
 
 
 class Store:
@@ -457,11 +485,15 @@ class Store:
         self.header = header
         self.kind: str = header["kind"]
         self.dims: dict[str, int] = header.get("dims", {})
+        self._groups: dict[str, Group] = {}  # a complete store is read-only: groups, arrays, ends are cached
+        self._ends: dict[tuple[str, str], np.ndarray] = {}
 
     def __getitem__(self, group: str) -> Group:
-        if group not in self.root:
-            raise KeyError(f"group {group!r} is not in {self.path} (kind {self.kind!r})")
-        return Group(self.root[group], group)  # type: ignore[arg-type]
+        if group not in self._groups:
+            if group not in self.root:
+                raise KeyError(f"group {group!r} is not in {self.path} (kind {self.kind!r})")
+            self._groups[group] = Group(self.root[group], group)  # type: ignore[arg-type]
+        return self._groups[group]
 
     def __contains__(self, group: str) -> bool:
         return group in self.root
@@ -471,15 +503,21 @@ class Store:
         return self[group].n_rows
 
     def ends(self, parent: str, ends: str) -> np.ndarray:
-        """The ``(n_parent,) int64`` end offsets of a ragged relation."""
-        return np.asarray(self[parent][ends][:], dtype=np.int64)
+        """The ``(n_parent,) int64`` end offsets of a ragged relation (read once, then cached)."""
+        key = (parent, ends)
+        if key not in self._ends:
+            self._ends[key] = np.asarray(self[parent][ends][:], dtype=np.int64)
+            self._ends[key].flags.writeable = False
+        return self._ends[key]
 
-    def child_slice(self, parent: str, ends: str, i: int) -> slice:
-        """Rows of the child group that belong to parent row ``i``."""
-        e = self[parent][ends]
-        stop = int(e[i])
-        start = int(e[i - 1]) if i > 0 else 0
-        return slice(start, stop)
+    def child_slice(self, parent: str, ends: str, i: int | slice) -> slice:
+        """Rows of the child group that belong to parent row ``i`` (or to the parent rows of a
+        step-1 slice ``i``, e.g. the scenes of one render task)."""
+        e = self.ends(parent, ends)
+        lo, hi = (i, i + 1) if not isinstance(i, slice) else i.indices(len(e))[:2]
+        if hi <= lo:
+            return slice(0, 0)
+        return slice(int(e[lo - 1]) if lo > 0 else 0, int(e[hi - 1]))
 
 
 def is_url(path: str | Path) -> bool:
@@ -537,13 +575,15 @@ def open_store(path: str | Path, kind: str | None = None) -> Store:
     return Store(path, zarr.open_group(str(path), mode="r"), header)
 
 
-def validate_store(path: str | Path, allow_incomplete: bool = False, read_data: bool = True) -> list[str]:
+def validate_store(path: str | Path, allow_incomplete: bool = False,
+                   read_data: bool | Collection[str] = True) -> list[str]:
     """Check a store against the schema and return every problem found (empty list = valid).
 
     Checks: header and version, kind and required groups/arrays, dtypes and trailing shapes,
     equal leading lengths per group, ragged ``*_ends`` (non-decreasing, ending at the child's
     length), and, with ``read_data``, that every chunk decodes and float arrays hold no NaN and
-    that every ``*_from_*`` transform is rigid.
+    that every ``*_from_*`` transform is rigid (``read_data`` may instead name what to read:
+    groups, ``"group"``, or single arrays, ``"group/array"``).
     """
     path = Path(path)
     problems: list[str] = []
@@ -592,7 +632,8 @@ def validate_store(path: str | Path, allow_incomplete: bool = False, read_data: 
                 glen = arr.shape[0]
             elif arr.shape[0] != glen:
                 problems.append(f"{gname}/{spec.name}: {arr.shape[0]} rows, other arrays of the group have {glen}")
-            if read_data and arr.shape[0] > 0:
+            wanted = read_data is True or (read_data and (gname in read_data or f"{gname}/{spec.name}" in read_data))
+            if wanted and arr.shape[0] > 0:
                 problems.extend(_check_data(gname, spec, arr))
         extra = set(present) - set(gspec.by_name)
         if extra:

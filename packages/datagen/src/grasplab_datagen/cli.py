@@ -289,12 +289,15 @@ def _print_views(s: dict) -> None:
         c = s["col_labels"]
         click.echo(f"  COL labels: valid {c['valid']}  colliding {c['colliding']}  valid share {c['valid_fraction']:.3f}")
     click.echo(f"  bytes: {s['bytes'] / 1e6:.1f} MB, {s['bytes_per_view'] / 1e3:.0f} kB per view; "
-               f"chunks: depth {s['chunks']['depth']}, points {s['chunks']['points']}")
+               f"{s.get('files', 0)} files; chunks: depth {s['chunks']['depth']}, points {s['chunks']['points']}"
+               + (f", in shards of {s['shards']['depth'][0]} views" if s.get("shards", {}).get("depth") else ""))
     t = s.get("timing") or {}
     if t:
-        click.echo(f"  per view (one core): {t['seconds_per_view'] * 1e3:.1f} ms = {t['views_per_second_per_core']:.1f} "
-                   f"views/s (render {t['render_seconds_per_view'] * 1e3:.1f}, points {t['points_seconds_per_view'] * 1e3:.1f}, "
-                   f"mapping {t['mapping_seconds_per_view'] * 1e3:.1f}, write {t['write_seconds_per_view'] * 1e3:.1f} ms)")
+        per = 1.0 / t["views_per_second_per_core"]
+        click.echo(f"  per view (one core): {per * 1e3:.1f} ms = {t['views_per_second_per_core']:.1f} views/s (scene "
+                   f"{t.get('scene_seconds_per_view', 0.0) * 1e3:.1f}, render {t['render_seconds_per_view'] * 1e3:.1f}, "
+                   f"points {t['points_seconds_per_view'] * 1e3:.1f}, mapping {t['mapping_seconds_per_view'] * 1e3:.1f}, "
+                   f"write {t['write_seconds_per_view'] * 1e3:.1f} ms)")
         click.echo(f"  last run: {t['last_run_wall_seconds']:.1f} s wall on {t['last_run_workers'] or 'a cluster'} worker(s)")
 
 

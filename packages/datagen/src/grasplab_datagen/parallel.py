@@ -22,7 +22,9 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
     Args:
         fn: a picklable top-level function.
         items: its arguments.
-        workers: processes of a local Dask cluster; 1 runs in this process.
+        workers: processes of a local Dask cluster; 1 runs in this process, with BLAS/OpenMP
+            pools limited to one thread as in a Dask worker (a task is one core's work; idle
+            BLAS threads only spin).
         scheduler: address of an existing Dask scheduler (``tcp://host:8786``); overrides ``workers``.
         desc: progress-bar label.
         progress: show a progress bar.
@@ -30,8 +32,12 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
     bar = tqdm(total=len(items), desc=desc, disable=not progress, unit="it", dynamic_ncols=True)
     try:
         if scheduler is None and workers <= 1:
+            from threadpoolctl import threadpool_limits
+
             for it in items:
-                yield fn(it)
+                with threadpool_limits(1):
+                    r = fn(it)
+                yield r
                 bar.update()
             return
         from dask.distributed import Client, LocalCluster, as_completed

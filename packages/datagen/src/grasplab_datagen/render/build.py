@@ -85,29 +85,55 @@ def _mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return _MESHES[key]
 
 
-def scene_geometry(st: Any, k: int) -> tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]:
-    """World-frame meshes (support label 0, objects k+1) and the grasps of scene ``k`` of a scenes store."""
+GRASP_KEYS = ("world_from_grasp", "contacts", "width", "col_label", "col_kind", "collision_free", "source_grasp")
+
+
+def scene_geometries(st: Any, scene_ids: range) -> list[tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]]:
+    """World-frame meshes (support label 0, objects k+1) and the grasps of the scenes ``scene_ids``
+    (consecutive) of a scenes store, read with one read per array for all of them.
+
+    Returns:
+        per scene ``(meshes, grasps, grasp_rows)``: meshes ``[(vertices (V, 3), faces (F, 3),
+        label)]``, grasps ``{key: (G, ...)}`` (:data:`GRASP_KEYS`) and the scene's rows of the
+        ``grasps`` group.
+    """
     import trimesh
     from grasplab_core.grasps import transform_points
 
     from grasplab_datagen.scenes.assets import library_index
 
+    if len(scene_ids) == 0:
+        return []
+    if scene_ids.step != 1:
+        raise ValueError("scene_geometries reads consecutive scenes")
     lib = Path(st.header["library"])
     index = library_index(str(lib))
+    rows = slice(scene_ids.start, scene_ids.stop)
     sc = st["scenes"]
-    box = trimesh.creation.box(np.asarray(sc["support_extents"][k]))
-    box.apply_transform(np.asarray(sc["world_from_support"][k]))
-    meshes = [(np.asarray(box.vertices), np.asarray(box.faces), 0)]
-    os_ = st.child_slice("scenes", "object_ends", k)
+    extents, supports = np.asarray(sc["support_extents"][rows]), np.asarray(sc["world_from_support"][rows])
+    o_rows, g_rows = st.child_slice("scenes", "object_ends", rows), st.child_slice("scenes", "grasp_ends", rows)
     so = st["scene_objects"]
-    for j, (name, pose) in enumerate(zip(so.strings("object_name")[os_], so["world_from_object"][os_], strict=True)):
-        v, f = _mesh(lib / index[name]["mesh_path"])
-        meshes.append((transform_points(np.asarray(pose), v), f, j + 1))
-    gs = st.child_slice("scenes", "grasp_ends", k)
+    names, poses = so.strings("object_name", o_rows), np.asarray(so["world_from_object"][o_rows])
     g = st["grasps"]
-    grasps = {key: np.asarray(g[key][gs]) for key in ("world_from_grasp", "contacts", "width", "col_label",
-                                                        "col_kind", "collision_free", "source_grasp")}
-    return meshes, grasps, gs
+    grasps_all = {key: np.asarray(g[key][g_rows]) for key in GRASP_KEYS}
+    out = []
+    for i, k in enumerate(scene_ids):
+        box = trimesh.creation.box(extents[i])
+        box.apply_transform(supports[i])
+        meshes = [(np.asarray(box.vertices), np.asarray(box.faces), 0)]
+        os_ = st.child_slice("scenes", "object_ends", k)
+        for j in range(os_.start, os_.stop):
+            v, f = _mesh(lib / index[names[j - o_rows.start]]["mesh_path"])
+            meshes.append((transform_points(poses[j - o_rows.start], v), f, j - os_.start + 1))
+        gs = st.child_slice("scenes", "grasp_ends", k)
+        local = slice(gs.start - g_rows.start, gs.stop - g_rows.start)
+        out.append((meshes, {key: a[local] for key, a in grasps_all.items()}, gs))
+    return out
+
+
+def scene_geometry(st: Any, k: int) -> tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]:
+    """:func:`scene_geometries` of the single scene ``k``."""
+    return scene_geometries(st, range(k, k + 1))[0]
 
 
 FEATURE_NAMES = {"curvature": ["crv_r_concavity", "crv_g_convexity", "crv_b"]}
@@ -172,31 +198,43 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
                       "valid_pixels": int((depth > 0).sum())}}
 
 
+_WARM = False  # whether this process has finished a render task (the first one pays the imports)
+
+
 def task_path(out: Path, t: int) -> Path:
     return out.with_name(out.name + TASKS_SUFFIX) / f"task-{t:07d}.npz"
 
 
 def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, Any]:
     """Render the views of scenes ``scene_ids`` (task ``t``), write their rows and the task file."""
+    global _WARM
     cfg_dict, out, t, scene_ids = args
+    cold = not _WARM
     from grasplab_core.store import RegionWriter, open_store
 
     from grasplab_datagen.render.raycast import SceneRaycaster
 
     cfg = RenderConfig(**cfg_dict)
     out_p = Path(out)
+    t0, c0 = time.perf_counter(), time.process_time()
     st = open_store(scenes_store_path(cfg.dataset), kind="scenes")
-    t0 = time.perf_counter()
+    geoms = scene_geometries(st, range(scene_ids[0], scene_ids[-1] + 1))
+    load = (time.perf_counter() - t0) / len(scene_ids)  # store open and reads, shared by the scenes
     views = []
-    for k in scene_ids:
-        meshes, grasps, gs = scene_geometry(st, k)
+    for k, (meshes, grasps, gs) in zip(scene_ids, geoms, strict=True):
+        ts = time.perf_counter()
         rc = SceneRaycaster(meshes, threads=1)
         colours = None
         if cfg.features == "curvature":
             from grasplab_datagen.curvature.scene import scene_curvature
 
             colours = [None] + [c for _, _, c in scene_curvature(st.path, k, cfg.crv_radius, cfg.crv_bound)]
-        views.extend(render_view(rc, grasps, gs.start, cfg, k, j, colours) for j in range(cfg.views_per_scene))
+        scene_s = (load + time.perf_counter() - ts) / cfg.views_per_scene
+        for j in range(cfg.views_per_scene):
+            v = render_view(rc, grasps, gs.start, cfg, k, j, colours)
+            v["stats"]["scene_seconds"] = scene_s
+            v["stats"]["cold"] = cold
+            views.append(v)
     t1 = time.perf_counter()
     v0 = t * cfg.scenes_per_task * cfg.views_per_scene
     w = RegionWriter.open(out_p)
@@ -204,22 +242,23 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
     if cfg.features:
         big.append("point_features")
     w.write("views", v0, **{k: np.stack([v[k] for v in views]) for k in big})
-    t2 = time.perf_counter()
-    for v in views:
-        v["stats"]["write_seconds"] = (t2 - t1) / len(views)
     small = {"scene_index": np.repeat(np.asarray(scene_ids, np.int64), cfg.views_per_scene),
              "intrinsics": np.stack([v["intrinsics"] for v in views]),
              "world_from_cam": np.stack([v["world_from_cam"] for v in views]),
              "n_grasps": np.array([len(v["grasps"]["width"]) for v in views], np.int64)}
     for key in views[0]["grasps"]:
         small[f"grasps/{key}"] = np.concatenate([v["grasps"][key] for v in views])
+    for v in views:
+        v["stats"]["write_seconds"] = (time.perf_counter() - t1) / len(views)
     small["stats"] = np.array(json.dumps([v["stats"] for v in views]))
     path = task_path(out_p, t)
     tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
     with open(tmp, "wb") as f:
         np.savez(f, **small)
     tmp.replace(path)
-    return {"task": t, "views": len(views), "seconds": time.perf_counter() - t0}
+    _WARM = True
+    return {"task": t, "views": len(views), "seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0,
+            "cold": cold}
 
 
 def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
@@ -268,15 +307,15 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
     if cfg.features:
         dims["C"] = len(FEATURE_NAMES[cfg.features])
     w = RegionWriter(out, "views", dims=dims, rows={"views": n_views},
-                     optional={"views": ["point_features"]} if cfg.features else None, overwrite=overwrite)
+                     optional={"views": ["point_features"]} if cfg.features else None, overwrite=overwrite,
+                     shard_rows={"views": cfg.scenes_per_task * cfg.views_per_scene})
     p = cfg.scenes_per_task
     n_tasks = -(-n_scenes // p)
     todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
     t0 = time.perf_counter()
     args = [(cfg.model_dump(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes)))) for t in todo]
-    for _ in run_tasks(render_task, args, workers=workers, scheduler=scheduler, desc="render tasks",
-                       progress=progress):
-        pass
+    done = list(run_tasks(render_task, args, workers=workers, scheduler=scheduler, desc="render tasks",
+                          progress=progress))
     wall = time.perf_counter() - t0
     small: dict[str, list[np.ndarray]] = {"scene_index": [], "intrinsics": [], "world_from_cam": [], "n_grasps": []}
     stats: list[dict[str, Any]] = []
@@ -291,19 +330,37 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
             world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))
     w.commit(attrs={"config": cfg.model_dump(mode="json"), "scenes_store": str(src.resolve()),
                     "feature_names": FEATURE_NAMES.get(cfg.features or "", []),
-                    "variant": st.header.get("variant"), "timing": _timing(stats, wall, workers, scheduler)})
+                    "variant": st.header.get("variant"), "timing": _timing(stats, done, wall, workers, scheduler)})
     shutil.rmtree(tasks_dir, ignore_errors=True)
     return out
 
 
-def _timing(stats: list[dict[str, Any]], wall: float, workers: int, scheduler: str | None) -> dict[str, Any]:
-    def mean(k: str) -> float:
-        return float(np.mean([s[k] for s in stats]))
+def _timing(stats: list[dict[str, Any]], done: list[dict[str, Any]], wall: float, workers: int,
+            scheduler: str | None) -> dict[str, Any]:
+    """Per-view costs. A task is one process on one core (ray casting with one thread), so its
+    time per view, from opening the scenes store to renaming its task file, is the end-to-end
+    cost per core: the larger of its wall and CPU seconds (helper threads, such as Zarr's, count
+    against it). The stages split it (``scene``: reading the scenes and building the
+    ray-casting scene; ``write``: the Zarr rows). The first task of each process pays the imports
+    (open3d, trimesh, scipy), a start-up cost rather than a per-view one, so the figures are
+    over the other tasks when there are any (``cold_tasks`` counts the first ones). Tasks of an
+    earlier, interrupted run are in the stages but not in ``seconds_per_view``."""
+    warm = [s for s in stats if not s.get("cold", False)] or stats
 
-    per_view = mean("render_seconds") + mean("points_seconds") + mean("mapping_seconds") + mean("write_seconds")
-    return {"views": len(stats), "seconds_per_view": per_view, "views_per_second_per_core": 1.0 / per_view,
-            "render_seconds_per_view": mean("render_seconds"), "points_seconds_per_view": mean("points_seconds"),
-            "mapping_seconds_per_view": mean("mapping_seconds"), "write_seconds_per_view": mean("write_seconds"),
+    def mean(k: str) -> float:
+        return float(np.mean([s.get(k, 0.0) for s in warm]))
+
+    runs = [d for d in done if not d.get("cold", False)] or done
+    n_done = sum(d["views"] for d in runs)
+    stage_sum = sum(mean(f"{k}_seconds") for k in ("scene", "render", "points", "mapping", "write"))
+    per_view = sum(d["seconds"] for d in runs) / n_done if n_done else stage_sum
+    cpu = sum(d["cpu_seconds"] for d in runs) / n_done if n_done else None
+    return {"views": len(stats), "seconds_per_view": per_view, "cpu_seconds_per_view": cpu,
+            "views_per_second_per_core": 1.0 / max(per_view, cpu or 0.0),
+            "stages_seconds_per_view": stage_sum, "cold_tasks": sum(1 for d in done if d.get("cold", False)),
+            "scene_seconds_per_view": mean("scene_seconds"), "render_seconds_per_view": mean("render_seconds"),
+            "points_seconds_per_view": mean("points_seconds"), "mapping_seconds_per_view": mean("mapping_seconds"),
+            "write_seconds_per_view": mean("write_seconds"),
             "positives_per_view": mean("positives"), "visible_grasps_per_view": mean("visible_grasps"),
             "last_run_wall_seconds": wall, "last_run_workers": None if scheduler else workers}
 
@@ -323,6 +380,7 @@ def views_summary(path: str | Path) -> dict[str, Any]:
         pos.append(int((np.asarray(st["views"]["point_grasp"][i]) >= 0).sum()))
     size = sum(f.stat().st_size for f in Path(path).rglob("*") if f.is_file())
     chunks = {k: list(st["views"][k].chunks) for k in st["views"]}
+    shards = {k: list(st["views"][k].shards) for k in st["views"] if st["views"][k].shards}
     out = {"path": str(path), "schema_version": st.header["schema_version"], "variant": st.header.get("variant"),
            "views": n, "scenes": int(len(np.unique(r.scene_index))), "dims": st.dims,
            "points_per_view": st.dims.get("N"), "grasps_per_view": {"mean": float(n_g.mean()) if n else 0.0,
@@ -331,7 +389,8 @@ def views_summary(path: str | Path) -> dict[str, Any]:
            "positive_points_per_view": {"mean": float(np.mean(pos)) if pos else 0.0,
                                         "fraction": float(np.mean(pos)) / st.dims["N"] if pos else 0.0,
                                         "views_counted": len(pos)},
-           "bytes": size, "bytes_per_view": size / n if n else 0, "chunks": chunks,
+           "bytes": size, "bytes_per_view": size / n if n else 0, "files": sum(1 for f in Path(path).rglob("*") if f.is_file()),
+           "chunks": chunks, "shards": shards,
            "timing": st.header.get("timing", {})}
     if (label >= 0).any():
         out["col_labels"] = {"valid": int((label == 0).sum()), "colliding": int((label == 1).sum()),

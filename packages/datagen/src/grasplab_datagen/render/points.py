@@ -88,20 +88,25 @@ def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005
 
     n, g = len(points), len(contacts)
     point_grasp = np.full(n, -1, np.int32)
-    if g == 0:
-        return point_grasp, np.zeros(0, bool)
+    if g == 0 or n == 0:
+        return point_grasp, np.zeros(g, bool)
     flat = contacts.reshape(-1, 3)
     owner = np.repeat(np.arange(g), 2)
     pos = np.ones(g, bool) if positive is None else np.asarray(positive, bool)
-    keep = pos[owner]
-    if keep.any():
-        tree = cKDTree(flat[keep], balanced_tree=False, compact_nodes=False)
-        dist, idx = tree.query(points, k=1, distance_upper_bound=radius)
-        hit = np.isfinite(dist)
-        point_grasp[hit] = owner[keep][idx[hit]]
+    # every (contact, point) pair within the radius, from two trees at once
+    ctree = cKDTree(flat, balanced_tree=False, compact_nodes=False)
     ptree = cKDTree(points, balanced_tree=False, compact_nodes=False)
-    dist, _ = ptree.query(flat, k=1, distance_upper_bound=radius)
-    visible = np.isfinite(dist).reshape(g, 2).any(axis=1)
+    pairs = ctree.sparse_distance_matrix(ptree, radius, output_type="ndarray")
+    ci, pj, d = pairs["i"], pairs["j"], pairs["v"]
+    seen = np.zeros(len(flat), bool)
+    seen[ci] = True
+    visible = seen.reshape(g, 2).any(axis=1)
+    ok = pos[owner[ci]]
+    ci, pj, d = ci[ok], pj[ok], d[ok]
+    if len(ci):
+        order = np.lexsort((d, pj))  # by point, nearest contact first
+        first = order[np.concatenate([[True], np.diff(pj[order]) != 0])]
+        point_grasp[pj[first]] = owner[ci[first]]
     return point_grasp, visible
 
 

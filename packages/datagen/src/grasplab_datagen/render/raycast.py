@@ -12,6 +12,11 @@ NO_HIT = -1
 class SceneRaycaster:
     """Triangle meshes in the world frame, each with a segmentation label; built once per scene.
 
+    All meshes go into one Open3D geometry (one BVH: its build, on the first cast, is about half
+    the cost of one BVH per mesh, and casts are faster too); a triangle's mesh and label are
+    looked up from the primitive id. Only the pixels inside the image rectangle that bounds the
+    projected mesh boxes are cast (the others cannot hit anything).
+
     Args:
         meshes: ``(vertices (V, 3), faces (F, 3), label)`` in the world frame; labels are the
             segmentation values (0 support, k + 1 for the scene's k-th object).
@@ -22,23 +27,49 @@ class SceneRaycaster:
         import open3d as o3d
 
         self._o3d = o3d
-        self.scene = o3d.t.geometry.RaycastingScene()
-        labels = []
         self.faces = [np.asarray(f, np.int64) for _, f, _ in meshes]
-        for v, f, label in meshes:
-            self.scene.add_triangles(o3d.core.Tensor(np.asarray(v, np.float32)),
-                                     o3d.core.Tensor(np.asarray(f, np.uint32)))
-            labels.append(label)
-        self.labels = np.asarray(labels, np.int16)
+        self.labels = np.asarray([label for _, _, label in meshes], np.int16)
+        n_f = np.array([len(f) for f in self.faces], np.int64)
+        self._tri_ends = np.cumsum(n_f)  # (M,) end offsets of each mesh's triangles in the merged geometry
+        self._tri_label = np.append(np.repeat(self.labels, n_f), np.int16(NO_HIT))  # (F + 1,), last: no hit
+        verts = [np.asarray(v, np.float32) for v, _, _ in meshes]
+        v_off = np.cumsum([0] + [len(v) for v in verts[:-1]])
+        self.scene = o3d.t.geometry.RaycastingScene()
+        if meshes:
+            self.scene.add_triangles(o3d.core.Tensor(np.concatenate(verts)),
+                                     o3d.core.Tensor(np.concatenate([f + o for f, o in zip(self.faces, v_off, strict=True)]).astype(np.uint32)))
+            corners = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], np.float64)
+            boxes = [(v.min(0), v.max(0)) for v in verts if len(v)]
+            self._corners = np.concatenate([lo + corners * (hi - lo) for lo, hi in boxes])  # (8M, 3) world
+        else:
+            self._corners = np.zeros((0, 3))
         self.threads = threads
         self._dirs: dict[Intrinsics, np.ndarray] = {}
 
     def _cam_dirs(self, K: Intrinsics) -> np.ndarray:
-        """(H*W, 3) f4 camera-frame ray directions with z = 1 (so the hit distance is the depth)."""
+        """(H, W, 3) f4 camera-frame ray directions with z = 1 (so the hit distance is the depth)."""
         if K not in self._dirs:
             u, v = np.meshgrid(np.arange(K.width, dtype=np.float64), np.arange(K.height, dtype=np.float64))
-            self._dirs[K] = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).reshape(-1, 3).astype(np.float32)
+            self._dirs[K] = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).astype(np.float32)
         return self._dirs[K]
+
+    def image_window(self, K: Intrinsics, world_from_cam: np.ndarray) -> tuple[slice, slice]:
+        """Rows and columns of the image that can see a mesh: the pixel rectangle bounding the
+        projections of the meshes' world-axis boxes (the whole image when a box corner is not in
+        front of the camera)."""
+        full = (slice(0, K.height), slice(0, K.width))
+        if len(self._corners) == 0:
+            return slice(0, 0), slice(0, 0)
+        R, t = world_from_cam[:3, :3], world_from_cam[:3, 3]
+        c = (self._corners - t) @ R  # camera frame
+        if (c[:, 2] <= 1e-6).any():
+            return full
+        u = K.fx * c[:, 0] / c[:, 2] + K.cx
+        v = K.fy * c[:, 1] / c[:, 2] + K.cy
+        # pixel (i, j) casts through (j, i): keep every pixel whose centre can fall inside the box
+        c0, c1 = int(np.clip(np.floor(u.min()) - 1, 0, K.width)), int(np.clip(np.ceil(u.max()) + 2, 0, K.width))
+        r0, r1 = int(np.clip(np.floor(v.min()) - 1, 0, K.height)), int(np.clip(np.ceil(v.max()) + 2, 0, K.height))
+        return slice(r0, r1), slice(c0, c1)
 
     def render(self, K: Intrinsics, world_from_cam: np.ndarray, hits: bool = False) -> tuple[np.ndarray, ...]:
         """Depth and segmentation of one view.
@@ -50,22 +81,36 @@ class SceneRaycaster:
         Returns:
             depth (H, W) f4 in m along the optical axis (0 where no surface), and segmentation
             (H, W) i2 (:data:`NO_HIT` where no surface); with ``hits`` also a dict of per-pixel
-            ``geometry`` (H*W,) (mesh index, -1 none), ``triangle`` (H*W,) and barycentric ``uv``
-            (H*W, 2) (hit = (1 - u - v) a + u b + v c).
+            ``geometry`` (H*W,) (mesh index, -1 none), ``triangle`` (H*W,) (the mesh's own face
+            index) and barycentric ``uv`` (H*W, 2) (hit = (1 - u - v) a + u b + v c).
         """
-        dirs = self._cam_dirs(K)
-        rays = np.empty((len(dirs), 6), np.float32)
-        rays[:, :3] = world_from_cam[:3, 3]
-        np.matmul(dirs, world_from_cam[:3, :3].T.astype(np.float32), out=rays[:, 3:])
-        r = self.scene.cast_rays(self._o3d.core.Tensor.from_numpy(rays), nthreads=self.threads)
-        t = r["t_hit"].numpy().reshape(K.height, K.width)
-        gid = r["geometry_ids"].numpy().reshape(K.height, K.width)
-        lut = np.append(self.labels, np.int16(NO_HIT))
-        seg = lut[np.minimum(gid, len(self.labels))]
-        depth = np.where(seg != NO_HIT, t, np.float32(0.0))
+        rows, cols = self.image_window(K, world_from_cam)
+        dirs = self._cam_dirs(K)[rows, cols].reshape(-1, 3)
+        h, w = rows.stop - rows.start, cols.stop - cols.start
+        depth = np.zeros((K.height, K.width), np.float32)
+        seg = np.full((K.height, K.width), NO_HIT, np.int16)
+        if hits:
+            prim = np.full(K.height * K.width, len(self._tri_label) - 1, np.int64)
+            uv = np.zeros((K.height * K.width, 2), np.float32)
+        if len(dirs):
+            rays = np.empty((len(dirs), 6), np.float32)
+            rays[:, :3] = world_from_cam[:3, 3]
+            np.matmul(dirs, world_from_cam[:3, :3].T.astype(np.float32), out=rays[:, 3:])
+            r = self.scene.cast_rays(self._o3d.core.Tensor.from_numpy(rays), nthreads=self.threads)
+            # one geometry: a miss is the invalid id 2**32 - 1, clipped to the lookup's last entry
+            p = np.minimum(r["primitive_ids"].numpy().reshape(h, w), np.uint32(len(self._tri_label) - 1))
+            s = self._tri_label[p]
+            seg[rows, cols] = s
+            depth[rows, cols] = np.where(s != NO_HIT, r["t_hit"].numpy().reshape(h, w), np.float32(0.0))
+            if hits:
+                prim.reshape(K.height, K.width)[rows, cols] = p
+                uv.reshape(K.height, K.width, 2)[rows, cols] = r["primitive_uvs"].numpy().reshape(h, w, 2)
         if not hits:
-            return depth.astype(np.float32, copy=False), seg
-        g = np.where(seg.reshape(-1) != NO_HIT, gid.reshape(-1).astype(np.int64), -1)
-        info = {"geometry": g, "triangle": r["primitive_ids"].numpy().reshape(-1).astype(np.int64),
-                "uv": r["primitive_uvs"].numpy().reshape(-1, 2)}
-        return depth.astype(np.float32, copy=False), seg, info
+            return depth, seg
+        hit = prim < len(self._tri_label) - 1
+        mesh = np.searchsorted(self._tri_ends, prim, side="right")
+        starts = np.concatenate([[0], self._tri_ends])
+        info = {"geometry": np.where(hit, mesh, -1).astype(np.int64),
+                "triangle": np.where(hit, prim - starts[np.minimum(mesh, len(starts) - 1)], 0).astype(np.int64),
+                "uv": uv}
+        return depth, seg, info
