@@ -232,7 +232,7 @@ _FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated (image-sized) arrays
 # 346 vs 473 kB with depth noise. Points and integer arrays compress better with zstd.
 _FAST_CODECS = {("views", "depth"): zarr.codecs.BloscCodec(cname="lz4", clevel=5, shuffle="shuffle", typesize=4)}
 # Preallocated rows are always written whole, so the scan for chunks that equal the fill value is
-# only a cost: those arrays are created with write_empty_chunks.
+# only a cost: RegionWriter.write skips it (write_empty_chunks).
 
 
 class RegionWriter:
@@ -308,7 +308,6 @@ class RegionWriter:
                                     chunks=(chunk_rows(g, spec.name), *trailing), fill_value=_fill(spec),
                                     shards=(shard, *trailing) if shard else None,
                                     compressors=_FAST_CODECS.get((g, spec.name), _FAST_ZSTD),
-                                    config={"write_empty_chunks": True},
                                     attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
             self.root.attrs[ATTR] = {"schema_version": SCHEMA_VERSION, "kind": kind, "dims": self.dims,
                                      "complete": False, "layout": layout}
@@ -345,11 +344,12 @@ class RegionWriter:
             chunk = _shard(self.layout, group, name) or chunk_rows(group, name)
             if start % chunk or (stop % chunk and stop != total):
                 raise StoreError(f"{group}/{name}: rows {start}:{stop} are not aligned to its chunks (shards) of {chunk} rows")
-        zg = self.root[group]
-        for name, arr in coerced.items():
-            if name not in zg:
-                raise StoreError(f"{group}/{name}: not allocated (optional arrays must be named at creation)")
-            zg[name][start:stop] = arr  # type: ignore[index]
+        with zarr.config.set({"array.write_empty_chunks": True}):  # runtime config: taken when an array is opened
+            zg = self.root[group]
+            for name, arr in coerced.items():
+                if name not in zg:
+                    raise StoreError(f"{group}/{name}: not allocated (optional arrays must be named at creation)")
+                zg[name][start:stop] = arr  # type: ignore[index]
 
     def append(self, group: str, **arrays: Any) -> None:
         """Append rows to a group that was not preallocated (a ragged child), from this process only.

@@ -9,6 +9,17 @@ from grasplab_datagen.render.cameras import Intrinsics
 NO_HIT = -1
 
 
+_RAYS: dict[int, np.ndarray] = {}
+
+
+def _ray_buffer(n: int) -> np.ndarray:
+    """A (n, 6) f4 scratch array for ray origins and directions, kept between views."""
+    if n not in _RAYS:
+        _RAYS.clear()
+        _RAYS[n] = np.empty((n, 6), np.float32)
+    return _RAYS[n]
+
+
 class SceneRaycaster:
     """Triangle meshes in the world frame, each with a segmentation label; built once per scene.
 
@@ -85,17 +96,17 @@ class SceneRaycaster:
             index) and barycentric ``uv`` (H*W, 2) (hit = (1 - u - v) a + u b + v c).
         """
         rows, cols = self.image_window(K, world_from_cam)
-        dirs = self._cam_dirs(K)[rows, cols].reshape(-1, 3)
         h, w = rows.stop - rows.start, cols.stop - cols.start
         depth = np.zeros((K.height, K.width), np.float32)
         seg = np.full((K.height, K.width), NO_HIT, np.int16)
         if hits:
             prim = np.full(K.height * K.width, len(self._tri_label) - 1, np.int64)
             uv = np.zeros((K.height * K.width, 2), np.float32)
-        if len(dirs):
-            rays = np.empty((len(dirs), 6), np.float32)
+        if h * w:
+            rays = _ray_buffer(K.height * K.width)[: h * w]  # reused: fresh pages cost more than the maths
             rays[:, :3] = world_from_cam[:3, 3]
-            np.matmul(dirs, world_from_cam[:3, :3].T.astype(np.float32), out=rays[:, 3:])
+            np.matmul(self._cam_dirs(K)[rows, cols], world_from_cam[:3, :3].T.astype(np.float32),
+                      out=rays[:, 3:].reshape(h, w, 3))
             r = self.scene.cast_rays(self._o3d.core.Tensor.from_numpy(rays), nthreads=self.threads)
             # one geometry: a miss is the invalid id 2**32 - 1, clipped to the lookup's last entry
             p = np.minimum(r["primitive_ids"].numpy().reshape(h, w), np.uint32(len(self._tri_label) - 1))
