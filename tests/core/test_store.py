@@ -164,3 +164,32 @@ def test_readers_stream_from_an_fsspec_url_and_writers_refuse_one(tmp_path):
         fs.rm(name.rsplit("/", 1)[0], recursive=True)
     with pytest.raises(StoreError, match="written to a local folder"):
         StoreWriter("s3://bucket/v.zarr", "views")
+
+
+def test_region_writer_fills_whole_shards_and_readers_see_single_views(tmp_path):
+    from grasplab_core.store import RegionWriter
+
+    dims = {"H": 6, "W": 8, "N": 5}
+    w = RegionWriter(tmp_path / "v.zarr", "views", dims=dims, rows={"views": 10}, shard_rows={"views": 4})
+    rng = np.random.default_rng(0)
+    depth = rng.random((10, 6, 8)).astype(np.float32)
+    pts = rng.random((10, 5, 3)).astype(np.float32)
+    big = {"segmentation": np.zeros((10, 6, 8), np.int16), "point_instance": np.zeros((10, 5), np.int16),
+           "point_grasp": np.full((10, 5), -1, np.int32)}
+    with pytest.raises(StoreError, match="not aligned"):  # would share the shard of rows 0:4
+        w.write("views", 2, depth=depth[2:6], points=pts[2:6], **{k: v[2:6] for k, v in big.items()})
+    # another process reopens the partial store and writes the shards 4:8 and the last, short one
+    w2 = RegionWriter.open(tmp_path / "v.zarr")
+    w2.write("views", 4, depth=depth[4:8], points=pts[4:8], **{k: v[4:8] for k, v in big.items()})
+    w2.write("views", 8, depth=depth[8:], points=pts[8:], **{k: v[8:] for k, v in big.items()})
+    w.write("views", 0, depth=depth[:4], points=pts[:4], **{k: v[:4] for k, v in big.items()})
+    w.write("views", 0, scene_index=np.zeros(10, np.int64), intrinsics=np.tile(np.eye(3), (10, 1, 1)),
+            world_from_cam=np.tile(np.eye(4), (10, 1, 1)), grasp_ends=np.zeros(10, np.int64))
+    st = open_store(w.commit(), kind="views")
+    assert validate_store(st.path) == []
+    assert st["views"]["depth"].shards == (4, 6, 8) and st["views"]["depth"].chunks == (1, 6, 8)
+    files = [f for f in (st.path / "views" / "depth").rglob("*") if f.is_file() and f.name != "zarr.json"]
+    assert len(files) == 3  # one file per shard, not one per view
+    for i in (0, 5, 9):
+        np.testing.assert_array_equal(st["views"]["depth"][i], depth[i])
+        np.testing.assert_array_equal(st["views"]["points"][i], pts[i])

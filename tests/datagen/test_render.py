@@ -49,6 +49,57 @@ def test_a_box_at_a_known_distance_renders_the_right_depth():
     assert 0.03 < (depth > 0).mean() < 0.06  # (31 px)^2 of 160 x 120
 
 
+def _two_meshes():
+    """A 0.6 m slab (label 0) with a sphere (label 1) and a box (label 2) standing on it."""
+    slab = trimesh.creation.box([0.6, 0.6, 0.04])
+    slab.apply_translation([0, 0, -0.02])
+    ball = trimesh.creation.icosphere(2, 0.05)
+    ball.apply_translation([0.1, 0.05, 0.05])
+    cube = trimesh.creation.box([0.08, 0.08, 0.12])
+    cube.apply_translation([-0.12, -0.1, 0.06])
+    return [(m.vertices, m.faces, label) for label, m in enumerate([slab, ball, cube])]
+
+
+def test_only_the_window_is_cast_and_nothing_outside_it_could_be_hit(rng):
+    meshes = _two_meshes()
+    rc = SceneRaycaster(meshes)
+    full = SceneRaycaster(meshes)
+    full.image_window = lambda K, pose: (slice(0, K.height), slice(0, K.width))  # cast every pixel
+    poses = sample_camera_poses(12, rng, (0.7, 1.3), (30.0, 90.0), (0.0, 360.0))
+    smaller = 0
+    for pose in poses:
+        rows, cols = rc.image_window(K, pose)
+        smaller += (rows.stop - rows.start) * (cols.stop - cols.start) < K.height * K.width
+        d, s = rc.render(K, pose)
+        d_full, s_full = full.render(K, pose)
+        np.testing.assert_array_equal(s, s_full)
+        np.testing.assert_array_equal(d, d_full)
+    assert smaller >= 6  # the window does cut the image for most of these cameras
+    behind = look_at(np.array([[0.0, 0.0, 0.01]]), np.array([0.0, 0.0, -1.0]))[0]  # inside the slab's box
+    assert rc.image_window(K, behind) == (slice(0, K.height), slice(0, K.width))
+
+
+def test_hits_name_each_mesh_and_its_own_triangle(rng):
+    meshes = _two_meshes()
+    rc = SceneRaycaster(meshes)
+    pose = look_at(np.array([[0.3, -0.2, 0.8]]), np.zeros(3))[0]
+    depth, seg, hit = rc.render(K, pose, hits=True)
+    ok = hit["geometry"] >= 0
+    assert set(np.unique(seg[seg >= 0])) == {0, 1, 2}
+    np.testing.assert_array_equal(ok, seg.reshape(-1) >= 0)
+    np.testing.assert_array_equal(hit["geometry"][ok], seg.reshape(-1)[ok])  # labels equal mesh order here
+    # the hit rebuilt from (mesh, triangle, uv) is the back-projected depth pixel
+    g, tri, uv = hit["geometry"][ok], hit["triangle"][ok], hit["uv"][ok]
+    pts = np.zeros((ok.sum(), 3))
+    for m, (v, f, _) in enumerate(meshes):
+        sel = g == m
+        abc = np.asarray(v)[np.asarray(f)[tri[sel]]]
+        u, w = uv[sel, :1], uv[sel, 1:]
+        pts[sel] = (1 - u - w) * abc[:, 0] + u * abc[:, 1] + w * abc[:, 2]
+    cam = transform_points(np.linalg.inv(pose), pts)
+    np.testing.assert_allclose(cam, backproject(depth, K), atol=2e-4)  # valid pixels, in flat order
+
+
 def test_backprojection_then_projection_is_the_identity(rng):
     depth = rng.uniform(0.5, 1.5, (K.height, K.width)).astype(np.float32)
     pix = sample_pixels(depth, 500, rng)
