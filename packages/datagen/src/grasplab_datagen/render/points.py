@@ -28,7 +28,21 @@ class DepthNoise:
 
 
 def augment_depth(depth: np.ndarray, rng: np.random.Generator, cfg: DepthNoise = DepthNoise()) -> np.ndarray:
-    """Noisy copy of ``depth`` (H, W); pixels without a return (0) stay 0 and do not bleed in."""
+    """Noisy copy of ``depth`` (H, W); pixels without a return (0) stay 0 and do not bleed in.
+
+    Only the rectangle bounding the valid pixels (plus a one-pixel rim of holes) is drawn and
+    blurred: outside it nothing changes, and a hole contributes nothing to the blur.
+    """
+    rows, cols = np.flatnonzero((depth > 0).any(axis=1)), np.flatnonzero((depth > 0).any(axis=0))
+    out = np.zeros_like(depth, dtype=np.float32)
+    if len(rows) == 0:
+        return out
+    win = (slice(max(rows[0] - 1, 0), rows[-1] + 2), slice(max(cols[0] - 1, 0), cols[-1] + 2))
+    out[win] = _augment(depth[win], rng, cfg)
+    return out
+
+
+def _augment(depth: np.ndarray, rng: np.random.Generator, cfg: DepthNoise) -> np.ndarray:
     from scipy.ndimage import correlate1d
 
     valid = depth > 0
