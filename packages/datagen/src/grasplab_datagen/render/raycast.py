@@ -10,6 +10,7 @@ NO_HIT = -1
 
 
 _RAYS: dict[int, np.ndarray] = {}
+_PIXELS: dict[Intrinsics, np.ndarray] = {}
 
 
 def _ray_buffer(n: int) -> np.ndarray:
@@ -55,14 +56,18 @@ class SceneRaycaster:
         else:
             self._corners = np.zeros((0, 3))
         self.threads = threads
-        self._dirs: dict[Intrinsics, np.ndarray] = {}
 
-    def _cam_dirs(self, K: Intrinsics) -> np.ndarray:
-        """(H, W, 3) f4 camera-frame ray directions with z = 1 (so the hit distance is the depth)."""
-        if K not in self._dirs:
+    def _cam_pixels(self, K: Intrinsics) -> np.ndarray:
+        """(H, W, 4) f4 homogeneous camera-frame ray directions ``(x, y, 1, 1)``, with z = 1 (so
+        the hit distance is the depth); one product with a (4, 6) matrix gives origin and
+        direction of every ray."""
+        if K not in _PIXELS:  # module-level: one per camera, shared by every scene of the process
             u, v = np.meshgrid(np.arange(K.width, dtype=np.float64), np.arange(K.height, dtype=np.float64))
-            self._dirs[K] = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1).astype(np.float32)
-        return self._dirs[K]
+            one = np.ones_like(u)
+            if len(_PIXELS) > 8:
+                _PIXELS.clear()
+            _PIXELS[K] = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, one, one], -1).astype(np.float32)
+        return _PIXELS[K]
 
     def image_window(self, K: Intrinsics, world_from_cam: np.ndarray) -> tuple[slice, slice]:
         """Rows and columns of the image that can see a mesh: the pixel rectangle bounding the
@@ -104,9 +109,10 @@ class SceneRaycaster:
             uv = np.zeros((K.height * K.width, 2), np.float32)
         if h * w:
             rays = _ray_buffer(K.height * K.width)[: h * w]  # reused: fresh pages cost more than the maths
-            rays[:, :3] = world_from_cam[:3, 3]
-            np.matmul(self._cam_dirs(K)[rows, cols], world_from_cam[:3, :3].T.astype(np.float32),
-                      out=rays[:, 3:].reshape(h, w, 3))
+            to_rays = np.zeros((4, 6), np.float32)  # (x, y, 1, 1) -> (origin, R (x, y, 1))
+            to_rays[3, :3] = world_from_cam[:3, 3]
+            to_rays[:3, 3:] = world_from_cam[:3, :3].T
+            np.matmul(self._cam_pixels(K)[rows, cols], to_rays, out=rays.reshape(h, w, 6))
             r = self.scene.cast_rays(self._o3d.core.Tensor.from_numpy(rays), nthreads=self.threads)
             # one geometry: a miss is the invalid id 2**32 - 1, clipped to the lookup's last entry
             p = np.minimum(r["primitive_ids"].numpy().reshape(h, w), np.uint32(len(self._tri_label) - 1))
