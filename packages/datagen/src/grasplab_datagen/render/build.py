@@ -131,11 +131,6 @@ def scene_geometries(st: Any, scene_ids: range) -> list[tuple[list[tuple[np.ndar
     return out
 
 
-def scene_geometry(st: Any, k: int) -> tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]:
-    """:func:`scene_geometries` of the single scene ``k``."""
-    return scene_geometries(st, range(k, k + 1))[0]
-
-
 FEATURE_NAMES = {"curvature": ["crv_r_concavity", "crv_g_convexity", "crv_b"]}
 
 
