@@ -154,19 +154,11 @@ def test_depth_noise_is_clipped_smoothed_and_keeps_holes(rng):
     # as blurring the whole image
     from grasplab_datagen.render.points import _augment
 
-    class Drawn:  # hands out a fixed noise image, cut to the shape asked for
-        def __init__(self, noise, at):
-            self.noise, self.at = noise, at
-
-        def standard_normal(self, shape, dtype):
-            return self.noise[self.at[0]:self.at[0] + shape[0], self.at[1]:self.at[1] + shape[1]].astype(dtype)
-
     scene = np.zeros((60, 80), np.float32)
     scene[20:40, 30:70] = rng.uniform(0.5, 1.0, (20, 40))
     scene[25:30, 40:45] = 0.0  # a hole inside
-    noise = rng.standard_normal((60, 80))
-    whole = _augment(scene, Drawn(noise, (0, 0)), DepthNoise())
-    np.testing.assert_allclose(augment_depth(scene, Drawn(noise, (19, 29))), whole, atol=1e-7)
+    whole = _augment(scene, np.random.default_rng(5), DepthNoise())  # noise is drawn per valid pixel
+    np.testing.assert_allclose(augment_depth(scene, np.random.default_rng(5)), whole, atol=1e-7)
 
 
 def test_cameras_on_the_quarter_sphere_look_at_the_support_centre(rng):

@@ -297,7 +297,9 @@ def _print_views(s: dict) -> None:
         click.echo(f"  per view (one core): {per * 1e3:.1f} ms = {t['views_per_second_per_core']:.1f} views/s (scene "
                    f"{t.get('scene_seconds_per_view', 0.0) * 1e3:.1f}, render {t['render_seconds_per_view'] * 1e3:.1f}, "
                    f"points {t['points_seconds_per_view'] * 1e3:.1f}, mapping {t['mapping_seconds_per_view'] * 1e3:.1f}, "
-                   f"write {t['write_seconds_per_view'] * 1e3:.1f} ms)")
+                   f"write {t['write_seconds_per_view'] * 1e3:.1f} ms)"
+                   + (" - every task was its process's first, so start-up (imports) is included"
+                      if t.get("warm_tasks") == 0 else ""))
         click.echo(f"  last run: {t['last_run_wall_seconds']:.1f} s wall on {t['last_run_workers'] or 'a cluster'} worker(s)")
 
 

@@ -353,6 +353,7 @@ def _timing(stats: list[dict[str, Any]], done: list[dict[str, Any]], wall: float
     return {"views": len(stats), "seconds_per_view": per_view, "cpu_seconds_per_view": cpu,
             "views_per_second_per_core": 1.0 / max(per_view, cpu or 0.0),
             "stages_seconds_per_view": stage_sum, "cold_tasks": sum(1 for d in done if d.get("cold", False)),
+            "warm_tasks": sum(1 for d in done if not d.get("cold", False)),
             "scene_seconds_per_view": mean("scene_seconds"), "render_seconds_per_view": mean("render_seconds"),
             "points_seconds_per_view": mean("points_seconds"), "mapping_seconds_per_view": mean("mapping_seconds"),
             "write_seconds_per_view": mean("write_seconds"),

@@ -46,8 +46,9 @@ def _augment(depth: np.ndarray, rng: np.random.Generator, cfg: DepthNoise) -> np
     from scipy.ndimage import correlate1d
 
     valid = depth > 0
-    noise = np.clip(rng.standard_normal(depth.shape, dtype=np.float32) * np.float32(cfg.sigma), -cfg.clip, cfg.clip)
-    out = np.where(valid, depth + noise, np.float32(0.0)).astype(np.float32)
+    out = depth.astype(np.float32)  # a copy; holes are 0 and get no noise (drawn for valid pixels only)
+    out[valid] += np.clip(rng.standard_normal(int(valid.sum()), dtype=np.float32) * np.float32(cfg.sigma),
+                          -cfg.clip, cfg.clip)
     if cfg.smooth:
         k = np.array([0.25, 0.5, 0.25], np.float32)  # separable 3x3 binomial blur
 
