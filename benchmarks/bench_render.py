@@ -49,6 +49,17 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
         runs.append((time.perf_counter() - t, views_summary(out_i), out_i))
     rates = [s["timing"]["views_per_second_per_core"] for _, s, _ in runs]
     rep["reference_sort_ms_runs"] = ref_ms  # the same work took this long before each run
+    noisy = []
+    for i in range(3):  # the same with the depth augmentation (noise, clip, 3x3 blur)
+        out_i = Path(f"data/bench/col-views-noise{i}.zarr")
+        shutil.rmtree(out_i, ignore_errors=True)
+        render_dataset(RenderConfig(dataset=str(ds), views_per_scene=4, depth_noise=True), out_i, workers=1,
+                       progress=False)
+        t_i = views_summary(out_i)
+        noisy.append((t_i["timing"]["views_per_second_per_core"], t_i["bytes_per_view"]))
+        shutil.rmtree(out_i)
+    rep["depth_noise"] = {"views_per_second_per_core": float(np.median([r for r, _ in noisy])),
+                          "views_per_second_per_core_runs": [r for r, _ in noisy], "bytes_per_view": noisy[0][1]}
     wall, s, median_out = runs[int(np.argsort(rates)[len(rates) // 2])]
     views = Path("data/bench/col-views.zarr")  # the median run's store, for bench_collision.py
     shutil.rmtree(views, ignore_errors=True)
