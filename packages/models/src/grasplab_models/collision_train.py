@@ -158,20 +158,13 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         tmp.replace(cfg_path)
     torch.manual_seed(seed)
     model = build_model(cfg)
-    state, step = runs.resume(model, out / "checkpoint.pt")
-    net = dist.wrap(model, ctx)
-    model = dist.unwrap(net)  # what checkpoints store (SyncBatchNorm conversion makes a new module)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    if state is not None:
-        opt.load_state_dict(state["optimizer"])
+    net, model, opt, step = runs.start(model, out, ctx, cfg.lr)
     loader = SampleLoader(reader, cfg)
     t0 = time.perf_counter()
     bar = tqdm(total=steps, initial=step, desc=f"train {preset}", disable=not (progress and ctx.is_main),
                dynamic_ncols=True)
     while step < steps:
-        rng = np.random.default_rng(np.random.SeedSequence([seed, step]))
-        # dropout per step: a resumed run continues identically; ranks draw their own masks
-        torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
+        rng = runs.step_rng(seed, step, ctx)
         batch = balanced_batch(train_s, cfg.batch, rng)  # the global batch; this rank trains on its slice
         if ctx.distributed:
             batch = batch.take(np.arange(cfg.batch)[ctx.rank_slice(cfg.batch)])

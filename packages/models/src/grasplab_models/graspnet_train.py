@@ -108,18 +108,12 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
             "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
     torch.manual_seed(seed)
     model = GraspNet(cfg)
-    st, step = runs.resume(model, out / "checkpoint.pt")
-    net = dist.wrap(model, ctx)
-    model = dist.unwrap(net)
-    opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    if st is not None:
-        opt.load_state_dict(st["optimizer"])
+    net, model, opt, step = runs.start(model, out, ctx, cfg.lr)
     t0 = time.perf_counter()
     bar = tqdm(total=steps, initial=step, desc=f"train graspnet {preset}", disable=not (progress and ctx.is_main),
                dynamic_ncols=True)
     while step < steps:
-        rng = np.random.default_rng(np.random.SeedSequence([seed, step]))
-        torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
+        rng = runs.step_rng(seed, step, ctx)
         ds.set_epoch(step)
         views = rng.choice(train_idx, cfg.batch)
         mine = views[ctx.rank_slice(cfg.batch)]

@@ -66,6 +66,32 @@ def resume(model: torch.nn.Module, ckpt: Path) -> tuple[dict | None, int]:
     return state, int(state["step"])
 
 
+def start(model: torch.nn.Module, out: Path, ctx: dist.DistContext,
+          lr: float) -> tuple[torch.nn.Module, torch.nn.Module, torch.optim.Optimizer, int]:
+    """Resume ``model`` from ``out/checkpoint.pt`` when there is one, wrap it for this process
+    group and make its Adam optimizer (state restored on resume).
+
+    Returns:
+        ``(net, model, optimizer, step)``: ``net`` is what trains (DDP when distributed), ``model``
+        what checkpoints store (SyncBatchNorm conversion makes a new module), ``step`` where to go on.
+    """
+    state, step = resume(model, out / "checkpoint.pt")
+    net = dist.wrap(model, ctx)
+    model = dist.unwrap(net)
+    opt = torch.optim.Adam(net.parameters(), lr=lr)
+    if state is not None:
+        opt.load_state_dict(state["optimizer"])
+    return net, model, opt, step
+
+
+def step_rng(seed: int, step: int, ctx: dist.DistContext) -> np.random.Generator:
+    """The numpy generator of one training step (the same on every rank, so ranks agree on the
+    global batch), after seeding torch per step and rank (dropout: a resumed run goes on
+    identically, and ranks draw their own masks)."""
+    torch.manual_seed(seed * 1_000_003 + step + 7919 * ctx.rank)
+    return np.random.default_rng(np.random.SeedSequence([seed, step]))
+
+
 def log_step(ctx: dist.DistContext, out: Path, row: dict[str, Any], model: torch.nn.Module,
              opt: torch.optim.Optimizer, cfg: Any, preset: str, model_type: str | None) -> None:
     """Rank 0 appends ``row`` to ``log.jsonl`` and writes the checkpoint."""
