@@ -18,9 +18,13 @@ $(STAMP): scripts/setup.sh requirements-dev.txt packages/*/pyproject.toml
 	bash scripts/setup.sh
 	touch $(STAMP)
 
-test: setup ## set up, then run the test suite (imports contract included)
+test: setup ## set up, then lint (ruff, whole tree), the imports contract and the test suite (slow tests: make test-slow)
+	.venv/bin/ruff check .
 	.venv/bin/lint-imports --no-cache
 	$(PY) -m pytest -q tests
+
+test-slow: setup ## the tests marked slow (long end-to-end runs), opt-in
+	$(PY) -m pytest -q -m slow tests
 
 demo: setup ## set up, then run the main job on the embedded pybullet_data objects
 	bash pipelines/demo.sh "$(DATA)" "$(WORKERS)"
@@ -76,4 +80,4 @@ clean: ## remove the venv and generated data
 	rm -rf .venv $(DATA) .pytest_cache
 
 .PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean reproduce-collision \
-	reproduce-baseline reproduce-curvature lint-docker docker-test
+	reproduce-baseline reproduce-curvature lint-docker docker-test test-slow readme-figures

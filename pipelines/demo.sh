@@ -56,7 +56,8 @@ $BIN/evaluation table ap --report "graspnet=$DATA/demo/reports/ap-graspnet" \
   --report "graspnet+mfcm=$DATA/demo/reports/ap-graspnet-mfcm" \
   --report "contact-graspnet=$DATA/demo/reports/ap-contact" \
   --report "contact-graspnet + mfcm=$DATA/demo/reports/ap-contact-mfcm" \
-  --report "contact-graspnet + collision-graspnet=$DATA/demo/reports/ap-contact-cgn-fast" --out "$DATA/demo/reports/table_ap"
+  --report "contact-graspnet + collision-graspnet=$DATA/demo/reports/ap-contact-cgn-fast" --profile demo \
+  --out "$DATA/demo/reports/table_ap"
 first_view=$(ls "$DATA/demo/predictions/contact"/*.npz | head -1)
 $BIN/models show --grasps "$first_view" --data "$DATA/demo/novel-views.zarr" --view 0 --out "$DATA/demo/contact_view0.png"
 echo "pictures: $DATA/demo/grasps_$first.png $DATA/demo/col_scene0.png $DATA/demo/col_view0.png $DATA/demo/contact_view0.png"

@@ -48,6 +48,6 @@ row "contact-graspnet + th 0.18/0.15" cgn --s-high 0.18 --s-low 0.15
 row "contact-graspnet + depth augmentation" cgn-aug
 row "contact-graspnet + depth augmentation + th 0.18/0.15" cgn-aug --s-high 0.18 --s-low 0.15
 row "contact-graspnet + depth augmentation + th 0.18/0.15 + mfcm" cgn-aug --s-high 0.18 --s-low 0.15 --collision mfcm
-$BIN/evaluation table ap "${TABLE[@]}" --out "$OUT/table_baseline"
+$BIN/evaluation table ap "${TABLE[@]}" --profile "$PROFILE" --out "$OUT/table_baseline"
 echo "reproduce-baseline $PROFILE: ${SECONDS} s; table: $OUT/table_baseline.md"
 echo "{\"profile\": \"$PROFILE\", \"seconds\": $SECONDS}" > "$OUT/timing.json"

@@ -50,7 +50,7 @@ $BIN/models refine --checkpoint "$RUNS/cpu-small-fast" --data "$V" --tries 100 -
   --out "$RUNS/refined.npz" --max-test "$REFINE"
 $BIN/evaluation recheck --data "$V" --refined "$RUNS/refined.npz" --out "$RUNS/refined-checked.npz"
 $BIN/evaluation refine --results "$RUNS/refined-checked.npz" --out "$OUT/reports/refine"
-$BIN/evaluation table collision --collision "$OUT/reports/collision" --refine "$OUT/reports/refine" \
+$BIN/evaluation table collision --collision "$OUT/reports/collision" --refine "$OUT/reports/refine" --data "$V" --profile "$PROFILE" \
   --out "$OUT/table_collision"
 echo "reproduce-collision $PROFILE: ${SECONDS} s; table: $OUT/table_collision.md"
 echo "{\"profile\": \"$PROFILE\", \"seconds\": $SECONDS}" > "$OUT/timing.json"

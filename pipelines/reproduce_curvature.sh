@@ -38,6 +38,6 @@ for pair in "contact-graspnet + depth augmentation + th 0.18/0.15:cgn" \
     TABLE+=(--report "$name=$OUT/reports/ap-$run-$split")
   done
 done
-$BIN/evaluation table ap "${TABLE[@]}" --out "$OUT/table_curvature"
+$BIN/evaluation table ap "${TABLE[@]}" --profile "$PROFILE" --out "$OUT/table_curvature"
 echo "reproduce-curvature $PROFILE: ${SECONDS} s; table: $OUT/table_curvature.md"
 echo "{\"profile\": \"$PROFILE\", \"seconds\": $SECONDS}" > "$OUT/timing.json"

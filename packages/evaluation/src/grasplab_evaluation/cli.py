@@ -102,6 +102,7 @@ def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
 
     from grasplab_evaluation.collision import collision_metrics, plot_pr, pr_curve
     from grasplab_evaluation.run import _atomic
+    from grasplab_evaluation.tables import run_info
 
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
@@ -117,6 +118,7 @@ def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
         except (OSError, KeyError, ValueError) as e:
             raise click.UsageError(f"{path}: expected an .npz with 'label' and 'score' ({e})") from None
         rep[name] = collision_metrics(label, score, scene, threshold=threshold)
+        rep[name]["source"] = run_info(path)  # the results file and the run (preset, steps) that made it
         p, r, _ = pr_curve(label.astype(np.int64), -np.asarray(score, float))
         curves[f"{name} (valid AP {rep[name]['valid']['average_precision']:.3f})"] = (p, r)
         m = rep[name]
@@ -136,8 +138,11 @@ def table() -> None:
 @click.option("--collision", "collision_report", required=True, type=click.Path(exists=True),
               help="`evaluation collision` report folder (collision.json).")
 @click.option("--refine", "refine_report", type=click.Path(exists=True), help="`evaluation refine` report folder.")
+@click.option("--data", type=click.Path(exists=True), help="The views store the samples come from (recorded in the table).")
+@click.option("--profile", help="The recipe profile that made the reports (recorded in the table).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Table path without suffix (writes .md, .json).")
-def table_collision(collision_report: str, refine_report: str | None, out: str) -> None:
+def table_collision(collision_report: str, refine_report: str | None, data: str | None, profile: str | None,
+                    out: str) -> None:
     """Tables 5.7-5.9 and Fig. 5.5 (Collision-GraspNet vs MFCM, refinement).
 
     \b
@@ -145,8 +150,8 @@ def table_collision(collision_report: str, refine_report: str | None, out: str) 
     """
     from grasplab_evaluation.tables import collision_tables, write_table
 
-    md, data = collision_tables(collision_report, refine_report)
-    path = write_table(md, data, out)
+    md, table = collision_tables(collision_report, refine_report, data=data, profile=profile)
+    path = write_table(md, table, out)
     click.echo(md)
     click.echo(f"wrote {path} and {Path(path).with_suffix('.json')}")
 
@@ -154,8 +159,9 @@ def table_collision(collision_report: str, refine_report: str | None, out: str) 
 @table.command("ap")
 @click.option("--report", "reports", multiple=True, required=True,
               help="NAME=REPORT_DIR (an `evaluation ap` report; repeat a NAME for its other splits).")
+@click.option("--profile", help="The recipe profile that made the reports (recorded in the table).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Table path without suffix (writes .md, .json).")
-def table_ap(reports: tuple[str, ...], out: str) -> None:
+def table_ap(reports: tuple[str, ...], profile: str | None, out: str) -> None:
     """Tables 5.1-5.3: AP per split of each model next to the thesis' rows.
 
     \b
@@ -170,7 +176,7 @@ def table_ap(reports: tuple[str, ...], out: str) -> None:
             raise click.UsageError(f"--report {item}: expected NAME=REPORT_DIR")
         split = (_load(path, "report.json").get("dataset") or {}).get("split", path)
         rows.setdefault(name, {})[split] = path
-    md, data = ap_table(rows)
+    md, data = ap_table(rows, profile=profile)
     path = write_table(md, data, out)
     click.echo(md)
     click.echo(f"wrote {path}")
@@ -189,6 +195,7 @@ def refine(results: str, out: str) -> None:
     import numpy as np
 
     from grasplab_evaluation.collision import refinement_table
+    from grasplab_evaluation.meshcheck import REFINE_SETTINGS
     from grasplab_evaluation.run import _atomic
 
     z = np.load(results)
@@ -197,6 +204,7 @@ def refine(results: str, out: str) -> None:
                              z["original_colliding"] if "original_colliding" in z.files else None)
     except KeyError as e:
         raise click.UsageError(f"{results}: missing {e}; needs attempted, accepted, collision_free, grasping") from None
+    t["settings"] = {k: z[k].item() for k in REFINE_SETTINGS if k in z.files}  # how `models refine` searched
     Path(out).mkdir(parents=True, exist_ok=True)
     _atomic(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
     click.echo(" | ".join(f"{k} {t[k]}" for k in ("attempted", "successful", "non_colliding", "still_grasping",

@@ -2,8 +2,9 @@
 
 Convention: label 1 = colliding, 0 = valid (the COL labels); a classifier gives a score, higher =
 more likely colliding. Every metric is reported for both readings ("colliding" as the positive
-class, as a safety filter sees it, and "valid" as the positive class, as the thesis' precision
-at recall 0.75 reads it), with per-scene bootstrap confidence intervals.
+class, as a safety filter sees it and as the thesis' Fig. 5.5 and its precision at recall 0.75
+read it; "valid" as the positive class, the thesis' Fig. 5.6), with per-scene bootstrap
+confidence intervals.
 """
 
 from __future__ import annotations

@@ -82,6 +82,10 @@ class SceneMeshChecker:
         return out
 
 
+REFINE_SETTINGS = ("search", "accept", "tries", "checkpoint", "preset", "steps")
+"""The 0-d entries of a ``models refine`` file that say how it searched (kept by :func:`recheck`)."""
+
+
 def recheck(views: str | Path, refined: str | Path, out: str | Path) -> dict[str, int]:
     """Re-check a ``models refine`` file on the full meshes; writes the inputs of ``evaluation refine``."""
     from grasplab_core.reader import ViewReader
@@ -102,7 +106,8 @@ def recheck(views: str | Path, refined: str | Path, out: str | Path) -> dict[str
         grasp[m] = chk.grasping(pose)
         orig_coll[m] = chk.collides(wfc @ z["original"][m])
     res = {"attempted": z["attempted"], "accepted": z["accepted"], "collision_free": free, "grasping": grasp,
-           "original_colliding": orig_coll, "label": z["label"]}
+           "original_colliding": orig_coll, "label": z["label"],
+           **{k: z[k] for k in REFINE_SETTINGS if k in z}}  # the search settings travel to `evaluation refine`
     np.savez(out, **res)
     return {"proposals": n, "attempted": int(z["attempted"].sum()), "attempted_truly_colliding":
             int((z["attempted"] & orig_coll).sum())}

@@ -1,8 +1,23 @@
 """The numbers the thesis reports (chapter 5), to print next to ours. Facts, not settings.
 
-Keys follow our preset and split names. Sources: Tables 5.1-5.3 (GraspNet-1Billion AP on the
-RealSense test splits), Table 5.7 (ACRONYM-FORK01-COL test), Table 5.8 and Fig. 5.5 (1.8M
-Contact-GraspNet proposals on GraspNet-1Billion), Table 5.9 (refinement).
+Every constant here has its source in :data:`SOURCES` (table or section, and the page of the
+thesis, *6-DoF Grasp Learning in Partially Observable Cluttered Scenes*, TU Munich 2021; pages
+from its lists of tables and figures). This module is the only place the project keeps them:
+measured reports (``reports/*.json``, ``evaluation`` reports) hold measured fields only, and
+tables print these next to ours with a note saying whether the two are comparable.
+
+What the thesis' numbers are *on* (so that a table can say when ours are on something else):
+
+* Tables 5.1-5.3: GraspNet-1Billion AP on the 90 test scenes (100-189), seen / similar / novel.
+  The thesis does not name the camera. Its "GraspNet + MFCM" row (41.956 / 37.293 / 12.148)
+  matches graspnet-baseline's README "In repo" row for the **Kinect** camera (42.02 / 37.35 /
+  12.17), not the RealSense row (47.47 / 42.27 / 16.61).
+* Table 5.7: ACRONYM-FORK01-COL (ShapeNetSem objects with ACRONYM's FleX grasps), the last 1000
+  scenes x 12 views; models trained for about 30 epochs at batch 12.
+* Table 5.8, Fig. 5.5-5.6: 1.8M Contact-GraspNet proposals on the GraspNet-1Billion test scenes.
+* Table 5.9: CGN-larger on a 9-scene subset of those proposals; a colliding proposal is perturbed
+  at random within the trust region (0.261799 rad, 0.02 m) up to 100 times and the first try
+  classified valid at the confidence threshold 0.5 is kept.
 """
 
 from __future__ import annotations
@@ -21,7 +36,10 @@ AP_TABLES: dict[str, dict[str, float]] = {
     "contact-graspnet-crv": {"seen": 8.282, "similar": 11.127, "novel": 3.776},
     "contact-graspnet-crv + depth augmentation + th 0.18/0.15": {"seen": 8.602, "similar": 11.272, "novel": 3.912},
 }
-"""GraspNet-1Billion AP rows of Tables 5.1-5.3."""
+"""GraspNet-1Billion AP rows of Tables 5.1-5.3 (test scenes 100-189; camera not named, see the module doc)."""
+
+AP_DATA = {"dataset": "GraspNet-1Billion", "scenes": "100-189 (90 test scenes)", "camera": "not named (matches Kinect)"}
+"""What Tables 5.1-5.3 were measured on."""
 
 COLLISION_TABLE_5_7: dict[str, dict[str, float | int]] = {
     # preset: set, accuracy, precision colliding / valid, recall colliding / valid
@@ -38,13 +56,71 @@ COLLISION_TABLE_5_7: dict[str, dict[str, float | int]] = {
 }
 """Table 5.7 (ACRONYM-FORK01-COL test set)."""
 
+COLLISION_TRAINING_5_7 = {"epochs": 30, "batch": 12, "test_samples": 12000}
+"""How the Table 5.7 models were trained and tested (§5.3.1.1: "approximately 30 epochs", batch 12,
+the last 1000 scenes x 12 views)."""
+
 MFCM_TABLE_5_8 = {"colliding": {"precision": 0.527, "recall": 0.750, "support": 664145},
                   "valid": {"precision": 0.806, "recall": 0.606, "support": 1136279}}
 """Table 5.8: GraspNet-MFCM on 1.8M Contact-GraspNet proposals (GraspNet-1Billion scenes)."""
 
 PRECISION_AT_RECALL_0_75 = {"cgn-larger": 0.583, "mfcm": 0.527}
-"""Fig. 5.5: colliding-class precision at recall 0.750."""
+"""Fig. 5.5: **colliding**-class (class 1) precision at recall 0.750 (MFCM: its Table 5.8 point)."""
 
 REFINEMENT_TABLE_5_9 = {"attempted": 36808, "successful": 34896, "non_colliding": 19131, "still_grasping": 33727,
                         "fully_valid": 17962, "classifier_precision": 0.729, "classifier_recall": 0.531}
 """Table 5.9: refinement of proposals classified colliding (CGN-larger, 100 tries)."""
+
+REFINEMENT_SETTINGS_5_9 = {"search": "random", "accept": 0.5, "tries": 100, "rotation_rad": 0.261799,
+                           "translation_m": 0.02}
+"""§5.3.3.1: how Table 5.9 refined (random tries in the trust region, a try kept when classified valid
+at the confidence threshold 0.5)."""
+
+CRV_HOURS_ACRONYM_FORK01 = 160.0
+"""§5.2.3: generating ACRONYM-FORK01-CRV "took around 160 hours" (hardware not stated)."""
+
+CRV_HOURS_GRASPNET = 220.0
+"""§5.2.3: generating GraspNet-CRV "took around 220 hours"."""
+
+SECONDS_PER_PROPOSAL_CGN = 0.1
+"""§5.3.3.2: "Classification of a single proposal takes on average around 0.1 sec" (hardware not stated)."""
+
+SECONDS_PER_PROPOSAL_MFCM = 0.08
+"""§5.3.3.2: "GraspNet-MFCM takes around 0.08 sec per sample"."""
+
+TRAINING_CONTACT_GRASPNET = {"iterations": 144000, "batch": 3}
+"""§4.1.2.4: Contact-GraspNet trained "Batch size is 3 for 144.000 iterations"."""
+
+TRAINING_GRASPNET = {"epochs": 18, "batch": 2}
+"""§5.1.1.1: the released GraspNet trained 18 epochs at batch 2 on GraspNet-1Billion."""
+
+SOURCES: dict[str, str] = {
+    "TRAINING_CONTACT_GRASPNET": "§4.1.2.4 (p. 35-37)",
+    "TRAINING_GRASPNET": "§5.1.1.1 (p. 53-54)",
+    "AP_TABLES": "Tables 5.1 (p. 54), 5.2 (p. 56), 5.3 (p. 60)",
+    "AP_DATA": "§5.1.2.1 (the 90 test scenes), Table 5.1 (p. 54); camera: graspnet-baseline README, Kinect 'In repo' row",
+    "COLLISION_TABLE_5_7": "Table 5.7 (p. 66)",
+    "COLLISION_TRAINING_5_7": "§5.3.1.1 (p. 63-64)",
+    "MFCM_TABLE_5_8": "Table 5.8 (p. 68)",
+    "PRECISION_AT_RECALL_0_75": "Fig. 5.5 (p. 69), colliding class",
+    "REFINEMENT_TABLE_5_9": "Table 5.9 (p. 73)",
+    "REFINEMENT_SETTINGS_5_9": "§5.3.3.1 (p. 70-72)",
+    "CRV_HOURS_ACRONYM_FORK01": "§5.2.3 (p. 61-62)",
+    "CRV_HOURS_GRASPNET": "§5.2.3 (p. 61-62)",
+    "SECONDS_PER_PROPOSAL_CGN": "§5.3.3.2 (p. 72-73)",
+    "SECONDS_PER_PROPOSAL_MFCM": "§5.3.3.2 (p. 72-73)",
+}
+"""Where each constant above is in the thesis (pages of sections are those of the neighbouring tables/figures)."""
+
+# Figures of the reference implementations, not of the thesis (kept here so that no measured report
+# carries them); each with its source.
+CGN_SCENE_GENERATION_DAYS_10K = 3.0
+"""Contact-GraspNet README: 10,000 scenes "take ~3 days in a single thread" (not the thesis)."""
+
+CGN_TF_GPU_SECONDS_PER_SCENE = 0.2
+"""Contact-GraspNet maintainer (issue #7): ~0.2 s per scene for one forward pass on a GPU (not the thesis)."""
+
+REFERENCE_SOURCES: dict[str, str] = {
+    "CGN_SCENE_GENERATION_DAYS_10K": "NVlabs/contact_graspnet README (scene generation)",
+    "CGN_TF_GPU_SECONDS_PER_SCENE": "NVlabs/contact_graspnet issue #7 (maintainer)",
+}

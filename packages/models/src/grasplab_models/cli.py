@@ -163,7 +163,12 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
                        ("pose", refined), ("attempted", colliding), ("accepted", acc), ("tries", ntries)):
             rows[k].append(val)
     cat = {k: np.concatenate(v) for k, v in rows.items()}
-    np.savez(out, **cat)
+    from pathlib import Path
+
+    run_dir = Path(checkpoint) if Path(checkpoint).is_dir() else Path(checkpoint).parent
+    run_cfg = json.loads((run_dir / "config.json").read_text()) if (run_dir / "config.json").exists() else {}
+    np.savez(out, **cat, search=search, accept=accept, tries=tries, checkpoint=str(Path(checkpoint).resolve()),
+             preset=str(run_cfg.get("preset")), steps=int(run_cfg.get("steps") or -1))  # how this file was made
     att = int(cat["attempted"].sum())
     click.echo(f"refined {int(cat['accepted'].sum())} of {att} proposals classified colliding "
                f"({time.perf_counter() - t0:.1f} s) -> {out}; re-check them with `evaluation recheck`")

@@ -202,7 +202,8 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         save_grasps(out / f"{i:06d}.npz", {**g, "rows": pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"])})
         n += len(g["score"])
     secs = time.perf_counter() - t0
-    summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "s_high": s_high,
+    summary = {"model": "contact-graspnet", "checkpoint": str(Path(checkpoint).resolve()),
+               "views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "s_high": s_high,
                "s_low": s_low, "collision": collision, "opening": opening, "dropped_as_colliding": dropped,
                "filter_seconds_per_view": filter_s / max(len(r), 1)}
     tmp = out / ".tmp-predict.json"

@@ -215,7 +215,8 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
         save_grasps(out / f"{i:06d}.npz", g)
         n += len(g["score"])
     secs = time.perf_counter() - t0
-    summary = {"views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,
+    summary = {"model": "graspnet", "checkpoint": str(Path(checkpoint).resolve()),
+               "views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,
                "dropped_as_colliding": dropped}
     tmp = out / ".tmp-predict.json"
     tmp.write_text(json.dumps(summary, indent=2))
