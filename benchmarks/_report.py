@@ -3,7 +3,7 @@
 A report under ``reports/`` is only worth committing if a reader can tell what made it. Every JSON
 written through :func:`write_report` carries a ``provenance`` block:
 
-* ``commit``: ``git rev-parse HEAD`` and whether the work tree had uncommitted changes;
+* ``commit``: ``git rev-parse HEAD``, whether the work tree had uncommitted changes and which files;
 * ``cpu_model``, ``cores`` (logical CPUs this process may use) and ``load_average_at_start`` (the
   1/5/15-minute load when this module was first imported, i.e. before the benchmark ran);
 * ``command``: the command line that made the report, and the UTC time it finished;
@@ -59,6 +59,8 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
     return {
         "commit": _git("rev-parse", "HEAD"),
         "dirty": bool(status) if status is not None else None,
+        # a shared work tree: name the uncommitted files, so a reader sees whether they touch the benchmark
+        "uncommitted_files": sorted(line[3:] for line in status.splitlines())[:50] if status else [],
         "cpu_model": cpu_model(),
         "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
         "load_average_at_start": [round(x, 2) for x in _LOAD_AT_START],

@@ -1,16 +1,24 @@
-"""Benchmark: proposals per second of every collision check, on the same proposals of the same views.
+"""Benchmark: proposals per CPU second of every collision check, on the same proposals of the same views.
 
-Writes reports/bench_collision.json. Checks: Collision-GraspNet faithful (cpu-small and the
-thesis' cgn-baseline sizes, untrained weights: speed does not depend on them), the fast query
-model (cpu-small-fast), MFCM (graspnet-baseline's detector), the occlusion-aware check, and the
-real Panda mesh against the full scene meshes with prebuilt BVHs (python-fcl). Proposals: the
-visible grasps of COL views (data/bench/col-views.zarr, made by bench_render.py), repeated to
-1000 per view.
+Writes reports/bench_collision.json (through ``_report.write_report``). Proposals: the visible
+grasps of COL views (data/bench/col-views.zarr, made by bench_render.py), repeated to 1000 per
+view. CPU time of this process (``time.process_time``, all threads; torch uses 2 threads), so the
+rates are per CPU second, i.e. per core. Checks:
+
+* the reference every other check is scored against: the real Panda mesh against the full scene
+  meshes, python-fcl with BVHs built once per scene (``SceneMeshChecker``; ground truth);
+* the analytic alternative a user would otherwise run on a partial view: MFCM (graspnet-baseline's
+  model-free collision detector, vectorised), and the occlusion-aware check;
+* Collision-GraspNet: the fast query model (``cpu-small-fast``) and the faithful architecture
+  (``cpu-small`` and the thesis' ``cgn-baseline`` sizes), untrained weights (speed does not depend
+  on them), on fewer proposals because they are slow.
+
+Each check's agreement with the full-mesh labels is reported (untrained models: chance; their
+accuracy after training is in the collision experiment, not here).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -20,19 +28,19 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+from _report import write_report  # noqa: E402
+
 
 def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: int = 1000) -> None:
     from grasplab_core.grasps import pose_to_graspnet
     from grasplab_core.reader import ViewReader
     from grasplab_evaluation.meshcheck import SceneMeshChecker
     from grasplab_models.collision_net import PRESETS, build_model, classify
-    from grasplab_models.filters import mfcm_scores, occlusion_scores
+    from grasplab_models.filters import MFCMConfig, mfcm_scores, occlusion_scores
 
     path = Path("data/bench/col-views.zarr")
     if not path.exists():
-        import bench_render
-
-        bench_render.main("reports/bench_render.json")
+        raise SystemExit(f"{path} is missing: run benchmarks/bench_render.py first (make bench does)")
     r = ViewReader(path, images=True)
     torch.set_num_threads(2)
     items = [r[i] for i in range(views)]
@@ -40,35 +48,52 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
     for it in items:
         p = it["grasps"]["cam_from_grasp"].astype(np.float64)
         props.append(p[np.arange(per_view) % len(p)])
-    rep: dict = {"views": views, "proposals_per_view": per_view, "torch_threads": 2}
+    rep: dict = {"views": views, "proposals_per_view": per_view, "torch_threads": 2,
+                 "timing": "CPU seconds of this process (all threads): rates are per CPU second"}
 
-    def rate(fn, n_total: int) -> float:
-        t = time.perf_counter()
-        fn()
-        return n_total / (time.perf_counter() - t)
+    def timed(fn):  # noqa: ANN001, ANN202
+        t = time.process_time()
+        res = fn()
+        return res, time.process_time() - t
 
+    scenes = r.store.header["scenes_store"]
+    checkers, setup = timed(lambda: [SceneMeshChecker(scenes, int(it["scene_index"])) for it in items])
+    truth, s = timed(lambda: [c.collides(it["world_from_cam"] @ p) for c, it, p in zip(checkers, items, props,
+                                                                                          strict=True)])
     n = views * per_view
+    rows = {"fcl_full_mesh": {"what": "reference: Panda mesh vs full scene meshes, python-fcl, BVHs built once",
+                              "per_cpu_second": n / s, "setup_cpu_s_per_scene": setup / views,
+                              "colliding_share": float(np.mean(np.concatenate(truth)))}}
+
+    def agreement(pred: list[np.ndarray]) -> float:
+        return float(np.mean(np.concatenate([p == t[:len(p)] for p, t in zip(pred, truth, strict=True)])))
+
+    thr = MFCMConfig().collision_thresh  # MFCM's threshold on its score (graspnet-baseline's default)
+    res, s = timed(lambda: [mfcm_scores(it["points"].astype(np.float64), pose_to_graspnet(p, 0.08))
+                            for it, p in zip(items, props, strict=True)])
+    rows["mfcm"] = {"what": "graspnet-baseline's model-free collision detector (vectorised), 0.08 m opening",
+                    "per_cpu_second": n / s, "agreement_with_fcl": agreement([x > thr for x in res])}
+    res, s = timed(lambda: [occlusion_scores(it["points"].astype(np.float64), pose_to_graspnet(p, 0.08), it["depth"],
+                                             it["intrinsics"]) for it, p in zip(items, props, strict=True)])
+    rows["occlusion_aware"] = {"what": "MFCM plus gripper volume hidden behind the observed depth",
+                               "per_cpu_second": n / s, "agreement_with_fcl": agreement([x > thr for x in res])}
     for name, limit in (("cpu-small-fast", per_view), ("cpu-small", 48), ("cgn-baseline", 12)):
+        torch.manual_seed(0)
         model = build_model(PRESETS[name])
         model.eval()
         classify(model, items[0]["points"], props[0][:2])  # warm-up
-        rep[f"model_{name}_per_second"] = rate(
-            lambda m=model, k=limit: [classify(m, it["points"], p[:k]) for it, p in zip(items, props, strict=True)],
-            views * limit)
-    rep["mfcm_per_second"] = rate(lambda: [mfcm_scores(it["points"].astype(np.float64), pose_to_graspnet(p, 0.08))
-                                           for it, p in zip(items, props, strict=True)], n)
-    rep["occlusion_aware_per_second"] = rate(lambda: [occlusion_scores(
-        it["points"].astype(np.float64), pose_to_graspnet(p, 0.08), it["depth"], it["intrinsics"])
-        for it, p in zip(items, props, strict=True)], n)
-    scenes = r.store.header["scenes_store"]
-    checkers = [SceneMeshChecker(scenes, int(it["scene_index"])) for it in items]
-    rep["fcl_full_mesh_per_second"] = rate(lambda: [c.collides(it["world_from_cam"] @ p) for c, it, p in
-                                                    zip(checkers, items, props, strict=True)], n)
-    rep["fast_vs_faithful_cgn_baseline"] = rep["model_cpu-small-fast_per_second"] / rep["model_cgn-baseline_per_second"]
-    rep["thesis_faithful_seconds_per_proposal"] = 0.1
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+        res, s = timed(lambda m=model, k=limit: [classify(m, it["points"], p[:k]) for it, p in zip(items, props,
+                                                                                                  strict=True)])
+        rows[f"collision_graspnet_{name}"] = {
+            "what": f"Collision-GraspNet {name}, untrained weights", "proposals": views * limit,
+            "per_cpu_second": views * limit / s, "agreement_with_fcl_untrained": agreement([x >= 0.5 for x in res])}
+    rep["checks"] = rows
+    rep["fast_model_vs_mfcm"] = rows["collision_graspnet_cpu-small-fast"]["per_cpu_second"] / rows["mfcm"]["per_cpu_second"]
+    rep["fast_vs_faithful_cgn_baseline"] = (rows["collision_graspnet_cpu-small-fast"]["per_cpu_second"]
+                                            / rows["collision_graspnet_cgn-baseline"]["per_cpu_second"])
+    rep["projection_1_8M_proposals_cpu_hours"] = {k: 1.8e6 / v["per_cpu_second"] / 3600 for k, v in rows.items()}
+    write_report(out, rep)
+    print(rep)
 
 
 if __name__ == "__main__":

@@ -1,95 +1,117 @@
-"""Benchmark: Contact-GraspNet's PointNet++ ops against brute-force references, and inference time.
+"""Benchmark: Contact-GraspNet's PointNet++ ops against real reference implementations, and inference time.
 
-Writes reports/bench_contact.json. In this process, on the same random 20000-point clouds:
-FPS (vectorised over the batch, one loop over samples) against a per-point numpy loop; ball query
-(chunked cdist + top-k) against a per-centre numpy scan; three-NN interpolation against a
-per-point argsort. Then seconds per 20000-point scene for inference with the `thesis` preset
-(2048 centres) and `cpu-small` (untrained weights: the time does not depend on them). The
-maintainer's figure for the TensorFlow original is ~0.2 s per scene on a GPU.
+Writes reports/bench_contact.json (through ``_report.write_report``). In this process, on the
+same random 20000-point cloud, CPU time (``time.process_time``, every thread counted), each op
+against the implementation a user would otherwise call on a CPU, outputs compared:
+
+* farthest point sampling (512 centres from point 0) vs Open3D's
+  ``PointCloud.farthest_point_down_sample`` (C++): the same set of points must be chosen;
+* ball query (r = 0.04 m, 64 samples, the first points in index order, padded with the first) vs
+  scipy ``cKDTree.query_ball_point(..., return_sorted=True)`` (tree build included): identical
+  index arrays;
+* three-NN inverse-distance interpolation (4096 points from 512 centres, 64 channels) vs scipy
+  ``cKDTree.query(k=3)`` with the same weights: the same neighbours, features within float32
+  rounding.
+
+Ours are pure PyTorch (no compiled ops) so they run batched on any device; on one CPU the
+KD-tree references are faster, and the report says by how much. Then CPU seconds per
+20000-point scene for inference with the ``thesis`` preset (2048 centres) and ``cpu-small``
+(untrained weights: the time does not depend on them).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
-from grasplab_models.contact_net import PRESETS, ContactGraspNet, predict_view
-from grasplab_models.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _report import write_report  # noqa: E402
 
 
-def _timed(f, repeat: int = 1) -> float:  # noqa: ANN001
-    t = time.perf_counter()
+def _cpu(f, repeat: int = 3):  # noqa: ANN001, ANN202
+    """(result, median CPU seconds over ``repeat`` runs)."""
+    times, out = [], None
     for _ in range(repeat):
-        f()
-    return (time.perf_counter() - t) / repeat
+        t = time.process_time()
+        out = f()
+        times.append(time.process_time() - t)
+    return out, float(np.median(times))
 
 
 def main(out: str = "reports/bench_contact.json") -> None:
+    import open3d as o3d
+    from grasplab_models.contact_net import PRESETS, ContactGraspNet, predict_view
+    from grasplab_models.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
+    from scipy.spatial import cKDTree
+
     rng = np.random.default_rng(0)
     x = rng.uniform(-0.3, 0.3, (20000, 3)).astype(np.float32)
     xt = torch.from_numpy(x)[None]
-    rep: dict = {"points": 20000, "torch_threads": torch.get_num_threads()}
+    rep: dict = {"points": 20000, "torch_threads": torch.get_num_threads(),
+                 "timing": "CPU seconds of this process (all threads), median of 3 runs"}
 
     npoint = 512
-    ours = _timed(lambda: farthest_point_sample(xt, npoint))
-    ref_n = 64  # the naive loop is slow: time 64 samples and scale linearly (it is O(npoint * N))
-
-    def naive_fps() -> None:
-        d = np.full(len(x), np.inf)
-        last = 0
-        for _ in range(ref_n):
-            d = np.minimum(d, ((x - x[last]) ** 2).sum(1))
-            last = int(d.argmax())
-
-    naive = _timed(naive_fps) * npoint / ref_n
-    rep["fps"] = {"centres": npoint, "ours_s": ours, "points_per_second": 20000 * npoint / ours,
-                  "naive_loop_s": naive, "speedup": naive / ours}
+    idx, ours = _cpu(lambda: farthest_point_sample(xt, npoint)[0].numpy())
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(x.astype(np.float64)))
+    sel, ref = _cpu(lambda: np.asarray(pc.farthest_point_down_sample(npoint, 0).points))
+    _, sel_idx = cKDTree(x.astype(np.float64)).query(sel)
+    rep["fps"] = {"centres": npoint, "reference": f"open3d {o3d.__version__} PointCloud.farthest_point_down_sample",
+                  "ours_cpu_s": ours, "reference_cpu_s": ref, "ours_speed_vs_reference": ref / ours,
+                  "same_points_chosen": bool(np.array_equal(np.sort(sel_idx), np.sort(idx)))}
 
     centres = xt[:, farthest_point_sample(xt, npoint)[0]]
-    ours = _timed(lambda: ball_query(0.04, 64, xt, centres))
-    ref_c = 32
+    c_np = centres[0].numpy()
+    got, ours = _cpu(lambda: ball_query(0.04, 64, xt, centres)[0].numpy())
 
-    def naive_ball() -> None:
-        for c in centres[0, :ref_c].numpy():
-            inside = np.flatnonzero(((x - c) ** 2).sum(1) < 0.04 ** 2)[:64]
-            np.concatenate([inside, np.full(64 - len(inside), inside[0] if len(inside) else 0)])
+    def scipy_ball() -> np.ndarray:
+        lists = cKDTree(x).query_ball_point(c_np, 0.04, return_sorted=True)
+        res = np.zeros((len(lists), 64), np.int64)
+        for i, li in enumerate(lists):  # scipy returns ragged lists: pad as the op does
+            li = li[:64]
+            res[i, :len(li)] = li
+            res[i, len(li):] = li[0] if li else 0
+        return res
 
-    naive = _timed(naive_ball) * npoint / ref_c
-    rep["ball_query"] = {"centres": npoint, "nsample": 64, "ours_s": ours, "naive_loop_s": naive,
-                         "speedup": naive / ours, "queries_per_second": npoint / ours}
+    want, ref = _cpu(scipy_ball)
+    rep["ball_query"] = {"centres": npoint, "radius": 0.04, "nsample": 64,
+                         "reference": "scipy cKDTree.query_ball_point(return_sorted=True), tree build included",
+                         "ours_cpu_s": ours, "reference_cpu_s": ref, "ours_speed_vs_reference": ref / ours,
+                         "identical_indices": bool(np.array_equal(got, want))}
 
     feats = torch.from_numpy(rng.normal(size=(1, npoint, 64)).astype(np.float32))
     unknown = xt[:, :4096]
-    ours = _timed(lambda: three_nn_interpolate(unknown, centres, feats))
-    ref_u = 256
-    cn, fn = centres[0].numpy(), feats[0].numpy()
+    got, ours = _cpu(lambda: three_nn_interpolate(unknown, centres, feats)[0].numpy())
+    f_np = feats[0].numpy()
 
-    def naive_nn() -> None:
-        for u in x[:ref_u]:
-            d = ((cn - u) ** 2).sum(1)
-            j = np.argsort(d)[:3]
-            w = 1 / (d[j] + 1e-8)
-            (fn[j] * (w / w.sum())[:, None]).sum(0)
+    def scipy_nn() -> tuple[np.ndarray, np.ndarray]:
+        d, j = cKDTree(c_np).query(unknown[0].numpy(), k=3)
+        w = 1.0 / (d ** 2 + 1e-8)
+        w /= w.sum(1, keepdims=True)
+        return (f_np[j] * w[..., None]).sum(1), j
 
-    naive = _timed(naive_nn) * 4096 / ref_u
-    rep["three_nn"] = {"unknown": 4096, "known": npoint, "ours_s": ours, "naive_loop_s": naive,
-                       "speedup": naive / ours, "points_per_second": 4096 / ours}
+    (want, j), ref = _cpu(scipy_nn)
+    d2 = torch.cdist(unknown, centres)[0] ** 2
+    ours_j = torch.topk(d2, 3, dim=-1, largest=False).indices.numpy()
+    rep["three_nn"] = {"unknown": 4096, "known": npoint, "channels": 64,
+                       "reference": "scipy cKDTree.query(k=3), the same inverse squared-distance weights",
+                       "ours_cpu_s": ours, "reference_cpu_s": ref, "ours_speed_vs_reference": ref / ours,
+                       "same_neighbours": bool(np.array_equal(np.sort(ours_j, 1), np.sort(j, 1))),
+                       "max_abs_feature_difference": float(np.abs(got - want).max())}
 
     for name in ("cpu-small", "thesis"):
         torch.manual_seed(0)
         model = ContactGraspNet(PRESETS[name])
         predict_view(model, x, 200, seed=0)  # warm-up
         with torch.no_grad():
-            secs = _timed(lambda m=model: predict_view(m, x, 200, seed=1), repeat=2)
-        rep[f"inference_{name}_seconds_per_scene"] = secs
-    rep["reference_tf_gpu_seconds_per_scene"] = 0.2
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+            _, secs = _cpu(lambda m=model: predict_view(m, x, 200, seed=1), repeat=2)
+        rep[f"inference_{name}_cpu_seconds_per_scene"] = secs
+    write_report(out, rep)
+    print(rep)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,21 @@
-"""Benchmark: the modified mean curvature measure per 10-object scene, vectorised vs a per-vertex loop.
+"""Benchmark: the curvature measure per 10-object scene against trimesh's, same meshes, same process.
 
-Writes reports/bench_curvature.json: seconds per scene (every object measured afresh, no cache),
-the ratio against a straightforward per-vertex Python loop of the same formula on the same meshes
-(in this process), and the projected time for 10,000 scenes (the thesis needed 160 h).
+Writes reports/bench_curvature.json (through ``_report.write_report``). Per scene of the
+benchmark library (``data/bench``, see bench_scenes.py), every object measured afresh (no cache),
+CPU time of this process:
+
+* ours, modified (the production measure: the thesis' edge filter, eq. 4.22);
+* ours, unmodified (every edge crossing the ball);
+* baseline: ``trimesh.curvature.discrete_mean_curvature_measure`` on a fresh ``Trimesh`` (the
+  library function a user would otherwise call; rtree batch queries), which is the unmodified
+  measure with Cohen-Steiner and Morvan's factor 1/2: ours unmodified must equal 2x it, checked
+  vertex by vertex.
+
+The projection to 10,000 scenes is a projection (per-scene CPU time x 10,000).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -16,44 +24,64 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+from _report import write_report  # noqa: E402
+
 
 def main(out: str = "reports/bench_curvature.json", n_scenes: int = 4) -> None:
     import trimesh
     from bench_scenes import _fixture
     from grasplab_core.store import open_store
-    from grasplab_datagen.curvature.measure import mean_curvature_measure, mean_curvature_measure_loop
+    from grasplab_datagen.curvature.measure import mean_curvature_measure
     from grasplab_datagen.scenes.assets import library_index
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
 
     lib, grasps = _fixture(Path("data/bench"))
     ds = Path("data/bench/fork01")
-    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds)
+    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds,
+                 progress=False)
     st = open_store(ds / "scenes.zarr")
     index = library_index(str(lib))
     names = st["scene_objects"].strings("object_name")
-    fast = slow = 0.0
-    verts = []
-    agree = True
+    cpu = {"ours_modified": 0.0, "ours_unmodified": 0.0, "trimesh": 0.0}
+    verts, agree, worst = [], [], 0.0
+    r = 0.01
     for k in range(n_scenes):
         sl = st.child_slice("scenes", "object_ends", k)
-        meshes = [trimesh.load(lib / index[n]["mesh_path"], force="mesh", process=False) for n in names[sl]]
-        t = time.perf_counter()
-        a = [mean_curvature_measure(m.vertices, m.faces, 0.01) for m in meshes]
-        fast += time.perf_counter() - t
-        if k == 0:  # the loop is slow: time it on one scene
-            t = time.perf_counter()
-            b = [mean_curvature_measure_loop(m.vertices, m.faces, 0.01) for m in meshes]
-            slow = time.perf_counter() - t
-            agree = float(np.mean(np.concatenate([np.isclose(x, y, rtol=1e-3, atol=1e-7) for x, y in zip(a, b, strict=True)])))
-            fast0 = fast
-        verts.append(sum(len(m.vertices) for m in meshes))
-    rep = {"scenes": n_scenes, "vertices_per_scene": float(np.mean(verts)),
-           "seconds_per_scene": fast / n_scenes, "loop_seconds_per_scene": slow,
-           "speedup_vs_per_vertex_loop": slow / fast0, "vertices_agreeing_with_the_loop": agree,
-           "projection_10000_scenes_hours": 10000 * fast / n_scenes / 3600, "thesis_hours_10000_scenes": 160}
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+        arrays = []
+        for n in names[sl]:
+            m = trimesh.load(lib / index[n]["mesh_path"], force="mesh", process=False)
+            arrays.append((np.asarray(m.vertices), np.asarray(m.faces)))
+        t = time.process_time()
+        [mean_curvature_measure(v, f, r) for v, f in arrays]
+        cpu["ours_modified"] += time.process_time() - t
+        t = time.process_time()
+        unmod = [mean_curvature_measure(v, f, r, modified=False) for v, f in arrays]
+        cpu["ours_unmodified"] += time.process_time() - t
+        t = time.process_time()
+        ref = [trimesh.curvature.discrete_mean_curvature_measure(trimesh.Trimesh(v, f, process=False), v, r)
+               for v, f in arrays]
+        cpu["trimesh"] += time.process_time() - t
+        for a, b in zip(unmod, ref, strict=True):
+            agree.append(np.isclose(a, 2 * b, rtol=1e-9, atol=1e-12))
+            worst = max(worst, float(np.abs(a - 2 * b).max()))
+        verts.append(sum(len(v) for v, _ in arrays))
+    per_scene = {k: v / n_scenes for k, v in cpu.items()}
+    rep = {
+        "what": "curvature measure (r = 0.01 m) of every object of a scene, CPU seconds per scene, one process",
+        "baseline": "trimesh.curvature.discrete_mean_curvature_measure (trimesh "
+                    f"{trimesh.__version__}), fresh Trimesh per object",
+        "scenes": n_scenes, "vertices_per_scene": float(np.mean(verts)),
+        "cpu_seconds_per_scene": per_scene,
+        "speedup_modified_vs_trimesh": per_scene["trimesh"] / per_scene["ours_modified"],
+        "speedup_unmodified_vs_trimesh": per_scene["trimesh"] / per_scene["ours_unmodified"],
+        "same_answers": {"check": "ours unmodified == 2 x trimesh, every vertex (rtol 1e-9)",
+                         "vertices": int(sum(len(a) for a in agree)),
+                         "fraction_agreeing": float(np.mean(np.concatenate(agree))),
+                         "max_abs_difference": worst},
+        "projection_10000_scenes_cpu_hours": 10000 * per_scene["ours_modified"] / 3600,
+    }
+    write_report(out, rep)
+    print(rep)
 
 
 if __name__ == "__main__":

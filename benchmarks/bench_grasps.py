@@ -1,79 +1,116 @@
-"""Benchmark: object-grasp sampling and physics labelling per core, and label determinism.
+"""Benchmark: object-grasp sampling, the gripper collision check and physics labelling, per core.
 
-Writes reports/bench_grasps.json. Ratios are measured in this process against baselines run on
-the same inputs: the BVH-reusing collision check vs rebuilding the BVHs per pose (what a naive
-per-grasp trimesh/fcl check does), and 32 grasps per pybullet world vs one grasp per world.
+Writes reports/bench_grasps.json (through ``_report.write_report``). CPU time of this process,
+on the same object and the same poses:
+
+* collision check: ours (:class:`GripperCollider`: python-fcl, object and gripper BVHs built
+  once) against the best realistic alternative, trimesh's ``CollisionManager`` with the object
+  added once and ``in_collision_single(gripper, transform)`` per pose; labels must agree. An
+  extra row, labelled naive, rebuilds both BVHs for every pose.
+* physics labels: 32 grasps per pybullet world (ours) against one grasp per world, all 64
+  poses both ways (no extrapolation); the share of labels that agree is reported (the batch
+  changes the contact solver's order, see bench_physics.py), and a second batched run must
+  reproduce the first exactly.
+* sampling: antipodal candidates per CPU second (an absolute rate; no alternative sampler is
+  measured).
+
+The hours for the embedded library are a projection (rates x 1000 objects x 2000 grasps).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
-import trimesh
-from grasplab_core import gripper as G
-from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
-from grasplab_datagen.grasps.sampling import GripperCollider, _bvh, sample_antipodal
-from grasplab_datagen.objects.repair import repair_mesh
-from grasplab_datagen.objects.sources import pybullet_data_dir
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _report import write_report  # noqa: E402
+
+
+def _cpu(f):  # noqa: ANN001, ANN202
+    t = time.process_time()
+    out = f()
+    return out, time.process_time() - t
 
 
 def main(out: str = "reports/bench_grasps.json") -> None:
     import fcl
+    import trimesh
+    from grasplab_core import gripper as G
+    from grasplab_datagen.config import LibraryConfig
+    from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
+    from grasplab_datagen.grasps.sampling import GripperCollider, _bvh, sample_antipodal
+    from grasplab_datagen.objects.library import convex_hulls
+    from grasplab_datagen.objects.repair import repair_mesh
+    from grasplab_datagen.objects.sources import pybullet_data_dir
 
     m = trimesh.load(pybullet_data_dir() / "random_urdfs/000/000.obj", force="mesh")
     m.apply_scale(0.015)
     mesh, _ = repair_mesh(m)
-    from grasplab_datagen.config import LibraryConfig
-    from grasplab_datagen.objects.library import convex_hulls
-
     hulls = [h.vertices for h in convex_hulls(mesh, LibraryConfig())]
-    rep: dict = {"object": "random_000", "vertices": len(mesh.vertices)}
+    rep: dict = {"object": "random_urdfs/000 (x 0.015, repaired)", "vertices": len(mesh.vertices),
+                 "timing": "CPU seconds of this process"}
 
-    t = time.perf_counter()
-    s = sample_antipodal(mesh.vertices, mesh.faces, 500, seed=0)
-    rep["sampled_per_second"] = len(s.obj_from_grasp) / (time.perf_counter() - t)
+    s, secs = _cpu(lambda: sample_antipodal(mesh.vertices, mesh.faces, 500, seed=0))
+    rep["sampling"] = {"candidates": len(s.obj_from_grasp), "per_cpu_second": len(s.obj_from_grasp) / secs,
+                       "baseline": "none measured (absolute rate)"}
 
-    poses = s.obj_from_grasp[:200]
-    col = GripperCollider(mesh.vertices, mesh.faces)
-    t = time.perf_counter()
-    a = col.collides(poses)
-    reuse = time.perf_counter() - t
+    poses = s.obj_from_grasp[:300]
     grip = G.collision_mesh()
-    t = time.perf_counter()
-    b = []
-    for p in poses:  # naive: build both BVHs for every pose
-        o1 = fcl.CollisionObject(_bvh(mesh.vertices, mesh.faces), fcl.Transform())
-        o2 = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform(p[:3, :3], p[:3, 3]))
-        b.append(fcl.collide(o1, o2, fcl.CollisionRequest(), fcl.CollisionResult()) > 0)
-    naive = time.perf_counter() - t
-    assert a.tolist() == b
-    rep["collision_checks_per_second"] = len(poses) / reuse
-    rep["collision_speedup_vs_rebuilding_bvh"] = naive / reuse
+    col, build_s = _cpu(lambda: GripperCollider(mesh.vertices, mesh.faces))
+    ours, ours_s = _cpu(lambda: col.collides(poses))
+    cm = trimesh.collision.CollisionManager()
+    cm.add_object("object", trimesh.Trimesh(mesh.vertices, mesh.faces, process=False))  # built once
+    ref, ref_s = _cpu(lambda: np.array([cm.in_collision_single(grip, transform=p) for p in poses]))
+
+    def rebuild_both() -> np.ndarray:
+        res = []
+        for p in poses:
+            o1 = fcl.CollisionObject(_bvh(mesh.vertices, mesh.faces), fcl.Transform())
+            o2 = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform(p[:3, :3], p[:3, 3]))
+            res.append(fcl.collide(o1, o2, fcl.CollisionRequest(), fcl.CollisionResult()) > 0)
+        return np.array(res)
+
+    naive, naive_s = _cpu(rebuild_both)
+    rep["collision_check"] = {
+        "poses": len(poses), "colliding": int(ours.sum()),
+        "ours": "GripperCollider: python-fcl, object and gripper BVHs built once",
+        "baseline": "trimesh.collision.CollisionManager, object added once, in_collision_single per pose",
+        "ours_checks_per_cpu_second": len(poses) / ours_s, "ours_setup_cpu_s": build_s,
+        "baseline_checks_per_cpu_second": len(poses) / ref_s,
+        "speedup_vs_baseline": ref_s / ours_s,
+        "labels_agree_with_baseline": bool(np.array_equal(ours, ref)),
+        "naive_extra_row": {"what": "naive: both BVHs rebuilt for every pose (python-fcl)",
+                            "checks_per_cpu_second": len(poses) / naive_s, "speedup": naive_s / ours_s,
+                            "labels_agree": bool(np.array_equal(ours, naive))},
+    }
 
     sim_poses = s.obj_from_grasp[:64]
-    t = time.perf_counter()
-    with ShakeSimulator(hulls, 0.02, mesh.center_mass, 1.0) as sim:
-        r1 = sim.label(sim_poses)
-    batched = time.perf_counter() - t
-    t = time.perf_counter()
-    with ShakeSimulator(hulls, 0.02, mesh.center_mass, 1.0, PhysicsConfig(batch=1)) as sim:
-        sim.label(sim_poses[:16])
-    single = (time.perf_counter() - t) * 4
-    with ShakeSimulator(hulls, 0.02, mesh.center_mass, 1.0) as sim:
-        r2 = sim.label(sim_poses)
-    rep["simulated_per_second"] = len(sim_poses) / batched
-    rep["simulation_speedup_batched_vs_one_per_world"] = single / batched
-    rep["same_labels_twice"] = bool(np.array_equal(r1.success, r2.success))
-    rep["success_rate"] = float(r1.success.mean())
-    rep["projected_hours_embedded_library_2000_per_object"] = 1000 * 2000 * (
-        1 / rep["sampled_per_second"] + 1 / rep["simulated_per_second"]) / 3600
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+
+    def label(cfg: PhysicsConfig | None = None) -> np.ndarray:
+        args = (hulls, 0.02, mesh.center_mass, 1.0) + ((cfg,) if cfg is not None else ())
+        with ShakeSimulator(*args) as sim:
+            return np.asarray(sim.label(sim_poses).success)
+
+    r1, batched_s = _cpu(label)
+    r_single, single_s = _cpu(lambda: label(PhysicsConfig(batch=1)))
+    r2 = label()
+    rep["physics"] = {
+        "poses": len(sim_poses), "batch": PhysicsConfig().batch,
+        "ours": f"{PhysicsConfig().batch} grasps per pybullet world (DIRECT)",
+        "baseline": "one grasp per world, same poses",
+        "ours_per_cpu_second": len(sim_poses) / batched_s, "baseline_per_cpu_second": len(sim_poses) / single_s,
+        "speedup_vs_baseline": single_s / batched_s,
+        "labels_agreeing_with_baseline": float(np.mean(r1 == r_single)),
+        "same_labels_twice": bool(np.array_equal(r1, r2)), "success_rate": float(np.mean(r1)),
+    }
+    rep["projection_embedded_library_2000_per_object_cpu_hours"] = 1000 * 2000 * (
+        1 / rep["sampling"]["per_cpu_second"] + 1 / rep["physics"]["ours_per_cpu_second"]) / 3600
+    write_report(out, rep)
+    print(rep)
 
 
 if __name__ == "__main__":

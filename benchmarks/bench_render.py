@@ -1,15 +1,26 @@
-"""Benchmark: rendering views into shards (``datagen render``) per core, end to end.
+"""Benchmark: rendering views into shards (``datagen render``) per core, end to end, and its two kernels.
 
-Writes reports/bench_render.json: views per second on one core at 640 x 480 (ray casting, point
-sampling, contact mapping and the Zarr write, as the task code runs them), bytes per view, and
-the ratio of the KD-tree contact mapping to a brute-force distance computation on the same views.
-The per-core figure is the tasks' own wall time per view, end to end, after the first task (imports).
-Uses the scenes fixture of bench_scenes.py (data/bench).
+Writes reports/bench_render.json (through ``_report.write_report``). Uses the scenes fixture of
+bench_scenes.py (data/bench). CPU time of this process (``time.process_time``: every thread,
+Zarr's included), ``workers=1`` (the tasks run in this process, one core):
+
+* end to end: the whole ``render_dataset`` call per view (every task, the first included, and
+  the final commit of the store), median of several runs in one warm process; the first run of
+  the process (imports, first BVH) is reported on its own. The store's own per-task figure
+  (which leaves out each process' first task and the commit) is kept as an extra row, labelled.
+* ray casting: ours (Open3D ``RaycastingScene``, one BVH per scene, one thread) against
+  trimesh's built-in ray engine (``ray_triangle.RayMeshIntersector``; embree is not installed)
+  on the same rays of one view; hits and depths compared.
+* contact mapping: ours (two KD-trees, one sparse distance matrix) against scipy KD-tree
+  nearest-neighbour queries (a tree of the positive contacts queried by the points, a tree of the
+  points queried by the contacts), and the dense distance matrices of Contact-GraspNet's
+  formulation as a labelled extra row; outputs compared.
+
+The 10,000-scene figures are projections (per-view cost x 40,000 views).
 """
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -18,92 +29,167 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+from _report import write_report  # noqa: E402
+
+
+def _kd_nearest(points: np.ndarray, contacts: np.ndarray, radius: float,
+                positive: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Contact mapping by plain scipy KD-tree nearest-neighbour queries (the baseline)."""
+    from scipy.spatial import cKDTree
+
+    g = len(contacts)
+    flat = contacts.reshape(-1, 3)
+    owner = np.repeat(np.arange(g), 2)
+    keep = positive[owner]
+    point_grasp = np.full(len(points), -1, np.int32)
+    if keep.any():
+        d, j = cKDTree(flat[keep]).query(points, distance_upper_bound=radius)
+        hit = np.isfinite(d)
+        point_grasp[hit] = owner[keep][j[hit]]
+    d, _ = cKDTree(points).query(flat, distance_upper_bound=radius)
+    return point_grasp, np.isfinite(d).reshape(g, 2).any(axis=1)
+
 
 def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: int = 5) -> None:
     import shutil
 
+    import trimesh
     from bench_scenes import _fixture
     from grasplab_core.grasps import invert_transform, transform_points
     from grasplab_core.reader import ViewReader
     from grasplab_core.store import open_store
-    from grasplab_datagen.render.build import RenderConfig, render_dataset, views_summary
+    from grasplab_datagen.render.build import RenderConfig, render_dataset, scene_geometries, views_summary
+    from grasplab_datagen.render.cameras import load_intrinsics
     from grasplab_datagen.render.points import map_contacts, map_contacts_brute_force
+    from grasplab_datagen.render.raycast import SceneRaycaster
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
+    from trimesh.ray.ray_triangle import RayMeshIntersector
 
     lib, grasps = _fixture(Path("data/bench"))
     ds = Path("data/bench/col")
-    build_scenes(ScenesConfig(variant="col", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds)
+    build_scenes(ScenesConfig(variant="col", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds,
+                 progress=False)
     rep: dict = {"scenes": n_scenes, "views_per_scene": 4, "camera": "realsense 640x480", "points": 20000,
-                 "repeats": repeats}
-    runs = []
-    ref = np.random.default_rng(0).random(2_000_000)
-    ref_ms = []
-    for i in range(repeats):  # this machine is noisy: the median of a few full runs
-        t = time.process_time()
-        np.sort(ref)  # a fixed CPU workload: how fast this core is right now
-        ref_ms.append(1e3 * (time.process_time() - t))
-        out_i = Path(f"data/bench/col-views-run{i}.zarr")
-        shutil.rmtree(out_i, ignore_errors=True)
-        t = time.perf_counter()
-        render_dataset(RenderConfig(dataset=str(ds), views_per_scene=4), out_i, workers=1, progress=False)
-        runs.append((time.perf_counter() - t, views_summary(out_i), out_i))
-    rates = [s["timing"]["views_per_second_per_core"] for _, s, _ in runs]
-    rep["reference_sort_ms_runs"] = ref_ms  # the same work took this long before each run
-    noisy = []
-    for i in range(3):  # the same with the depth augmentation (noise, clip, 3x3 blur)
-        out_i = Path(f"data/bench/col-views-noise{i}.zarr")
-        shutil.rmtree(out_i, ignore_errors=True)
-        render_dataset(RenderConfig(dataset=str(ds), views_per_scene=4, depth_noise=True), out_i, workers=1,
-                       progress=False)
-        t_i = views_summary(out_i)
-        noisy.append((t_i["timing"]["views_per_second_per_core"], t_i["bytes_per_view"]))
-        shutil.rmtree(out_i)
-    rep["depth_noise"] = {"views_per_second_per_core": float(np.median([r for r, _ in noisy])),
-                          "views_per_second_per_core_runs": [r for r, _ in noisy], "bytes_per_view": noisy[0][1]}
-    wall, s, median_out = runs[int(np.argsort(rates)[len(rates) // 2])]
-    views = Path("data/bench/col-views.zarr")  # the median run's store, for bench_collision.py
-    shutil.rmtree(views, ignore_errors=True)
-    median_out.rename(views)
-    for _, _, o in runs:
-        shutil.rmtree(o, ignore_errors=True)
-    n = s["views"]
-    rep["views_per_second_one_core_wall_with_startup"] = n / wall  # imports and the first BVH included
-    rep["per_view_ms"] = {k.replace("_seconds_per_view", ""): 1e3 * v for k, v in s["timing"].items()
-                          if k.endswith("_seconds_per_view") and v is not None}
-    # end to end per core: a task's time (the larger of wall and CPU) from opening the scenes to its
-    # task file, per view, over the tasks after the first one of the process (which pays the imports)
-    rep["views_per_second_per_core"] = s["timing"]["views_per_second_per_core"]
-    rep["views_per_second_per_core_runs"] = rates
-    rep["views_per_second_per_core_best"] = max(rates)
-    rep["goal_views_per_second_per_core"] = 20.0
-    rep["bytes_per_view"] = s["bytes_per_view"]
-    rep["grasps_per_view"] = s["grasps_per_view"]["mean"]
-    rep["positive_points_per_view"] = s["positive_points_per_view"]["mean"]
+                 "timing": "CPU seconds of this process (all threads), workers=1 (one core)"}
 
-    # contact mapping: KD-trees vs brute force, same points and contacts
+    def render(path: Path, **kw) -> tuple[float, dict]:  # noqa: ANN003
+        shutil.rmtree(path, ignore_errors=True)
+        t = time.process_time()
+        render_dataset(RenderConfig(dataset=str(ds), views_per_scene=4, **kw), path, workers=1, progress=False)
+        return time.process_time() - t, views_summary(path)
+
+    runs = [render(Path(f"data/bench/col-views-run{i}.zarr")) for i in range(repeats)]
+    n = runs[0][1]["views"]
+    rates = [n / c for c, _ in runs]
+    warm = rates[1:] or rates
+    rep["end_to_end"] = {
+        "what": "whole render_dataset call per view: every task, the first included, and the final commit",
+        "views_per_cpu_second": float(np.median(warm)), "views_per_cpu_second_runs": rates,
+        "first_run_of_the_process_views_per_cpu_second": rates[0],
+        "bytes_per_view": runs[0][1]["bytes_per_view"]}
+    tm = [s["timing"] for _, s in runs[1:] or runs]
+    rep["per_task_steady_state_extra_row"] = {
+        "what": "the store's own figure: per task, each process' first task and the final commit left out",
+        "views_per_second_per_core": float(np.median([t["views_per_second_per_core"] for t in tm])),
+        "stage_ms_per_view": {k.replace("_seconds_per_view", ""): 1e3 * float(np.median([t[k] for t in tm]))
+                              for k in tm[0] if k.endswith("_seconds_per_view") and tm[0][k] is not None}}
+    noisy = [render(Path(f"data/bench/col-views-noise{i}.zarr"), depth_noise=True) for i in range(3)]
+    rep["end_to_end_depth_noise"] = {"views_per_cpu_second": float(np.median([n / c for c, _ in noisy])),
+                                     "views_per_cpu_second_runs": [n / c for c, _ in noisy],
+                                     "bytes_per_view": noisy[0][1]["bytes_per_view"]}
+    for i in range(3):
+        shutil.rmtree(f"data/bench/col-views-noise{i}.zarr", ignore_errors=True)
+    views = Path("data/bench/col-views.zarr")  # one run's store, for bench_collision.py
+    shutil.rmtree(views, ignore_errors=True)
+    Path(f"data/bench/col-views-run{repeats - 1}.zarr").rename(views)
+    for i in range(repeats - 1):
+        shutil.rmtree(f"data/bench/col-views-run{i}.zarr", ignore_errors=True)
+
+    # ray casting: Open3D vs trimesh's ray engine on the same rays of view 0
     r = ViewReader(views)
     sc = open_store(ds / "scenes.zarr")
-    fast = slow = 0.0
+    v0 = r[0]
+    meshes, _, _ = scene_geometries(sc, range(int(v0["scene_index"]), int(v0["scene_index"]) + 1))[0]
+    K = load_intrinsics("realsense")
+    wfc = v0["world_from_cam"]
+    depth, _ = SceneRaycaster(meshes).render(K, wfc)
+    rng = np.random.default_rng(0)
+    pix = rng.choice(K.height * K.width, 20000, replace=False)
+    u, v = pix % K.width, pix // K.width
+    d_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(len(pix))], 1)
+    dirs, origins = d_cam @ wfc[:3, :3].T, np.repeat(wfc[None, :3, 3], len(pix), 0)
+
+    def o3d_cast() -> np.ndarray:
+        import open3d as o3d
+
+        rc = SceneRaycaster(meshes, threads=1)  # scene (BVH) built inside the timing, as per scene in a task
+        rays = np.concatenate([origins, dirs], 1).astype(np.float32)
+        hit = rc.scene.cast_rays(o3d.core.Tensor(rays), nthreads=1)["t_hit"].numpy()
+        return np.where(np.isfinite(hit), hit, 0.0)
+
+    def trimesh_cast() -> np.ndarray:
+        allm = trimesh.util.concatenate([trimesh.Trimesh(mv, mf, process=False) for mv, mf, _ in meshes])
+        loc, ray_i, _ = RayMeshIntersector(allm).intersects_location(origins, dirs, multiple_hits=False)
+        t_hit = np.zeros(len(pix))
+        t_hit[ray_i] = np.einsum("ij,ij->i", loc - origins[ray_i], dirs[ray_i]) / np.einsum(
+            "ij,ij->i", dirs[ray_i], dirs[ray_i])
+        return t_hit
+
+    t = time.process_time()
+    a = o3d_cast()
+    o3d_s = time.process_time() - t
+    t = time.process_time()
+    b = trimesh_cast()
+    tri_s = time.process_time() - t
+    both = (a > 0) & (b > 0)
+    rep["ray_casting"] = {
+        "rays": len(pix), "ours": "Open3D RaycastingScene, one BVH per scene (built inside the timing), one thread",
+        "baseline": f"trimesh {trimesh.__version__} ray_triangle.RayMeshIntersector (trimesh's engine without embree)",
+        "ours_rays_per_cpu_second": len(pix) / o3d_s, "baseline_rays_per_cpu_second": len(pix) / tri_s,
+        "speedup_vs_baseline": tri_s / o3d_s,
+        "same_hit_or_miss": float(np.mean((a > 0) == (b > 0))),
+        "depth_within_0_1_mm_where_both_hit": float(np.mean(np.abs(a[both] - b[both]) < 1e-4)),
+        "matches_rendered_depth": float(np.mean(np.abs(depth.reshape(-1)[pix] - a) < 1e-5))}
+
+    # contact mapping: ours vs scipy KD-tree queries vs dense matrices, same points and contacts
+    cpu = {"ours": 0.0, "kdtree_queries": 0.0, "dense_extra_row": 0.0}
+    agree_kd = agree_dense = n_pts = 0
+    vis_kd = vis_dense = n_g = 0
     for i in range(0, n, 4):
         v = r[i]
         gs = sc.child_slice("scenes", "grasp_ends", v["scene_index"])
         c = transform_points(invert_transform(v["world_from_cam"]), np.asarray(sc["grasps"]["contacts"][gs], np.float64))
-        free = np.asarray(sc["grasps"]["collision_free"][gs])
+        free = np.asarray(sc["grasps"]["collision_free"][gs]).astype(bool)
         pts = v["points"].astype(np.float64)
-        t = time.perf_counter()
-        a = map_contacts(pts, c, 0.005, free)
-        fast += time.perf_counter() - t
-        t = time.perf_counter()
-        b = map_contacts_brute_force(pts, c, 0.005, free)
-        slow += time.perf_counter() - t
-        assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
-    rep["contact_mapping_speedup_vs_brute_force"] = slow / fast
-    rep["contact_mapping_ms"] = 1e3 * fast / len(range(0, n, 4))
-    rep["projection_10000_scenes_4_views_hours_one_core"] = 40000 / rep["views_per_second_per_core"] / 3600
-    rep["projection_10000_scenes_4_views_bytes"] = 40000 * rep["bytes_per_view"]
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+        res = {}
+        for key, fn in (("ours", map_contacts), ("kdtree_queries", _kd_nearest),
+                        ("dense_extra_row", map_contacts_brute_force)):
+            t = time.process_time()
+            res[key] = fn(pts, c, 0.005, free)
+            cpu[key] += time.process_time() - t
+        n_pts += len(pts)
+        n_g += len(c)
+        agree_kd += int((res["ours"][0] == res["kdtree_queries"][0]).sum())
+        agree_dense += int((res["ours"][0] == res["dense_extra_row"][0]).sum())
+        vis_kd += int((res["ours"][1] == res["kdtree_queries"][1]).sum())
+        vis_dense += int((res["ours"][1] == res["dense_extra_row"][1]).sum())
+    m = len(range(0, n, 4))
+    rep["contact_mapping"] = {
+        "views": m, "radius_m": 0.005,
+        "ours": "scipy cKDTree of contacts and of points, one sparse_distance_matrix",
+        "baseline": "scipy cKDTree nearest-neighbour queries (positive contacts <- points; points <- contacts)",
+        "cpu_ms_per_view": {k: 1e3 * s / m for k, s in cpu.items()},
+        "speedup_vs_baseline": cpu["kdtree_queries"] / cpu["ours"],
+        "dense_extra_row": "naive: dense point x contact distance matrices (Contact-GraspNet's formulation, numpy)",
+        "speedup_vs_dense_extra_row": cpu["dense_extra_row"] / cpu["ours"],
+        "point_labels_agreeing_with_baseline": agree_kd / n_pts,
+        "point_labels_agreeing_with_dense": agree_dense / n_pts,
+        "visibility_agreeing_with_baseline": vis_kd / n_g, "visibility_agreeing_with_dense": vis_dense / n_g}
+    e2e = rep["end_to_end"]["views_per_cpu_second"]
+    rep["projection_10000_scenes_4_views"] = {"cpu_hours": 40000 / e2e / 3600,
+                                              "bytes": 40000 * rep["end_to_end"]["bytes_per_view"]}
+    write_report(out, rep)
+    print(rep)
 
 
 if __name__ == "__main__":

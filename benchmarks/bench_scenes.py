@@ -1,11 +1,15 @@
 """Benchmark: scene generation (ACRONYM-FORK01 / -COL) per core against Contact-GraspNet's check.
 
-Writes reports/bench_scenes.json. On the same composed scenes, in this process:
+Writes reports/bench_scenes.json (through ``_report.write_report``). CPU time of this process:
 
-* ours: :class:`SceneCollider` (vectorised broad phase + python-fcl on prebuilt BVHs);
-* naive: one trimesh ``CollisionManager`` query per grasp, both the ``min_distance_single`` that
-  Contact-GraspNet's generator uses and the cheaper ``in_collision_single``; their labels must
-  agree with ours.
+* whole scenes: ``make_scene`` per variant (composition, candidates, collision filter, labels);
+* the collision filter on every candidate grasp of a few whole composed scenes: ours,
+  :class:`SceneCollider` (vectorised broad phase + python-fcl on prebuilt BVHs), against the
+  best realistic alternative, one trimesh ``CollisionManager`` query per grasp with the scene's
+  BVHs built once: ``min_distance_single`` (what Contact-GraspNet's generator calls) and the
+  cheaper ``in_collision_single``; the share of labels that agree with ours is reported.
+
+"CGN-style seconds per scene" is that filter measured on whole scenes, not a projection.
 
 The library is built once into ``data/bench/`` from the embedded pybullet_data objects (no hulls,
 which scenes do not need); each object gets 1000 antipodal grasps, all taken as successful (the
@@ -14,12 +18,15 @@ number of successful grasps per ACRONYM object: 2000 sampled at about 50 % succe
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from _report import write_report  # noqa: E402
 
 
 def _fixture(root: Path, n_objects: int = 14, per_object: int = 1000) -> tuple[Path, Path]:
@@ -45,7 +52,7 @@ def _fixture(root: Path, n_objects: int = 14, per_object: int = 1000) -> tuple[P
     return lib, grasps
 
 
-def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6) -> None:
+def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes: int = 2) -> None:
     import trimesh
     from grasplab_core import gripper as G
     from grasplab_datagen.scenes import build
@@ -55,7 +62,7 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6) -> None:
     from grasplab_datagen.scenes.label import candidate_grasps
 
     lib, grasps = _fixture(Path("data/bench"))
-    rep: dict = {"library": str(lib)}
+    rep: dict = {"library": str(lib), "timing": "CPU seconds of this process (one core)"}
     ext = np.array([0.6, 0.6, 0.6])
     wfs = support_pose(ext)
     grip = G.collision_mesh()
@@ -64,67 +71,67 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6) -> None:
         cfg = ScenesConfig(variant=variant, library=str(lib), grasps=str(grasps), scenes=n_scenes)
         names = eligible_objects(cfg)
         make_scene(cfg, names, 0)  # warm the per-process object cache (as a long run does)
-        t = time.perf_counter()
+        t = time.process_time()
         res = [make_scene(cfg, names, k) for k in range(n_scenes)]
-        per_variant[variant] = {"seconds_per_scene": (time.perf_counter() - t) / n_scenes,
+        per_variant[variant] = {"cpu_seconds_per_scene": (time.process_time() - t) / n_scenes,
                                 "grasps_per_scene": float(np.mean([len(r["grasps"]["width"]) for r in res])),
                                 "candidates_per_scene": float(np.mean([r["stats"]["candidates"] for r in res]))}
-    rep["ours"] = per_variant
+    rep["ours_whole_scene"] = per_variant
     rep["pool_objects"] = len(names)
 
-    # the collision filter alone, ours vs naive, on the candidates of the same scenes
+    # the collision filter alone, ours vs trimesh's CollisionManager (object BVHs built once, one
+    # query per grasp), on EVERY candidate of whole composed scenes: min_distance_single is what
+    # Contact-GraspNet's generator calls, in_collision_single the cheaper query of the same manager
     pool = build._LazyPool(str(lib), str(grasps), names)
-    ours_s = naive_in_s = naive_md_s = 0.0
-    n_checks = n_naive_in = n_naive_md = 0
-    agree = True
-    for k in range(3):
+    cpu = {"ours": 0.0, "in_collision_single": 0.0, "min_distance_single_cgn": 0.0}
+    n_checks, agree_in, agree_md, scenes_cand = 0, 0, 0, []
+    for k in range(whole_scenes):
         rng, _ = build.scene_streams(0, k)
         comp = compose_scene(pool, int(rng.integers(8, 13)), ext, rng)
-        cand = candidate_grasps(comp)
-        poses = cand["world_from_grasp"]
-        t = time.perf_counter()
+        poses = candidate_grasps(comp)["world_from_grasp"]
+        t = time.process_time()
         col = SceneCollider(ext, wfs, [(a.vertices, a.bvh, p) for a, p in zip(comp.assets, comp.world_from_object,
                                                                               strict=True)])
-        ours = col.collides(poses)  # every object checked, as the naive check does
-        ours_s += time.perf_counter() - t
-        n_checks += len(poses)
+        ours = col.collides(poses)  # every object checked, as the trimesh query does
+        cpu["ours"] += time.process_time() - t
         cm = trimesh.collision.CollisionManager()
         box = trimesh.creation.box(ext)
         box.apply_transform(wfs)
         cm.add_object("support", box)
         for j, (a, p) in enumerate(zip(comp.assets, comp.world_from_object, strict=True)):
             cm.add_object(str(j), trimesh.Trimesh(a.vertices, a.faces, process=False), transform=p)
-        sub = np.random.default_rng(k).permutation(len(poses))[:600]
-        t = time.perf_counter()
-        ref = np.array([cm.in_collision_single(grip, transform=poses[i]) for i in sub])
-        naive_in_s += time.perf_counter() - t
-        n_naive_in += len(sub)
-        t = time.perf_counter()
-        md = np.array([cm.min_distance_single(grip, transform=poses[i]) for i in sub[:200]])
-        naive_md_s += time.perf_counter() - t
-        n_naive_md += 200
-        agree &= bool(np.array_equal(ref, ours[sub])) and bool(np.array_equal(md < 1e-6, ours[sub[:200]]))
-    rep["filter"] = {
-        "ours_checks_per_second": n_checks / ours_s,
-        "naive_in_collision_checks_per_second": n_naive_in / naive_in_s,
-        "naive_min_distance_checks_per_second": n_naive_md / naive_md_s,
-        "speedup_vs_in_collision_single": (naive_in_s / n_naive_in) / (ours_s / n_checks),
-        "speedup_vs_min_distance_single_cgn": (naive_md_s / n_naive_md) / (ours_s / n_checks),
-        "labels_agree_with_trimesh": agree,
+        t = time.process_time()
+        ref = np.array([cm.in_collision_single(grip, transform=p) for p in poses])
+        cpu["in_collision_single"] += time.process_time() - t
+        t = time.process_time()
+        md = np.array([cm.min_distance_single(grip, transform=p) for p in poses])
+        cpu["min_distance_single_cgn"] += time.process_time() - t
+        n_checks += len(poses)
+        scenes_cand.append(len(poses))
+        agree_in += int((ref == ours).sum())
+        agree_md += int(((md < 1e-6) == ours).sum())
+    rep["filter_whole_scenes"] = {
+        "scenes": whole_scenes, "candidates": scenes_cand,
+        "ours": "SceneCollider: vectorised broad phase + python-fcl on BVHs built once",
+        "baseline": "trimesh CollisionManager (objects added once): min_distance_single per grasp, as "
+                    "Contact-GraspNet's generator; in_collision_single as the cheaper query",
+        "checks_per_cpu_second": {k: n_checks / v for k, v in cpu.items()},
+        "cpu_seconds_per_scene": {k: v / whole_scenes for k, v in cpu.items()},
+        "speedup_vs_min_distance_single_cgn": cpu["min_distance_single_cgn"] / cpu["ours"],
+        "speedup_vs_in_collision_single": cpu["in_collision_single"] / cpu["ours"],
+        "labels_agreeing_with_in_collision_single": agree_in / n_checks,
+        "labels_agreeing_with_min_distance_single": agree_md / n_checks,
     }
-    cand_per_scene = per_variant["fork01"]["candidates_per_scene"]
-    cgn_scene = cand_per_scene * naive_md_s / n_naive_md
-    rep["scene_speedup_vs_cgn_check"] = {
-        "cgn_style_seconds_per_scene_same_scenes": cgn_scene,
-        "fork01": cgn_scene / per_variant["fork01"]["seconds_per_scene"],
-        "col": cgn_scene / per_variant["col"]["seconds_per_scene"],
+    cgn_scene = cpu["min_distance_single_cgn"] / whole_scenes  # measured on whole scenes
+    rep["scene_speedup_vs_cgn_filter"] = {
+        "what": "CGN-style filter alone on whole scenes (measured) / our whole scene generation",
+        "cgn_style_filter_cpu_seconds_per_scene": cgn_scene,
+        **{v: cgn_scene / d["cpu_seconds_per_scene"] for v, d in per_variant.items()},
     }
-    rep["projection_10000_scenes_hours_one_core"] = {v: 10000 * d["seconds_per_scene"] / 3600
-                                                     for v, d in per_variant.items()}
-    rep["scenes_per_hour_one_core"] = {v: 3600 / d["seconds_per_scene"] for v, d in per_variant.items()}
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+    rep["projection_10000_scenes_cpu_hours"] = {v: 10000 * d["cpu_seconds_per_scene"] / 3600
+                                                for v, d in per_variant.items()}
+    write_report(out, rep)
+    print(rep)
 
 
 if __name__ == "__main__":

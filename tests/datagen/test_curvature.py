@@ -9,7 +9,6 @@ from grasplab_datagen.curvature.measure import (
     curvature_colours,
     decimate,
     mean_curvature_measure,
-    mean_curvature_measure_loop,
     signed_dihedral,
 )
 
@@ -62,7 +61,6 @@ def test_modified_measure_on_a_hand_built_fan():
         beta = np.arccos(np.dot(n1, n2) / np.linalg.norm(n1) / np.linalg.norm(n2))
         expect += min(np.linalg.norm(b - a), 0.01) * beta
     assert h[0] == pytest.approx(expect, rel=1e-9)
-    np.testing.assert_allclose(h, mean_curvature_measure_loop(v, faces, 0.01), rtol=1e-12)
 
 
 def test_cube_edges_are_green_and_a_notch_is_red():

@@ -79,42 +79,6 @@ def mean_curvature_measure(vertices: np.ndarray, faces: np.ndarray, radius: floa
     return out
 
 
-def mean_curvature_measure_loop(vertices: np.ndarray, faces: np.ndarray, radius: float = 0.01) -> np.ndarray:
-    """The modified measure written the straightforward way: loops over faces, vertices and edges.
-
-    The benchmark's baseline (and a cross-check of the vectorised version in the tests).
-    """
-    v = np.asarray(vertices, np.float64)
-    f = np.asarray(faces, np.int64)
-    edge_faces: dict[tuple[int, int], list[int]] = {}
-    for fi, (a, b, c) in enumerate(f):
-        for e in ((a, b), (b, c), (c, a)):
-            edge_faces.setdefault((min(e), max(e)), []).append(fi)
-    incident: dict[int, list[tuple[int, int]]] = {}
-    for e in edge_faces:
-        incident.setdefault(e[0], []).append(e)
-        incident.setdefault(e[1], []).append(e)
-    out = np.zeros(len(v))
-    for i in range(len(v)):
-        total = 0.0
-        for e in incident.get(i, []):
-            fs = edge_faces[e]
-            if len(fs) != 2:
-                continue
-            n = []
-            for fi in fs:
-                a, b, c = v[f[fi]]
-                nn = np.cross(b - a, c - a)
-                n.append(nn / max(float(np.linalg.norm(nn)), 1e-300))
-            beta = float(np.arccos(np.clip(np.dot(n[0], n[1]), -1.0, 1.0)))
-            opposite = [x for x in f[fs[1]] if x not in e][0]
-            if np.dot(v[opposite] - v[e[0]], n[0]) > 0:  # the second face bends up: concave
-                beta = -beta
-            total += min(float(np.linalg.norm(v[e[1]] - v[e[0]])), radius) * beta
-        out[i] = total
-    return out
-
-
 def curvature_colours(h: np.ndarray, bound: float = 0.1) -> np.ndarray:
     """(V, 3) RGB in [0, 1] (eq. 4.23-4.24): clipped to [-b, b]; red = concavity, green = convexity."""
     c = np.clip(h, -bound, bound)
