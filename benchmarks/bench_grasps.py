@@ -3,8 +3,8 @@
 Writes reports/bench_grasps.json (through ``_report.write_report``). CPU time of this process,
 on the same object and the same poses:
 
-* collision check: ours (:class:`GripperCollider`: python-fcl, object and gripper BVHs built
-  once) against the best realistic alternative, trimesh's ``CollisionManager`` with the object
+* collision check (150 sampled poses and the same pushed 2 cm into the object): ours
+  (:class:`GripperCollider`: python-fcl, object and gripper BVHs built once) against the best realistic alternative, trimesh's ``CollisionManager`` with the object
   added once and ``in_collision_single(gripper, transform)`` per pose; labels must agree. An
   extra row, labelled naive, rebuilds both BVHs for every pose.
 * physics labels: 32 grasps per pybullet world (ours) against one grasp per world, all 64
@@ -58,7 +58,11 @@ def main(out: str = "reports/bench_grasps.json") -> None:
     rep["sampling"] = {"candidates": len(s.obj_from_grasp), "per_cpu_second": len(s.obj_from_grasp) / secs,
                        "baseline": "none measured (absolute rate)"}
 
-    poses = s.obj_from_grasp[:300]
+    # the sampler keeps only collision-free poses: add the same poses pushed 2 cm along their approach
+    # (into the object), so that the check sees both answers
+    pushed = s.obj_from_grasp[:150].copy()
+    pushed[:, :3, 3] += 0.02 * pushed[:, :3, 2]
+    poses = np.concatenate([s.obj_from_grasp[:150], pushed])
     grip = G.collision_mesh()
     col, build_s = _cpu(lambda: GripperCollider(mesh.vertices, mesh.faces))
     ours, ours_s = _cpu(lambda: col.collides(poses))

@@ -30,13 +30,23 @@ def test_import_contracts_hold():
     assert "3 kept, 0 broken" in r.stdout
 
 
-def test_models_and_evaluation_read_through_the_schema(tmp_path):
+def test_models_and_evaluation_info_open_stores_through_the_schema_and_refuse_another_version(tmp_path):
+    import json
+    import shutil
+
     from click.testing import CliRunner
     from grasplab_core.testing import make_tiny_store
     from grasplab_evaluation.cli import cli as ecli
     from grasplab_models.cli import cli as mcli
 
     p = make_tiny_store(tmp_path / "v.zarr", "views")
+    future = tmp_path / "future.zarr"
+    shutil.copytree(p, future)
+    meta = json.loads((future / "zarr.json").read_text())
+    meta["attributes"]["grasplab"]["schema_version"] = "99.0"  # a store written by a later schema
+    (future / "zarr.json").write_text(json.dumps(meta))
     for c in (mcli, ecli):
         r = CliRunner().invoke(c, ["info", str(p)])
-        assert r.exit_code == 0 and '"views": 3' in r.output
+        assert r.exit_code == 0 and '"views": 3' in r.output and '"kind": "views"' in r.output
+        r = CliRunner().invoke(c, ["info", str(future)])
+        assert r.exit_code != 0 and "schema" in str(r.exception) and "99.0" in str(r.exception)

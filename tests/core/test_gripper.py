@@ -20,8 +20,10 @@ def test_fork_geometry():
     # inner faces of the two fingers are exactly the 0.1 m opening apart
     assert boxes[0, 0, 0] - boxes[1, 1, 0] == pytest.approx(G.FORK_OPENING)
     assert boxes[0, 1, 2] == pytest.approx(G.TIP_DEPTH)
+    # the mesh is the four boxes: its volume is theirs, its bounds are theirs
     mesh = G.fork_mesh()
-    assert mesh.is_volume is False or mesh.volume > 0
+    assert mesh.volume == pytest.approx(np.prod(boxes[:, 1] - boxes[:, 0], axis=1).sum(), rel=1e-9)
+    np.testing.assert_allclose(mesh.bounds, [boxes[:, 0].min(0), boxes[:, 1].max(0)], atol=1e-12)
 
 
 def test_control_points_lie_on_the_finger_lines():

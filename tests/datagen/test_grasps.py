@@ -155,7 +155,10 @@ def test_label_library_end_to_end(tmp_path):
     again = label_library(cfg, out, progress=False)  # resumes: nothing redone, same labels
     assert (out / "block.h5").stat().st_mtime_ns == stamp and all(r.get("resumed") for r in again)
     s = grasps_summary(out)
-    assert s["objects"] == 2 and s["grasps"] == 32 and 0 <= s["success_rate"]["mean"] <= 1
+    assert s["objects"] == 2 and s["grasps"] == 32
+    # the summary's success rate is the mean over objects of each file's own rate
+    rates = [np.mean(read_grasps(out / f"{n}.h5").success) for n in ("block", "crate")]
+    assert s["success_rate"]["mean"] == pytest.approx(np.mean(rates))
     png = tmp_path / "block.png"
     r = CliRunner().invoke(cli, ["show-grasps", str(out), "block", "--out", str(png)])
     assert r.exit_code == 0, r.output

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import pickle
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -251,10 +252,18 @@ def test_same_seed_same_shards_and_a_killed_run_resumes_to_the_same_bytes(shards
     monkeypatch.setattr(render_build, "render_task", real)
     render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
     assert not (tmp_path / "v.zarr.tasks").exists() and not (tmp_path / "v.zarr.partial").exists()
-    a, b = open_store(shards), open_store(out)
-    for group in ("views", "view_grasps"):
-        for key in a[group]:
-            np.testing.assert_array_equal(a[group][key][:], b[group][key][:], err_msg=f"{group}/{key}")
+    # byte for byte: every chunk / shard file and every array's metadata; the root header differs
+    # only in its timing (seconds measured by the run) and the digest that covers it
+    files_a = {p.relative_to(shards): p.read_bytes() for p in Path(shards).rglob("*") if p.is_file()}
+    files_b = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    assert files_a.keys() == files_b.keys() and len(files_a) > 10
+    root = Path("zarr.json")
+    assert [k for k in files_a if k != root and files_a[k] != files_b[k]] == []
+    ha, hb = (json.loads(f[root]) for f in (files_a, files_b))
+    for h in (ha, hb):  # the header's digest hashes the header, its timing included
+        h["attributes"]["grasplab"].pop("timing")
+        h["attributes"]["grasplab"].pop("content_digest", None)
+    assert ha == hb
     with pytest.raises(InputError, match="already exists"):
         render_dataset(_rcfg(col_dataset, camera_file, points=1000), out, progress=False)
 

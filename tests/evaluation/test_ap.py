@@ -75,7 +75,8 @@ def test_table_collision_and_empty_grasp():
     through_box = top_grasp(z_point=0.02, width=0.02)  # fingers inside the box
     coll, empty = collision_and_empty(np.stack([good, through_table, in_the_air, through_box]), scene)
     assert coll.tolist() == [False, True, False, True]
-    assert empty.tolist()[:3] == [False, False, True]
+    # fingers sunk into the box close on its hollow inside: model points lie on the surface, so it is empty too
+    assert empty.tolist() == [False, False, True, True]
 
 
 def test_nms_merges_near_duplicates_and_keeps_the_flipped_twin():
@@ -200,7 +201,7 @@ def test_graspnet_layout_end_to_end(tmp_path):
     assert (out / "report.md").exists() and (out / "precision_at_k.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_embedded_dataset_oracle_beats_shuffled_predictions(lib_and_grasps, tmp_path):
+def test_embedded_dataset_oracle_beats_the_same_grasps_pushed_into_the_scene(lib_and_grasps, tmp_path):
     from click.testing import CliRunner
     from grasplab_datagen.render.build import RenderConfig, render_dataset
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes

@@ -22,7 +22,7 @@ def test_collision_tables_put_ours_next_to_the_thesis_and_say_why_they_are_not_c
     (tmp_path / "r").mkdir()
     (tmp_path / "r" / "refine.json").write_text(json.dumps(
         {"attempted": 200, "successful": 150, "non_colliding": 90, "still_grasping": 148, "fully_valid": 90,
-         "settings": {"search": "greedy", "accept": 0.1, "tries": 100}}))
+         "settings": {"search": "greedy", "accept": 0.1, "max_tries": 100}}))
     r = CliRunner().invoke(cli, ["table", "collision", "--collision", str(tmp_path / "c"), "--refine",
                                  str(tmp_path / "r"), "--profile", "smoke", "--out", str(tmp_path / "t")])
     assert r.exit_code == 0, r.output

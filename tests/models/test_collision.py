@@ -130,7 +130,9 @@ def test_a_model_overfits_a_tiny_batch(tmp_path, preset):
 def test_training_writes_its_run_and_resumes_identically(tmp_path):
     path = make_tiny_store(tmp_path / "v.zarr", "views", n=6, seed=2, dims={"N": 64})
     m = train(path, tmp_path / "run", preset=TINY, steps=6, log_every=2, progress=False, max_test=50)
-    assert 0 <= m["accuracy"] <= 1 and (tmp_path / "run" / "curves.png").exists()
+    z = np.load(tmp_path / "run" / "test.npz")  # the reported accuracy is that of the held-out scores it wrote
+    assert m["accuracy"] == pytest.approx(np.mean((z["score"] >= 0.5) == (z["label"] == 1)))
+    assert m["test_samples"] == len(z["label"]) > 0 and (tmp_path / "run" / "curves.png").exists()
     assert len((tmp_path / "run" / "log.jsonl").read_text().splitlines()) == 3
     train(path, tmp_path / "a", preset=TINY, steps=4, log_every=2, progress=False, max_test=10)
     train(path, tmp_path / "a", preset=TINY, steps=8, log_every=2, progress=False, max_test=10)  # resumes at 4

@@ -189,12 +189,26 @@ def test_graspnet_root_labels_follow_the_release(tmp_path):
     assert torch.isnan(lab["tolerance"]).all()  # no tolerance labels downloaded: the loss skips them
 
 
-def test_training_on_a_graspnet_root_runs(tmp_path):
-    from grasplab_models.graspnet_train import train_graspnet
+def test_training_on_a_graspnet_root_logs_every_step_and_reports_its_saved_model_on_the_root_s_frames(tmp_path):
+    import json
+
+    from grasplab_models.graspnet_train import _RootData, evaluate_graspnet, load_graspnet, train_graspnet
 
     root_dir, _ = _graspnet_root(tmp_path / "gn")
-    m = train_graspnet(None, tmp_path / "run", preset=replace(TINY, num_view=300), steps=2, log_every=1, progress=False,
+    preset = replace(TINY, num_view=300)
+    m = train_graspnet(None, tmp_path / "run", preset=preset, steps=2, log_every=1, progress=False,
                        graspnet_root=root_dir)
-    assert m["steps"] == 2 and np.isfinite(m["test_total"])
+    log = [json.loads(x) for x in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log] == [1, 2] and all(np.isfinite(r["loss"]) for r in log)
+    # the held-out figures are those of the checkpoint on the root's own frame (the one frame is also the
+    # held-out one), with the labels of the root: recomputed from the saved model, they agree
+    rd = _RootData(root_dir, "realsense", preset.points, 0)
+    rd.set_epoch(1)  # the loop's last epoch
+    train_idx, test_idx = rd.split()
+    held = test_idx if len(test_idx) else train_idx[:2]
+    again = evaluate_graspnet(load_graspnet(tmp_path / "run"), rd, held, rd.root)
+    assert m["steps"] == 2 and m["test_views"] == len(held) == 1
+    assert again["test_total"] == pytest.approx(m["test_total"], rel=1e-5)
+    assert again["test_objectness_accuracy"] == pytest.approx(m["test_objectness_accuracy"])
     with pytest.raises(Exception, match="either a views store"):
         train_graspnet(None, tmp_path / "run2", preset=TINY, steps=1, progress=False)

@@ -82,7 +82,7 @@ class SceneMeshChecker:
         return out
 
 
-REFINE_SETTINGS = ("search", "accept", "tries", "checkpoint", "preset", "steps")
+REFINE_SETTINGS = ("search", "accept", "max_tries", "checkpoint", "preset", "steps")
 """The 0-d entries of a ``models refine`` file that say how it searched (kept by :func:`recheck`)."""
 
 

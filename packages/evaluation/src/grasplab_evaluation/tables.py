@@ -180,12 +180,12 @@ def collision_tables(collision: str | Path, refine: str | Path | None = None, da
                    "predictions for 9 GraspNet-1Billion scenes)"]
         if not st:
             reasons.append("search settings not recorded")
-        for key in ("search", "accept", "tries"):
+        for key in ("search", "accept", "max_tries"):
             if st and st.get(key) != s9[key]:
                 reasons.append(f"{key} {st.get(key)} (the thesis: {s9[key]})")
         lines += ["", "## Table 5.9: refinement of proposals classified colliding (re-checked on the full meshes)", "",
-                  f"Ours: {_settings_line(model=st.get('preset'), steps=st.get('steps'), search=st.get('search'), accept=st.get('accept'), tries=st.get('tries')) or 'settings not recorded'}. "
-                  f"Thesis: {s9['search']} search, accept below {s9['accept']}, {s9['tries']} tries "
+                  f"Ours: {_settings_line(model=st.get('preset'), steps=st.get('steps'), search=st.get('search'), accept=st.get('accept'), tries=st.get('max_tries')) or 'settings not recorded'}. "
+                  f"Thesis: {s9['search']} search, accept below {s9['accept']}, {s9['max_tries']} tries "
                   f"({thesis.SOURCES['REFINEMENT_SETTINGS_5_9']}). **Not comparable**: " + "; ".join(reasons) + ".", "",
                   "The thesis' 54.8 / 96.7 / 51.5 % are shares of the *successful* refinements, not of the attempted "
                   "ones (and its 93.8 % successful does not match 34896 / 36808 = 94.8 %); both shares are given.", "",

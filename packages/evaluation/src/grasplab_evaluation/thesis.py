@@ -71,7 +71,7 @@ REFINEMENT_TABLE_5_9 = {"attempted": 36808, "successful": 34896, "non_colliding"
                         "fully_valid": 17962, "classifier_precision": 0.729, "classifier_recall": 0.531}
 """Table 5.9: refinement of proposals classified colliding (CGN-larger, 100 tries)."""
 
-REFINEMENT_SETTINGS_5_9 = {"search": "random", "accept": 0.5, "tries": 100, "rotation_rad": 0.261799,
+REFINEMENT_SETTINGS_5_9 = {"search": "random", "accept": 0.5, "max_tries": 100, "rotation_rad": 0.261799,
                            "translation_m": 0.02}
 """§5.3.3.1: how Table 5.9 refined (random tries in the trust region, a try kept when classified valid
 at the confidence threshold 0.5)."""
