@@ -60,7 +60,7 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
         "commit": _git("rev-parse", "HEAD"),
         "dirty": bool(status) if status is not None else None,
         # a shared work tree: name the uncommitted files, so a reader sees whether they touch the benchmark
-        "uncommitted_files": sorted(line[3:] for line in status.splitlines())[:50] if status else [],
+        "uncommitted_files": sorted(line.split(None, 1)[1] for line in status.splitlines())[:50] if status else [],
         "cpu_model": cpu_model(),
         "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
         "load_average_at_start": [round(x, 2) for x in _LOAD_AT_START],
