@@ -114,7 +114,7 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
     wfc = v0["world_from_cam"]
     depth, _ = SceneRaycaster(meshes).render(K, wfc)
     rng = np.random.default_rng(0)
-    pix = rng.choice(K.height * K.width, 20000, replace=False)
+    pix = rng.choice(K.height * K.width, 10000, replace=False)
     u, v = pix % K.width, pix // K.width
     d_cam = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones(len(pix))], 1)
     dirs, origins = d_cam @ wfc[:3, :3].T, np.repeat(wfc[None, :3, 3], len(pix), 0)
@@ -129,10 +129,13 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
 
     def trimesh_cast() -> np.ndarray:
         allm = trimesh.util.concatenate([trimesh.Trimesh(mv, mf, process=False) for mv, mf, _ in meshes])
-        loc, ray_i, _ = RayMeshIntersector(allm).intersects_location(origins, dirs, multiple_hits=False)
+        engine = RayMeshIntersector(allm)
         t_hit = np.zeros(len(pix))
-        t_hit[ray_i] = np.einsum("ij,ij->i", loc - origins[ray_i], dirs[ray_i]) / np.einsum(
-            "ij,ij->i", dirs[ray_i], dirs[ray_i])
+        for s in range(0, len(pix), 100):  # its candidate arrays grow with the rays per call: 100 at a time
+            o, dd = origins[s:s + 100], dirs[s:s + 100]
+            loc, ray_i, _ = engine.intersects_location(o, dd, multiple_hits=False)
+            t_hit[s + ray_i] = np.einsum("ij,ij->i", loc - o[ray_i], dd[ray_i]) / np.einsum("ij,ij->i", dd[ray_i],
+                                                                                             dd[ray_i])
         return t_hit
 
     t = time.process_time()
