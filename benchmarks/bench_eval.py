@@ -1,13 +1,22 @@
-"""Benchmark: our GraspNet-1Billion AP evaluator against the reference graspnetAPI 1.2.11, same frames.
+"""Benchmark: our GraspNet-1Billion AP evaluator against graspnetAPI 1.2.11, per scene and per grasp.
 
-Writes reports/bench_eval.json. One of our scenes (data/bench, see bench_scenes.py) is written in
-GraspNet-1Billion's published layout as scene 160 (novel split), 256 camera views on the quarter
-sphere: annotations xml, camera_poses.npy, cam0_wrt_table.npy, object_id_list.txt, and per object
-models/NNN/{textured.obj, nontextured.ply, textured.sdf} (the SDF in dexnet's text format, from
-Open3D signed distances). Predictions per frame: ground-truth collision-free grasps, perturbed
-copies and random ones, with random scores, as graspnet-baseline dumps them. Both evaluators run
-single-process on the same files; the reference runs in the separate venv of
-scripts/setup_graspnetapi.sh (skipped, and said so, when that venv is missing).
+Writes reports/bench_eval.json. The parity sets of ``parity_sets.py`` (GraspNet-1Billion-layout
+roots written by grasplab's own code: 1 to 12 objects per scene, 10 to 1000 predictions per frame,
+widths at the 0.1 clip, NMS twins, grasps pushed into the objects and the table, random poses) are
+evaluated by both evaluators on the same files, each single-process:
+
+* graspnetAPI in the separate venv of scripts/setup_graspnetapi.sh, twice: its own
+  ``eval_scene`` untouched (the CPU time), and with its functions wrapped to log the per-grasp
+  record (``graspnet_ref_eval.py record``);
+* ours through ``grasplab_evaluation.run._eval_group`` with the per-grasp record (CPU time with
+  the model caches emptied first, so model loading is included for both).
+
+Per scene: both APs and their difference; per grasp: the share of grasps with identical scores
+(over the union of the grasps either evaluator checked), and every differing grasp with the first
+step where the two records part (NMS, object, cut, collision, empty, min mu).
+
+Usage: ``python benchmarks/bench_eval.py [OUT.json] [SET ...]``; ``BENCH_EVAL_REUSE=1`` reuses the
+reference outputs already in ``data/parity/ref`` (they are slow: about a second per frame).
 """
 
 from __future__ import annotations
@@ -23,130 +32,157 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 REF_PY = os.environ.get("GRASPNETAPI_PYTHON", ".venv-graspnetapi/bin/python")
+DATA = Path(os.environ.get("BENCH_EVAL_DATA", "data/parity"))
+MU = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
 
 
-def write_sdf(path: Path, vertices: np.ndarray, faces: np.ndarray, cells: int = 40, pad: int = 5) -> None:
-    """dexnet's .sdf text: 'nx ny nz', origin, resolution, then values with x fastest, then y, then z."""
-    import open3d as o3d
-
-    lo, hi = vertices.min(0), vertices.max(0)
-    res = float((hi - lo).max() / cells)
-    origin = lo - pad * res
-    n = np.ceil((hi - lo) / res).astype(int) + 2 * pad + 1
-    scene = o3d.t.geometry.RaycastingScene()
-    scene.add_triangles(o3d.core.Tensor(vertices.astype(np.float32)), o3d.core.Tensor(faces.astype(np.uint32)))
-    k, j, i = np.meshgrid(np.arange(n[2]), np.arange(n[1]), np.arange(n[0]), indexing="ij")
-    pts = origin + res * np.stack([i, j, k], -1).reshape(-1, 3)  # x fastest
-    d = scene.compute_signed_distance(o3d.core.Tensor(pts.astype(np.float32))).numpy()
-    with open(path, "w") as f:
-        f.write(f"{n[0]} {n[1]} {n[2]}\n{origin[0]} {origin[1]} {origin[2]}\n{res}\n")
-        f.write("\n".join(f"{v:.6f}" for v in d))
-        f.write("\n")
-
-
-def write_graspnet_layout(scenes_store: Path, k: int, root: Path, scene_id: int = 160, frames: int = 256,
-                          per_frame: int = 150, seed: int = 0) -> Path:
-    """Scene ``k`` of a scenes store in GraspNet-1Billion's layout, with a prediction dump; returns DUMP."""
-    import trimesh
-    from grasplab_core.grasps import pose_to_graspnet
-    from grasplab_core.sampling import random_rotations
-    from grasplab_core.store import open_store
-    from grasplab_datagen.render.cameras import sample_camera_poses
-    from grasplab_datagen.scenes.assets import library_index
-
-    st = open_store(scenes_store, kind="scenes")
-    lib = Path(st.header["library"])
-    index = library_index(str(lib))
-    os_ = st.child_slice("scenes", "object_ends", k)
-    names = st["scene_objects"].strings("object_name")[os_]
-    world_from_obj = np.asarray(st["scene_objects"]["world_from_object"][os_])
-    gs = st.child_slice("scenes", "grasp_ends", k)
-    gt = np.asarray(st["grasps"]["world_from_grasp"][gs], np.float64)
-    d = root / "scenes" / f"scene_{scene_id:04d}" / "realsense"
-    (d / "annotations").mkdir(parents=True, exist_ok=True)
-    (d.parent / "object_id_list.txt").write_text("\n".join(str(j) for j in range(len(names))) + "\n")
-    for j, name in enumerate(names):
-        m = root / "models" / f"{j:03d}"
-        m.mkdir(parents=True, exist_ok=True)
-        mesh = trimesh.load(lib / index[name]["mesh_path"], force="mesh", process=False)
-        mesh.export(m / "textured.obj")
-        pts = trimesh.sample.sample_surface(mesh, 20000, seed=j)[0]
-        trimesh.PointCloud(np.concatenate([pts, mesh.vertices])).export(m / "nontextured.ply")
-        write_sdf(m / "textured.sdf", np.asarray(mesh.vertices), np.asarray(mesh.faces))
-    rng = np.random.default_rng(seed)
-    world_from_cam = sample_camera_poses(frames, rng)
-    np.save(d / "cam0_wrt_table.npy", world_from_cam[0])  # our world frame is the table frame (top at z = 0)
-    np.save(d / "camera_poses.npy", np.linalg.inv(world_from_cam[0]) @ world_from_cam)
-    dump = root / "dump" / f"scene_{scene_id:04d}" / "realsense"
-    dump.mkdir(parents=True, exist_ok=True)
-    for a in range(frames):
-        cam_from_world = np.linalg.inv(world_from_cam[a])
-        objs = []
-        for j in range(len(names)):
-            t = cam_from_world @ world_from_obj[j]
-            q = trimesh.transformations.quaternion_from_matrix(t)
-            objs.append(f"<obj><obj_id>{j}</obj_id><obj_name>{names[j]}</obj_name><obj_path>models/{j:03d}</obj_path>"
-                        f"<pos_in_world>{t[0, 3]} {t[1, 3]} {t[2, 3]}</pos_in_world>"
-                        f"<ori_in_world>{q[0]} {q[1]} {q[2]} {q[3]}</ori_in_world></obj>")
-        (d / "annotations" / f"{a:04d}.xml").write_text("<scene>" + "".join(objs) + "</scene>")
-        pick = rng.choice(len(gt), size=min(per_frame, len(gt)), replace=False)
-        poses = gt[pick].copy()
-        third = len(poses) // 3
-        poses[third:2 * third, :3, :3] = random_rotations(third, 0.4, rng) @ poses[third:2 * third, :3, :3]
-        poses[third:2 * third, :3, 3] += rng.normal(0, 0.01, (third, 3))
-        poses[2 * third:, :3, 3] += rng.normal(0, 0.03, (len(poses) - 2 * third, 3))
-        rows = pose_to_graspnet(cam_from_world @ poses, rng.uniform(0.04, 0.1, len(poses)), rng.random(len(poses)))
-        np.save(dump / f"{a:04d}.npy", rows)
-    return root / "dump"
-
-
-def main(out: str = "reports/bench_eval.json") -> None:
-    from bench_scenes import _fixture
-    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
-    from grasplab_evaluation.protocol import Protocol
-    from grasplab_evaluation.run import _eval_group
-    from grasplab_evaluation.sources import GraspNetSource
-
-    lib, grasps = _fixture(Path("data/bench"))
-    ds = Path("data/bench/fork01")
-    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=2), ds)
-    root = Path("data/bench/graspnet")
-    if not (root / "dump").exists():
-        write_graspnet_layout(ds / "scenes.zarr", 0, root)
-    rep: dict = {"frames": 256, "scene": 160, "camera": "realsense"}
+def run_ours(root: Path, scenes: list[int]) -> tuple[list[dict], float]:
+    """Our evaluator on every frame of ``scenes`` with the per-grasp record; (frames, CPU seconds)."""
     import warnings
 
+    from grasplab_evaluation import sources
+    from grasplab_evaluation.protocol import Protocol
+    from grasplab_evaluation.run import _eval_group
+
+    sources._graspnet_model.cache_clear()
+    sources._mesh.cache_clear()
+    t = time.process_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        src = GraspNetSource(str(root), "realsense", "novel")
-    proto = Protocol()
-    t = time.perf_counter()
-    frames = _eval_group((src, str(root / "dump"), src.keys(), proto))
-    ours_s = time.perf_counter() - t
-    ours = np.stack([f["precision"] for f in frames])  # (256, 50, 6)
-    rep["ours"] = {"AP": 100 * float(ours.mean()), "AP0.8": 100 * float(ours[..., 3].mean()),
-                   "AP0.4": 100 * float(ours[..., 1].mean()), "seconds": ours_s}
-    if not Path(REF_PY).exists():
-        rep["reference"] = f"skipped: {REF_PY} missing (run scripts/setup_graspnetapi.sh)"
-    else:
-        tmp = Path("data/bench/ref_res.npz")
-        t = time.perf_counter()
-        subprocess.run([REF_PY, str(Path(__file__).parent / "graspnet_ref_eval.py"), str(root), str(root / "dump"),
-                        "realsense", str(tmp), "160"], check=True, capture_output=True)
-        ref_wall = time.perf_counter() - t
-        z = np.load(tmp)
-        ref = z["res"][0]
-        rep["reference"] = {"AP": 100 * float(ref.mean()), "AP0.8": 100 * float(ref[..., 3].mean()),
-                            "AP0.4": 100 * float(ref[..., 1].mean()), "seconds": float(z["seconds"][0]),
-                            "seconds_with_start_up": ref_wall}
-        diff = np.abs(ours - ref).mean(axis=(1, 2))
-        rep["comparison"] = {"AP_difference_points": rep["ours"]["AP"] - rep["reference"]["AP"],
-                             "frames_identical": int((diff < 1e-9).sum()),
-                             "mean_abs_frame_difference_points": 100 * float(diff.mean()),
-                             "speedup": float(z["seconds"][0]) / ours_s}
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    Path(out).write_text(json.dumps(rep, indent=2))
-    print(json.dumps(rep, indent=2))
+        src = sources.GraspNetSource(str(root), "realsense", "test")
+    frames = _eval_group((src, str(root / "dump"), src.keys(), Protocol(), True))
+    return frames, time.process_time() - t
+
+
+def run_reference(mode: str, root: Path, scenes: list[int], out: Path) -> dict:
+    """graspnetAPI in its venv (``time`` or ``record``); the npz it wrote, as a dict."""
+    if not (os.environ.get("BENCH_EVAL_REUSE") and out.exists()):
+        tmp = out.with_name(f".tmp-{out.name}")
+        subprocess.run([REF_PY, str(Path(__file__).parent / "graspnet_ref_eval.py"), mode, str(root),
+                        str(root / "dump"), "realsense", str(tmp), *map(str, scenes)], check=True,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        tmp.replace(out)
+    with np.load(out) as z:
+        return {k: z[k] for k in z.files}
+
+
+def _ours_records(frames: list[dict]) -> dict[int, dict]:
+    """frame number (scene * 1000 + annotation) -> our record: survivors {row: object}, evaluated {row: (...)}."""
+    out = {}
+    for f in frames:
+        s, a = (int(x) for x in f["key"].split("/"))
+        d = f["details"]
+        surv = d["stage"] >= 1
+        ev = d["stage"] == 3
+        out[s * 1000 + a] = {
+            "survivors": dict(zip(d["row"][surv].tolist(), d["object"][surv].tolist(), strict=True)),
+            "evaluated": {int(r): (int(o), bool(c), bool(e), float(m)) for r, o, c, e, m in
+                          zip(d["row"][ev], d["object"][ev], d["collision"][ev], d["empty"][ev], d["min_mu"][ev],
+                              strict=True)},
+            "precision": f["precision"]}
+    return out
+
+
+def _ref_records(z: dict) -> dict[int, dict]:
+    out: dict[int, dict] = {}
+    for f, row, obj in z["survivors"]:
+        out.setdefault(int(f), {"survivors": {}, "evaluated": {}})["survivors"][int(row)] = int(obj)
+    for f, row, obj, coll, empty, score in z["evaluated"]:
+        out.setdefault(int(f), {"survivors": {}, "evaluated": {}})["evaluated"][int(row)] = (
+            int(obj), bool(coll), bool(empty), float(score))
+    return out
+
+
+def first_difference(row: int, ours: dict, ref: dict) -> str:
+    """The first protocol step where the two records of one grasp part."""
+    so, sr = row in ours["survivors"], row in ref["survivors"]
+    if so != sr:
+        return "nms"
+    if so and ours["survivors"][row] != ref["survivors"][row]:
+        return "object"
+    eo, er = ours["evaluated"].get(row), ref["evaluated"].get(row)
+    if (eo is None) != (er is None):
+        return "cut"
+    if eo is None:
+        return ""
+    for name, i in (("collision", 1), ("empty", 2), ("min_mu", 3)):
+        if eo[i] != er[i]:
+            return name
+    return ""
+
+
+def compare(name: str, frames: list[dict], ref_rec: dict, ref_res: np.ndarray, scenes: list[int]) -> dict:
+    """Per-scene AP of both, per-grasp identity and every differing grasp."""
+    ours = _ours_records(frames)
+    ref = _ref_records(ref_rec)
+    per_scene, diffs = [], []
+    for si, s in enumerate(scenes):
+        keys = sorted(k for k in ours if k // 1000 == s)
+        p_ours = np.stack([ours[k]["precision"] for k in keys])
+        p_ref = ref_res[si][: len(keys)]
+        union = same = 0
+        for k in keys:
+            o, r = ours[k], ref.get(k, {"survivors": {}, "evaluated": {}})
+            rows = set(o["evaluated"]) | set(r["evaluated"])
+            union += len(rows)
+            for row in sorted(rows):
+                eo, er = o["evaluated"].get(row), r["evaluated"].get(row)
+                if eo is not None and er is not None and eo[3] == er[3]:
+                    same += 1
+                    continue
+                where = first_difference(row, o, r)
+                diffs.append({"set": name, "frame": f"{s:04d}/{k % 1000:04d}", "row": row, "first_difference": where,
+                              "ours": None if eo is None else dict(zip(("object", "collision", "empty", "min_mu"), eo,
+                                                                       strict=True)),
+                              "graspnetAPI": None if er is None else dict(zip(("object", "collision", "empty",
+                                                                               "min_mu"), er, strict=True))})
+        per_scene.append({"scene": s, "frames": len(keys), "AP_graspnetAPI": 100 * float(p_ref.mean()),
+                          "AP_ours": 100 * float(p_ours.mean()),
+                          "AP_difference": 100 * float(p_ours.mean() - p_ref.mean()),
+                          "frames_identical": int((np.abs(p_ours - p_ref).max(axis=(1, 2)) < 1e-12).sum()),
+                          "grasps_compared": union, "grasps_identical": same,
+                          "grasps_identical_percent": 100.0 * same / max(union, 1)})
+    return {"per_scene": per_scene, "differences": diffs}
+
+
+def main(out: str = "reports/bench_eval.json", *names: str) -> None:
+    from _report import write_report
+    from parity_sets import SETS, library_fixture, write_set
+
+    lib, grasps = library_fixture(DATA)
+    refdir = DATA / "ref"
+    refdir.mkdir(parents=True, exist_ok=True)
+    have_ref = Path(REF_PY).exists()
+    rep: dict = {"reference": "graspnetAPI 1.2.11 (scripts/setup_graspnetapi.sh), single process",
+                 "timing": "CPU seconds (time.process_time) of each evaluator's evaluation, model loading included, "
+                           "interpreter start and imports excluded; one process each",
+                 "sets": {}}
+    for name in names or SETS:
+        ps = SETS[name]
+        root = write_set(ps, DATA, lib, grasps)
+        scenes = [100 + k for k in range(ps.scenes)]
+        frames, ours_cpu = run_ours(root, scenes)
+        row: dict = {"set": ps.__dict__ | {"objects": list(ps.objects)}, "ours_cpu_seconds": ours_cpu,
+                     "frames": len(frames)}
+        if not have_ref:
+            row["graspnetAPI"] = f"skipped: {REF_PY} missing (run scripts/setup_graspnetapi.sh)"
+        else:
+            timed = run_reference("time", root, scenes, refdir / f"{name}_time.npz")
+            rec = run_reference("record", root, scenes, refdir / f"{name}_record.npz")
+            if not np.array_equal(timed["res"], rec["res"]):
+                raise SystemExit(f"{name}: graspnetAPI gave different results with and without the record wrappers")
+            cmp = compare(name, frames, rec, timed["res"], scenes)
+            ref_cpu = float(timed["cpu_seconds"].sum())
+            union = sum(s["grasps_compared"] for s in cmp["per_scene"])
+            same = sum(s["grasps_identical"] for s in cmp["per_scene"])
+            row |= {"graspnetAPI_cpu_seconds": ref_cpu, "speedup": ref_cpu / ours_cpu,
+                    "AP_graspnetAPI": 100 * float(timed["res"].mean()),
+                    "AP_ours": float(np.mean([100 * f["precision"].mean() for f in frames])),
+                    "grasps_identical_percent": 100.0 * same / max(union, 1), **cmp}
+            row["AP_difference"] = row["AP_ours"] - row["AP_graspnetAPI"]
+        rep["sets"][name] = row
+        print(json.dumps({k: v for k, v in row.items() if k not in ("differences", "set")}, indent=1), flush=True)
+    write_report(out, rep)
 
 
 if __name__ == "__main__":

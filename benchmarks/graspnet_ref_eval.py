@@ -1,8 +1,26 @@
 """Run the reference evaluator (graspnetAPI 1.2.11) on scenes of a GraspNet-layout root.
 
 Runs inside the separate venv of scripts/setup_graspnetapi.sh. Usage:
-    python graspnet_ref_eval.py ROOT DUMP CAMERA OUT.npz SCENE [SCENE ...]
-Writes the per-frame accuracy arrays (scenes, 256, 50, 6) and the seconds per scene.
+
+    python graspnet_ref_eval.py time   ROOT DUMP CAMERA OUT.npz SCENE [SCENE ...]
+    python graspnet_ref_eval.py record ROOT DUMP CAMERA OUT.npz SCENE [SCENE ...]
+
+``time`` calls graspnetAPI's own ``GraspNetEval.eval_scene`` untouched and writes the per-frame
+accuracy arrays ``res`` (scenes, 256, 50, 6) and the CPU seconds of each scene (model loading
+included, the interpreter's imports not). ``record`` runs the same ``eval_scene`` with graspnetAPI's
+functions wrapped (their results passed on unchanged) and also writes the per-grasp record of every
+frame, rows numbered as in the prediction file:
+
+* ``survivors`` (n, 3): frame, row, object (position in the annotation) of each grasp kept by NMS;
+* ``evaluated`` (m, 6): frame, row, object, collision, empty, score (min mu, -1 failure) of each
+  grasp that reached the collision and force-closure checks; collision is the finger / palm test
+  alone (graspnetAPI's own mask, which ORs in the empty test; for empty grasps its
+  ``collision_detection`` again with ``empty_thresh=0``).
+
+The wrappers cost little next to the force-closure checks; ``bench_eval.py`` times both modes on
+one set to show it.
+
+``frame`` is ``scene * 1000 + annotation id``.
 """
 
 import sys
@@ -12,18 +30,106 @@ import numpy as np
 from graspnetAPI import GraspNet, GraspNetEval
 
 
-def main() -> None:
-    root, dump, camera, out, *scenes = sys.argv[1:]
-    scenes = [int(s) for s in scenes]
+def _evaluator(root: str, camera: str, scenes: list) -> GraspNetEval:
     # GraspNetEval.__init__ does not pass sceneIds on; build it on the 'custom' split by hand
     ge = GraspNetEval.__new__(GraspNetEval)
     GraspNet.__init__(ge, root, camera, "custom", sceneIds=scenes)
-    res, secs = [], []
+    return ge
+
+
+def _instrument(log: dict) -> None:
+    """Wrap graspnetAPI's nms, nearest-point assignment, collision check and eval_grasp to log them."""
+    import graspnetAPI.graspnet_eval as ge_mod
+    import graspnetAPI.utils.eval_utils as eu
+    from graspnetAPI.grasp import GraspGroup
+
+    nms, closest, collision, eval_grasp = GraspGroup.nms, eu.compute_closest_points, eu.collision_detection, \
+        ge_mod.eval_grasp
+
+    def nms_logged(self, *a, **k):
+        out = nms(self, *a, **k)
+        log["nms_in"], log["nms_out"] = np.asarray(self.grasp_group_array, np.float64), out.grasp_group_array.copy()
+        return out
+
+    def closest_logged(a, b):
+        idx = closest(a, b)
+        log["closest"] = idx
+        return idx
+
+    def collision_logged(grasp_list, model_list, dexnet_models, poses, scene_points, outlier=0.05, empty_thresh=10,
+                         return_dexgrasps=False):
+        out = collision(grasp_list, model_list, dexnet_models, poses, scene_points, outlier=outlier,
+                        empty_thresh=empty_thresh, return_dexgrasps=return_dexgrasps)
+        # the finger / palm test alone, needed only where the grasp is also empty (elsewhere the mask is it)
+        empties = [np.asarray(g)[np.asarray(e, bool)] if len(g) else g for g, e in zip(grasp_list, out[1], strict=True)]
+        pure = collision(empties, model_list, dexnet_models, poses, scene_points, outlier=outlier, empty_thresh=0)[0]
+        coll = []
+        for m, e, p in zip(out[0], out[1], pure, strict=True):
+            c = np.array(m, bool)
+            if len(c):
+                c[np.asarray(e, bool)] = np.asarray(p, bool)
+            coll.append(c)
+        log["cd"] = ([np.array(g) for g in grasp_list], out[1], coll)
+        return out
+
+    def eval_grasp_logged(grasp_group, models, *a, **k):
+        out = eval_grasp(grasp_group, models, *a, **k)
+        log["sizes"] = [len(m) for m in models]
+        log["scores"] = out[1]
+        log["frames"].append(_frame_record(log))
+        return out
+
+    GraspGroup.nms = nms_logged
+    eu.compute_closest_points = closest_logged
+    eu.collision_detection = collision_logged
+    ge_mod.eval_grasp = eval_grasp_logged
+
+
+def _frame_record(log: dict) -> tuple:
+    rows_in = log["nms_in"]
+    index = {}
+    for i, r in enumerate(rows_in):
+        index.setdefault(r.tobytes(), i)
+
+    def rows_of(arr):
+        return np.array([index[r.tobytes()] for r in np.asarray(arr, np.float64)], np.int64)
+
+    owner = np.repeat(np.arange(len(log["sizes"])), log["sizes"])[log["closest"]]
+    survivors = np.stack([rows_of(log["nms_out"]), owner], 1) if len(owner) else np.zeros((0, 2), np.int64)
+    grasps, empty, pure = log["cd"]
+    ev = []
+    for i, g in enumerate(grasps):
+        if len(g) == 0:
+            continue
+        ev.append(np.stack([rows_of(g), np.full(len(g), i), np.asarray(pure[i], float), np.asarray(empty[i], float),
+                            np.asarray(log["scores"][i], float)], 1))
+    evaluated = np.concatenate(ev) if ev else np.zeros((0, 5))
+    return survivors, evaluated
+
+
+def main() -> None:
+    mode, root, dump, camera, out, *scenes = sys.argv[1:]
+    scenes = [int(s) for s in scenes]
+    log = {"frames": []}
+    if mode == "record":
+        _instrument(log)
+    elif mode != "time":
+        raise SystemExit(f"mode {mode!r}: expected 'time' or 'record'")
+    ge = _evaluator(root, camera, scenes)
+    res, secs, surv, ev = [], [], [], []
     for s in scenes:
-        t = time.perf_counter()
+        log["frames"] = []
+        t = time.process_time()
         res.append(np.array(ge.eval_scene(scene_id=s, dump_folder=dump)))
-        secs.append(time.perf_counter() - t)
-    np.savez(out, res=np.array(res), seconds=np.array(secs))
+        secs.append(time.process_time() - t)
+        for a, (sv, e) in enumerate(log["frames"]):
+            f = s * 1000 + a
+            surv.append(np.concatenate([np.full((len(sv), 1), f), sv], 1))
+            ev.append(np.concatenate([np.full((len(e), 1), f), e], 1))
+    extra = {}
+    if mode == "record":
+        extra = {"survivors": np.concatenate(surv).astype(np.int64), "evaluated": np.concatenate(ev)}
+    np.savez(out, res=np.array(res), cpu_seconds=np.array(secs), **extra)
 
 
 if __name__ == "__main__":

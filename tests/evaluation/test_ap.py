@@ -124,11 +124,11 @@ def test_bad_prediction_files_score_zero_with_a_warning(tmp_path):
     squashed[0, 4:13] *= 2
     np.save(tmp_path / "d.npy", squashed)
     for name, msg in (("a.npy", "unreadable"), ("b.npy", "shape (4, 3)"), ("x.npy", "missing")):
-        rows, warn = load_rows(tmp_path / name)
+        rows, _, warn = load_rows(tmp_path / name)
         assert len(rows) == 0 and msg in warn[0]
-    rows, warn = load_rows(tmp_path / "c.npy")
-    assert len(rows) == 1 and "NaN" in warn[0] and "rows [1]" in warn[0]
-    rows, warn = load_rows(tmp_path / "d.npy")
+    rows, ids, warn = load_rows(tmp_path / "c.npy")
+    assert len(rows) == 1 and ids.tolist() == [0] and "NaN" in warn[0] and "rows [1]" in warn[0]
+    rows, _, warn = load_rows(tmp_path / "d.npy")
     assert len(rows) == 0 and "non-orthonormal" in warn[0]
 
 

@@ -42,6 +42,11 @@ class Frame:
     table: np.ndarray
 
 
+STAGES = ("suppressed", "over_object_cap", "below_top_k", "evaluated")
+"""What became of a predicted grasp, in protocol order: NMS removed it; it was not among its
+object's ``per_object`` best; it scored below the ``top_k``-th kept grasp; it was checked."""
+
+
 @dataclass
 class FrameResult:
     """What the protocol made of one frame's predictions.
@@ -52,6 +57,7 @@ class FrameResult:
         collided: (n,) bool collision-or-empty of those grasps.
         counts: grasps predicted, after NMS, after the per-object and top-k cuts.
         warnings: problems with the predictions.
+        details: the per-grasp record, one entry per predicted row (see :func:`eval_frame`).
     """
 
     precision: np.ndarray
@@ -59,6 +65,7 @@ class FrameResult:
     collided: np.ndarray
     counts: dict[str, int] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    details: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 def precision_at_k(scores: np.ndarray, proto: Protocol) -> np.ndarray:
@@ -74,33 +81,60 @@ def precision_at_k(scores: np.ndarray, proto: Protocol) -> np.ndarray:
     return cum / np.arange(1, proto.top_k + 1)[:, None]
 
 
-def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> FrameResult:
-    """Score one frame's predicted grasp rows (n, 17), camera frame, by the AP protocol."""
+def _empty_details(rows: np.ndarray, row_ids: np.ndarray) -> dict[str, np.ndarray]:
+    n = len(rows)
+    return {"row": np.asarray(row_ids, np.int64), "confidence": rows[:, 0].copy(), "width": rows[:, 1].copy(),
+            "stage": np.zeros(n, np.int8), "object": np.full(n, -1, np.int32), "collision": np.zeros(n, bool),
+            "empty": np.zeros(n, bool), "min_mu": np.full(n, np.nan), "rank": np.full(n, -1, np.int32)}
+
+
+def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
+               row_ids: np.ndarray | None = None) -> FrameResult:
+    """Score one frame's predicted grasp rows (n, 17), camera frame, by the AP protocol.
+
+    Args:
+        rows: (n, 17) GraspNet rows (any float dtype: the width clip happens in it, as graspnetAPI
+            clips the array it loaded, then everything is float64).
+        frame: the ground truth of the view.
+        proto: constants.
+        row_ids: (n,) row numbers of ``rows`` in the prediction file (default 0..n-1).
+
+    Returns:
+        A :class:`FrameResult` whose ``details`` hold, per predicted row: ``row``, ``confidence``,
+        ``width`` (clipped), ``stage`` (index into :data:`STAGES`), ``object`` (index into
+        ``frame.objects``, -1 when NMS removed it), ``collision`` (a point in a finger or the palm),
+        ``empty`` (fewer than ``empty_points`` points between the fingers), ``min_mu`` (smallest
+        passing friction, -1 failure, NaN unless evaluated) and ``rank`` (0-based position in the
+        confidence order of the evaluated grasps, -1 otherwise).
+    """
     n_mu = len(proto.frictions)
-    zero = FrameResult(np.zeros((proto.top_k, n_mu)), np.zeros(0), np.zeros(0, bool), {"predicted": len(rows)})
+    rows = np.array(rows)  # a copy, in the file's dtype
+    rows[:, 1] = np.clip(rows[:, 1], 0.0, proto.max_width)
+    rows = rows.astype(np.float64)
+    det = _empty_details(rows, np.arange(len(rows)) if row_ids is None else row_ids)
+    zero = FrameResult(np.zeros((proto.top_k, n_mu)), np.zeros(0), np.zeros(0, bool), {"predicted": len(rows)},
+                       details=det)
     if len(rows) == 0 or not frame.objects:
         return zero
-    rows = rows.copy()
-    rows[:, 1] = np.clip(rows[:, 1], 0.0, proto.max_width)
     keep = grasp_nms(rows, proto.nms_translation, proto.nms_rotation)
-    rows = rows[keep]
-    n_nms = len(rows)
+    det["stage"][keep] = 1
+    n_nms = len(keep)
     # nearest model point -> object
     from scipy.spatial import cKDTree
 
     pts = np.concatenate([o.model_points for o in frame.objects])
     owner = np.repeat(np.arange(len(frame.objects)), [len(o.model_points) for o in frame.objects])
-    _, idx = cKDTree(pts).query(rows[:, 13:16])
+    _, idx = cKDTree(pts).query(rows[keep, 13:16])
     obj = owner[idx]
+    det["object"][keep] = obj
     # per-object top 10 by confidence
     per_obj = []
     for k in range(len(frame.objects)):
-        sel = np.flatnonzero(obj == k)
+        sel = keep[obj == k]
         sel = sel[np.argsort(-rows[sel, 0], kind="stable")][: proto.per_object]
         per_obj.append(sel)
     kept = np.concatenate(per_obj)
-    if not len(kept):
-        return zero
+    det["stage"][kept] = 2
     conf_sorted = np.sort(rows[kept, 0])[::-1]
     min_score = conf_sorted[min(proto.top_k - 1, len(conf_sorted) - 1)]
     # table points that can fall in some object's crop (the union box of the crops), once per frame
@@ -109,7 +143,7 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> 
     t = t[(t[:, 0] > lo_all[0]) & (t[:, 0] < hi_all[0]) & (t[:, 1] > lo_all[1]) & (t[:, 1] < hi_all[1])
           & (t[:, 2] > lo_all[2]) & (t[:, 2] < hi_all[2])]
     scene = np.concatenate([pts, t])
-    all_rows, all_scores, all_coll = [], [], []
+    evaluated = []
     for k, sel in enumerate(per_obj):
         sel = sel[rows[sel, 0] >= min_score]
         if not len(sel):
@@ -120,9 +154,8 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> 
         crop = scene[(scene[:, 0] > lo[0]) & (scene[:, 0] < hi[0]) & (scene[:, 1] > lo[1]) & (scene[:, 1] < hi[1])
                      & (scene[:, 2] > lo[2]) & (scene[:, 2] < hi[2])]
         coll, empty = collision_and_empty(r, crop, proto)
-        bad = coll | empty
         score = np.full(len(r), -1.0)
-        good = np.flatnonzero(~bad)
+        good = np.flatnonzero(~(coll | empty))
         if len(good):
             o = frame.objects[k]
             obj_from_cam = np.linalg.inv(o.cam_from_object)
@@ -131,17 +164,15 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol()) -> 
             ro[:, 4:13] = (obj_from_cam[:3, :3] @ rot).reshape(-1, 9)
             ro[:, 13:16] = ro[:, 13:16] @ obj_from_cam[:3, :3].T + obj_from_cam[:3, 3]
             score[good] = min_friction(o.closure.contact_angles(ro), proto.frictions)
-        all_rows.append(r)
-        all_scores.append(score)
-        all_coll.append(bad)
-    if not all_rows:
-        return zero
-    r = np.concatenate(all_rows)
-    s = np.concatenate(all_scores)
-    c = np.concatenate(all_coll)
-    order = np.argsort(-r[:, 0], kind="stable")
-    return FrameResult(precision_at_k(s[order], proto), s[order], c[order],
-                       {"predicted": int(zero.counts["predicted"]), "after_nms": n_nms, "evaluated": len(r)})
+        det["stage"][sel] = 3
+        det["collision"][sel], det["empty"][sel], det["min_mu"][sel] = coll, empty, score
+        evaluated.append(sel)
+    ev = np.concatenate(evaluated)
+    ev = ev[np.argsort(-rows[ev, 0], kind="stable")]
+    det["rank"][ev] = np.arange(len(ev))
+    s = det["min_mu"][ev]
+    return FrameResult(precision_at_k(s, proto), s, det["collision"][ev] | det["empty"][ev],
+                       {"predicted": len(rows), "after_nms": n_nms, "evaluated": len(ev)}, details=det)
 
 
 def summarise(precisions: np.ndarray, proto: Protocol) -> dict[str, Any]:

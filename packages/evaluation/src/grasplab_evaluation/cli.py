@@ -39,8 +39,10 @@ def info(store: str) -> None:
 @click.option("--predictions", required=True, type=click.Path(), help="Folder of per-frame prediction files.")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Report folder.")
 @click.option("--workers", default=1, show_default=True, help="Processes (Dask) over scenes.")
+@click.option("--details", is_flag=True, help="Also write OUT/details.csv: the per-grasp record of every frame "
+              "(NMS, object, cut, collision, empty, min mu, rank) to compare with another evaluator.")
 def ap(split: str, data: str | None, graspnet_root: str | None, camera: str, predictions: str, out: str,
-       workers: int) -> None:
+       workers: int, details: bool) -> None:
     """GraspNet-1Billion AP of predictions: report.json, report.md, precision@k plot.
 
     \b
@@ -61,7 +63,8 @@ def ap(split: str, data: str | None, graspnet_root: str | None, camera: str, pre
     else:
         src = GraspNetSource(graspnet_root, camera, split)
         title = f"AP on GraspNet-1Billion {split} ({camera})"
-    rep = evaluate_ap(src, predictions, Protocol(), workers=workers)
+    Path(out).mkdir(parents=True, exist_ok=True)
+    rep = evaluate_ap(src, predictions, Protocol(), workers=workers, details=Path(out) / "details.csv" if details else None)
     write_report(rep, out, title)
     mu = rep["AP_mu"]
     click.echo(f"{title}: AP {rep['AP']:.2f}  AP0.8 {mu['0.8']:.2f}  AP0.4 {mu['0.4']:.2f}  over {rep['frames']} frames "

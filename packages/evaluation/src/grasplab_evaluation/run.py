@@ -32,21 +32,29 @@ def map_parallel(fn: Callable[[Any], Any], items: Sequence[Any], workers: int, d
         return db.from_sequence(items, npartitions=min(len(items), workers * 4)).map(fn).compute()
 
 
-def _eval_group(args: tuple[Any, str, list[str], Protocol]) -> list[dict[str, Any]]:
-    source, predictions, keys, proto = args
+def _eval_group(args: tuple[Any, str, list[str], Protocol, bool]) -> list[dict[str, Any]]:
+    source, predictions, keys, proto, details = args
     out = []
     for key in keys:
         frame = source.frame(key, proto)
-        rows, warn = load_rows(source.prediction_path(predictions, key))
+        rows, row_ids, warn = load_rows(source.prediction_path(predictions, key))
         t0 = time.perf_counter()
-        r = eval_frame(rows, frame, proto)
-        out.append({"key": key, "group": source.group_of(key), "precision": r.precision, "counts": r.counts,
-                    "warnings": warn + r.warnings, "seconds": time.perf_counter() - t0})
+        r = eval_frame(rows, frame, proto, row_ids)
+        f = {"key": key, "group": source.group_of(key), "precision": r.precision, "counts": r.counts,
+             "warnings": warn + r.warnings, "seconds": time.perf_counter() - t0}
+        if details:
+            f["details"] = r.details | {"object_name": np.array([o.name for o in frame.objects] + [""])[r.details["object"]]}
+        out.append(f)
     return out
 
 
-def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), workers: int = 1) -> dict[str, Any]:
-    """AP report of ``predictions`` on every frame of ``source``."""
+def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), workers: int = 1,
+                details: str | Path | None = None) -> dict[str, Any]:
+    """AP report of ``predictions`` on every frame of ``source``.
+
+    With ``details``, the per-grasp record of every frame is also written there as CSV (see
+    :func:`write_details`).
+    """
     if not Path(predictions).is_dir():
         from grasplab_core.errors import InputError
 
@@ -56,7 +64,8 @@ def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), wor
     for k in keys:
         groups.setdefault(source.group_of(k), []).append(k)
     t0 = time.perf_counter()
-    parts = map_parallel(_eval_group, [(source, predictions, ks, proto) for ks in groups.values()], workers, "evaluate")
+    parts = map_parallel(_eval_group, [(source, predictions, ks, proto, details is not None) for ks in groups.values()],
+                         workers, "evaluate")
     wall = time.perf_counter() - t0
     frames = [f for p in parts for f in p]
     frames.sort(key=lambda f: f["key"])
@@ -67,6 +76,8 @@ def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), wor
         per_group[g] = summarise(prec[sel], proto) | {"frames": len(sel)}
         per_group[g].pop("precision_at_k", None)
     warn = [w for f in frames for w in f["warnings"]]
+    if details is not None:
+        write_details(frames, details)
     return {
         "metric": "GraspNet-1Billion AP", **summarise(prec, proto),
         "per_scene": per_group,
@@ -77,6 +88,43 @@ def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), wor
                    "seconds_per_frame_one_core": float(np.mean([f["seconds"] for f in frames])) if frames else 0.0},
         "versions": _versions(),
     }
+
+
+DETAIL_COLUMNS = ("frame", "row", "confidence", "width", "stage", "object", "object_name", "collision", "empty",
+                  "min_mu", "rank")
+
+
+def write_details(frames: list[dict[str, Any]], path: str | Path) -> Path:
+    """The per-grasp record of every frame as CSV, one line per predicted row (atomically).
+
+    Columns: ``frame`` (the frame key), ``row`` (row number in the prediction file; rows dropped
+    for NaN or a bad rotation are absent), ``confidence``, ``width`` (after the clip), ``stage``
+    (suppressed by NMS / over_object_cap / below_top_k / evaluated), ``object`` (index in the
+    frame's annotation order, -1 if suppressed), ``object_name``, ``collision`` and ``empty`` (0/1,
+    evaluated rows only), ``min_mu`` (smallest passing friction, -1 failure, empty unless
+    evaluated) and ``rank`` (position among the evaluated grasps by confidence, from 0; -1
+    otherwise). Lines are in frame order, then file row order.
+    """
+    import csv
+
+    from grasplab_evaluation.ap import STAGES
+
+    path = Path(path)
+    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(DETAIL_COLUMNS)
+        for f in frames:
+            d = f["details"]
+            ev = d["stage"] == 3
+            mu = np.where(ev, d["min_mu"], 0.0)
+            for i in np.argsort(d["row"], kind="stable"):
+                w.writerow([f["key"], int(d["row"][i]), repr(float(d["confidence"][i])), repr(float(d["width"][i])),
+                            STAGES[d["stage"][i]], int(d["object"][i]), d["object_name"][i],
+                            int(d["collision"][i]) if ev[i] else "", int(d["empty"][i]) if ev[i] else "",
+                            f"{mu[i]:g}" if ev[i] else "", int(d["rank"][i])])
+    tmp.replace(path)
+    return path
 
 
 def _versions() -> dict[str, str]:

@@ -37,31 +37,41 @@ GRASPNET_SPLITS = {"seen": range(100, 130), "similar": range(130, 160), "novel":
 
 # --- predictions ----------------------------------------------------------------------------------
 
-def load_rows(path: Path) -> tuple[np.ndarray, list[str]]:
-    """Prediction rows (n, 17) of one frame and the warnings about them (never raises)."""
+def load_rows(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Prediction rows (n, 17) of one frame, their row numbers in the file, and the warnings (never raises).
+
+    The rows keep the file's dtype when it is float32 or float64 (graspnetAPI clips the widths in
+    the array as loaded, so a float32 dump clips to float32(0.1)); anything else becomes float64.
+    """
     from grasplab_core.grasps import pose_to_graspnet
 
+    none = np.zeros((0, 17)), np.zeros(0, np.int64)
     if not path.exists():
-        return np.zeros((0, 17)), [f"{path}: missing, the frame scores 0"]
+        return *none, [f"{path}: missing, the frame scores 0"]
     try:
         if path.suffix == ".npz":
             with np.load(path, allow_pickle=False) as z:
                 missing = [k for k in ("cam_from_grasp", "width", "score") if k not in z.files]
                 if missing:
-                    return np.zeros((0, 17)), [f"{path}: missing keys {missing}, the frame scores 0"]
+                    return *none, [f"{path}: missing keys {missing}, the frame scores 0"]
                 rows = pose_to_graspnet(z["cam_from_grasp"], z["width"], z["score"])
         else:
             rows = np.load(path, allow_pickle=False)
     except Exception as e:  # any unreadable file: the frame scores zero
-        return np.zeros((0, 17)), [f"{path}: unreadable ({type(e).__name__}: {e}), the frame scores 0"]
-    rows = np.asarray(rows, np.float64)
+        return *none, [f"{path}: unreadable ({type(e).__name__}: {e}), the frame scores 0"]
+    rows = np.asarray(rows)
+    if rows.dtype not in (np.float32, np.float64):
+        try:
+            rows = rows.astype(np.float64)
+        except (TypeError, ValueError):
+            return *none, [f"{path}: dtype {rows.dtype}, expected float GraspNet rows; the frame scores 0"]
     if rows.size == 0:
-        return np.zeros((0, 17)), [f"{path}: no grasps, the frame scores 0"]
+        return *none, [f"{path}: no grasps, the frame scores 0"]
     if rows.ndim != 2 or rows.shape[1] != 17:
-        return np.zeros((0, 17)), [f"{path}: shape {rows.shape}, expected (n, 17) GraspNet rows; the frame scores 0"]
+        return *none, [f"{path}: shape {rows.shape}, expected (n, 17) GraspNet rows; the frame scores 0"]
     warn = []
     bad_nan = ~np.isfinite(rows).all(axis=1)
-    rot = rows[:, 4:13].reshape(-1, 3, 3)
+    rot = rows[:, 4:13].astype(np.float64).reshape(-1, 3, 3)
     with np.errstate(invalid="ignore"):
         err = np.abs(rot @ np.swapaxes(rot, 1, 2) - np.eye(3)).max(axis=(1, 2))
         det = np.linalg.det(np.where(np.isfinite(rot), rot, 0))
@@ -70,7 +80,8 @@ def load_rows(path: Path) -> tuple[np.ndarray, list[str]]:
         if bad.any():
             first = np.flatnonzero(bad)[:5].tolist()
             warn.append(f"{path}: {int(bad.sum())} rows with {name} (rows {first}...) dropped")
-    return rows[~(bad_nan | bad_rot)], warn
+    ok = np.flatnonzero(~(bad_nan | bad_rot))
+    return rows[ok], ok, warn
 
 
 # --- embedded datasets ----------------------------------------------------------------------------
