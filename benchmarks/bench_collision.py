@@ -2,8 +2,8 @@
 
 Writes reports/bench_collision.json (through ``_report.write_report``). Proposals: the visible
 grasps of COL views (data/bench/col-views.zarr, made by bench_render.py), repeated to 1000 per
-view. CPU time of this process (``time.process_time``, all threads; torch uses 2 threads), so the
-rates are per CPU second, i.e. per core. Checks:
+view. CPU time of this process (``time.process_time``; torch on one thread), so the rates are per
+CPU second, i.e. per core. Checks:
 
 * the reference every other check is scored against: the real Panda mesh against the full scene
   meshes, python-fcl with BVHs built once per scene (``SceneMeshChecker``; ground truth);
@@ -13,8 +13,8 @@ rates are per CPU second, i.e. per core. Checks:
   (``cpu-small`` and the thesis' ``cgn-baseline`` sizes), untrained weights (speed does not depend
   on them), on fewer proposals because they are slow.
 
-Each check's agreement with the full-mesh labels is reported (untrained models: chance; their
-accuracy after training is in the collision experiment, not here).
+The analytic checks' agreement with the full-mesh labels is reported; the models' accuracy after
+training is in the collision experiment (``reports/experiment_collision.json``), not here.
 """
 
 from __future__ import annotations
@@ -42,13 +42,13 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
     if not path.exists():
         raise SystemExit(f"{path} is missing: run benchmarks/bench_render.py first (make bench does)")
     r = ViewReader(path, images=True)
-    torch.set_num_threads(2)
+    torch.set_num_threads(1)  # per core: with more threads, OpenMP's spin-waits on a shared machine count as CPU
     items = [r[i] for i in range(views)]
     props = []
     for it in items:
         p = it["grasps"]["cam_from_grasp"].astype(np.float64)
         props.append(p[np.arange(per_view) % len(p)])
-    rep: dict = {"views": views, "proposals_per_view": per_view, "torch_threads": 2,
+    rep: dict = {"views": views, "proposals_per_view": per_view, "torch_threads": torch.get_num_threads(),
                  "timing": "CPU seconds of this process (all threads): rates are per CPU second"}
 
     def timed(fn):  # noqa: ANN001, ANN202
@@ -86,7 +86,7 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
                                                                                                   strict=True)])
         rows[f"collision_graspnet_{name}"] = {
             "what": f"Collision-GraspNet {name}, untrained weights", "proposals": views * limit,
-            "per_cpu_second": views * limit / s, "agreement_with_fcl_untrained": agreement([x >= 0.5 for x in res])}
+            "per_cpu_second": views * limit / s, "outputs": int(sum(len(x) for x in res))}
     rep["checks"] = rows
     rep["fast_model_vs_mfcm"] = rows["collision_graspnet_cpu-small-fast"]["per_cpu_second"] / rows["mfcm"]["per_cpu_second"]
     rep["fast_vs_faithful_cgn_baseline"] = (rows["collision_graspnet_cpu-small-fast"]["per_cpu_second"]

@@ -1,7 +1,7 @@
 """Benchmark: Contact-GraspNet's PointNet++ ops against real reference implementations, and inference time.
 
 Writes reports/bench_contact.json (through ``_report.write_report``). In this process, on the
-same random 20000-point cloud, CPU time (``time.process_time``, every thread counted), each op
+same random 20000-point cloud, CPU time (``time.process_time``; torch on one thread), each op
 against the implementation a user would otherwise call on a CPU, outputs compared:
 
 * farthest point sampling (512 centres from point 0) vs Open3D's
@@ -49,11 +49,12 @@ def main(out: str = "reports/bench_contact.json") -> None:
     from grasplab_models.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
     from scipy.spatial import cKDTree
 
+    torch.set_num_threads(1)  # per core: with more threads, OpenMP's spin-waits on a shared machine count as CPU
     rng = np.random.default_rng(0)
     x = rng.uniform(-0.3, 0.3, (20000, 3)).astype(np.float32)
     xt = torch.from_numpy(x)[None]
     rep: dict = {"points": 20000, "torch_threads": torch.get_num_threads(),
-                 "timing": "CPU seconds of this process (all threads), median of 3 runs"}
+                 "timing": "CPU seconds of this process (torch on one thread), median of 3 runs"}
 
     npoint = 512
     idx, ours = _cpu(lambda: farthest_point_sample(xt, npoint)[0].numpy())
