@@ -55,6 +55,12 @@ bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.js
 	bash scripts/setup_graspnetapi.sh .venv-graspnetapi
 	$(PY) benchmarks/bench_eval.py reports/bench_eval.json
 
+experiment-collision: setup ## the Collision-GraspNet experiment (160 COL scenes, held-out scenes, refinement) -> reports/experiment_collision.json
+	bash pipelines/experiment_collision.sh "$(DATA)" "$(WORKERS)"
+
+readme-figures: ## write the measured figures of README.md and docs/scale.md from the committed reports/*.json
+	$(PY) scripts/readme_figures.py
+
 PROFILE ?= smoke
 
 reproduce-collision: setup ## thesis §5.3 (Tables 5.7-5.9) as a recipe: PROFILE=smoke|cpu|full -> $(DATA)/reproduce/
@@ -80,4 +86,4 @@ clean: ## remove the venv and generated data
 	rm -rf .venv $(DATA) .pytest_cache
 
 .PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean reproduce-collision \
-	reproduce-baseline reproduce-curvature lint-docker docker-test test-slow readme-figures
+	reproduce-baseline reproduce-curvature lint-docker docker-test test-slow readme-figures experiment-collision

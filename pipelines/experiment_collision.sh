@@ -23,3 +23,6 @@ for search in random greedy; do
   $BIN/evaluation recheck --data "$EXP/col-views.zarr" --refined "$EXP/runs/refined-$search.npz" --out "$EXP/runs/checked-$search.npz"
   $BIN/evaluation refine --results "$EXP/runs/checked-$search.npz" --out "$EXP/reports/refine-$search"
 done
+# one committed report of the whole experiment (write_report: commit, CPU, cores, load, command)
+.venv/bin/python benchmarks/experiment_collision_report.py "$EXP" "${REPORT:-reports/experiment_collision.json}" \
+  "$DATA" "$WORKERS" "$SCENES" "$FAST_STEPS" "$SMALL_STEPS"
