@@ -113,9 +113,9 @@ def collision_tables(collision: str | Path, refine: str | Path | None = None, da
     head = [f"Ours: {_settings_line(profile=profile) or 'profile not recorded'}; data "
             + (f"`{ds['views_store']}` ({ds.get('variant')}, library '{ds.get('library_source')}', "
                f"{ds.get('scenes', '?')} scenes, {ds['views']} views)" if ds else "not recorded (pass --data)")
-            + f". Thesis: Table 5.7 on ACRONYM-FORK01-COL ({thesis.SOURCES['COLLISION_TABLE_5_7']}), models trained "
-            f"about {t57['epochs']} epochs at batch {t57['batch']}; Table 5.8 / Fig. 5.5 on 1.8M Contact-GraspNet "
-            f"proposals on GraspNet-1Billion ({thesis.SOURCES['MFCM_TABLE_5_8']}).", ""]
+            + f". Thesis: {thesis.SOURCES['COLLISION_TABLE_5_7']} on ACRONYM-FORK01-COL, models trained "
+            f"about {t57['epochs']} epochs at batch {t57['batch']}; {thesis.SOURCES['MFCM_TABLE_5_8']} and "
+            f"{thesis.SOURCES['PRECISION_AT_RECALL_0_75']} on 1.8M Contact-GraspNet proposals on GraspNet-1Billion.", ""]
     lines = ["## Table 5.7: classification on the held-out scenes", ""] + head + [
         "| model | preset / steps / epochs | accuracy | precision (col./val.) | recall (col./val.) | thesis accuracy | "
         "thesis precision | thesis recall | comparable with the thesis |",
@@ -185,8 +185,8 @@ def collision_tables(collision: str | Path, refine: str | Path | None = None, da
                 reasons.append(f"{key} {st.get(key)} (the thesis: {s9[key]})")
         lines += ["", "## Table 5.9: refinement of proposals classified colliding (re-checked on the full meshes)", "",
                   f"Ours: {_settings_line(model=st.get('preset'), steps=st.get('steps'), search=st.get('search'), accept=st.get('accept'), tries=st.get('max_tries')) or 'settings not recorded'}. "
-                  f"Thesis: {s9['search']} search, accept below {s9['accept']}, {s9['max_tries']} tries "
-                  f"({thesis.SOURCES['REFINEMENT_SETTINGS_5_9']}). **Not comparable**: " + "; ".join(reasons) + ".", "",
+                  f"Thesis ({thesis.SOURCES['REFINEMENT_TABLE_5_9']}, settings {thesis.SOURCES['REFINEMENT_SETTINGS_5_9']}): "
+                  f"{s9['search']} search, accept below {s9['accept']}, {s9['max_tries']} tries. **Not comparable**: " + "; ".join(reasons) + ".", "",
                   "The thesis' 54.8 / 96.7 / 51.5 % are shares of the *successful* refinements, not of the attempted "
                   "ones (and its 93.8 % successful does not match 34896 / 36808 = 94.8 %); both shares are given.", "",
                   "| | ours | % of attempted | % of successful | thesis | thesis % of attempted | thesis % of successful |",
