@@ -4,6 +4,7 @@ Runs inside the separate venv of scripts/setup_graspnetapi.sh. Usage:
 
     python graspnet_ref_eval.py time   ROOT DUMP CAMERA OUT.npz SCENE [SCENE ...]
     python graspnet_ref_eval.py record ROOT DUMP CAMERA OUT.npz SCENE [SCENE ...]
+    python graspnet_ref_eval.py explain ROOT DUMP CAMERA OUT.json REQUEST.json
 
 ``time`` calls graspnetAPI's own ``GraspNetEval.eval_scene`` untouched and writes the per-frame
 accuracy arrays ``res`` (scenes, 256, 50, 6) and the CPU seconds of each scene (model loading
@@ -107,7 +108,73 @@ def _frame_record(log: dict) -> tuple:
     return survivors, evaluated
 
 
+def explain(root: str, dump: str, camera: str, out: str, request: str) -> None:
+    """Intermediate values of graspnetAPI's force-closure check for chosen grasps (``request``: a JSON
+    list of ``[scene, annotation, row, object]``): the dexnet grasp (centre, axis), each jaw's line
+    of action (grid coordinates) with its signed distances, the contact points and normals, the
+    score. For finding the first step where another evaluator parts from it."""
+    import json
+    import os
+
+    from graspnetAPI.grasp import GraspGroup
+    from graspnetAPI.utils.config import get_config
+    from graspnetAPI.utils.dexnet.grasping.grasp import ParallelJawPtGrasp3D
+    from graspnetAPI.utils.dexnet.grasping.grasp_quality_config import GraspQualityConfigFactory
+    from graspnetAPI.utils.eval_utils import collision_detection, get_grasp_score, transform_points, voxel_sample_points
+
+    lines = []
+    find = ParallelJawPtGrasp3D.find_contact
+
+    def find_logged(line_of_action, obj, vis=False, strict=False):
+        found, contact = find(line_of_action, obj, vis=vis, strict=strict)
+        lines.append((np.array(line_of_action), np.array([obj.sdf[p] for p in line_of_action]), found,
+                      None if contact is None else contact.point, None if contact is None or contact.normal is None
+                      else contact.normal))
+        return found, contact
+
+    ParallelJawPtGrasp3D.find_contact = staticmethod(find_logged)
+    config = get_config()
+    fc_list = np.array([1.2, 1.0, 0.8, 0.6, 0.4, 0.2])
+    cfgs = {}
+    for v in fc_list:
+        config["metrics"]["force_closure"]["friction_coef"] = round(v, 2)
+        cfgs[round(v, 2)] = GraspQualityConfigFactory.create_config(config["metrics"]["force_closure"])
+    req = json.loads(open(request).read())
+    scenes = sorted({r[0] for r in req})
+    ge = _evaluator(root, camera, scenes)
+    recs = []
+    cache = {}
+    for scene, ann, row, obj in req:
+        if scene not in cache:
+            models, dexmodels, _ = ge.get_scene_models(scene, ann_id=0)
+            cache = {scene: ([voxel_sample_points(m, 0.008) for m in models], dexmodels)}
+        sampled, dexmodels = cache[scene]
+        _, poses, _, _ = ge.get_model_poses(scene, ann)
+        g = GraspGroup().from_npy(os.path.join(dump, f"scene_{scene:04d}", camera, f"{ann:04d}.npy")).grasp_group_array
+        g[g[:, 1] < 0, 1] = 0
+        g[g[:, 1] > 0.1, 1] = 0.1
+        grasp = np.asarray(g[row:row + 1], np.float64)
+        trans = [transform_points(m, poses[i]) for i, m in enumerate(sampled)]
+        gl = [grasp if i == obj else np.zeros((0, 17)) for i in range(len(sampled))]
+        _, _, dex = collision_detection(gl, trans, dexmodels, poses, np.concatenate(trans), return_dexgrasps=True)
+        dg = dex[obj][0]
+        lines.clear()
+        found, contacts = dg.close_fingers(dexmodels[obj], check_approach=False)
+        loa = lines[:2]
+        score = get_grasp_score(dg, dexmodels[obj], fc_list, cfgs)
+        recs.append({"key": [scene, ann, row, obj], "centre": dg.center.tolist(), "axis": dg.axis.tolist(),
+                     "found": bool(found), "score": float(score),
+                     "jaws": [{"grid": j[0].tolist(), "sdf": j[1].tolist(), "found": bool(j[2]),
+                               "point": None if j[3] is None else np.asarray(j[3]).tolist(),
+                               "normal": None if j[4] is None else np.asarray(j[4]).tolist()} for j in loa]})
+    with open(out, "w") as f:
+        json.dump(recs, f)
+
+
 def main() -> None:
+    if sys.argv[1] == "explain":
+        explain(*sys.argv[2:7])
+        return
     mode, root, dump, camera, out, *scenes = sys.argv[1:]
     scenes = [int(s) for s in scenes]
     log = {"frames": []}

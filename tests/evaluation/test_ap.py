@@ -50,9 +50,9 @@ def box_frame(table_z=-0.02):
 
 def test_antipodal_grasp_on_a_box_passes_at_every_mu():
     fc = ForceClosure(BOX.vertices, BOX.faces)
-    ang = fc.contact_angles(np.stack([top_grasp()]))
-    assert ang[0] < 1e-6
-    assert min_friction(ang, P.frictions)[0] == 0.2
+    a1, a2, found = fc.contact_alphas(np.stack([top_grasp()]), np.eye(4))
+    assert found[0] and a1[0] < 1e-6 and a2[0] < 1e-6
+    assert min_friction(a1, a2, found, P.frictions)[0] == 0.2
 
 
 @pytest.mark.parametrize(("yaw_deg", "expected"), [(44.0, 1.0), (46.0, 1.2), (50.0, 1.2), (52.0, -1.0), (20.0, 0.4)])
@@ -61,9 +61,9 @@ def test_contact_normals_at_an_angle_need_mu_of_at_least_its_tangent(yaw_deg, ex
     m = trimesh.creation.box([0.04, 0.2, 0.04])
     m.apply_transform(trimesh.transformations.rotation_matrix(np.radians(yaw_deg), [0, 0, 1]))
     fc = ForceClosure(m.vertices, m.faces)
-    ang = fc.contact_angles(np.stack([top_grasp(width=0.09)]))
-    np.testing.assert_allclose(np.degrees(ang[0]), yaw_deg, atol=1e-3)
-    assert min_friction(ang, P.frictions)[0] == expected
+    a1, a2, found = fc.contact_alphas(np.stack([top_grasp(width=0.09)]), np.eye(4))
+    np.testing.assert_allclose(np.degrees([a1[0], a2[0]]), yaw_deg, atol=1e-3)
+    assert min_friction(a1, a2, found, P.frictions)[0] == expected
 
 
 def test_table_collision_and_empty_grasp():
@@ -229,6 +229,7 @@ def test_embedded_dataset_oracle_beats_the_same_grasps_pushed_into_the_scene(lib
         np.savez(pushed / f.name, **z)
     r = run.invoke(cli, ["ap", "--split", "seen", "--data", str(views), "--predictions", str(pushed),
                          "--out", str(tmp_path / "rep2")])
+    assert r.exit_code == 0, r.output + repr(r.exception)
     pushed_ap = json.loads((tmp_path / "rep2" / "report.json").read_text())["AP"]
     assert oracle_ap > 5 and pushed_ap < 0.5 * oracle_ap
     r = run.invoke(cli, ["ap", "--split", "novel", "--data", str(views), "--predictions", str(pushed), "--out",

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from grasplab_evaluation.geometry import ForceClosure, collision_and_empty, grasp_nms, min_friction
+from grasplab_evaluation.geometry import ForceClosure, SdfForceClosure, collision_and_empty, grasp_nms, min_friction
 from grasplab_evaluation.protocol import Protocol
 
 
@@ -23,14 +23,15 @@ class FrameObject:
     Attributes:
         name: object name or id.
         model_points: (M, 3) voxelised model points, camera frame.
-        cam_from_object: (4, 4) object pose in the camera frame.
-        closure: force-closure tester on the object's mesh (object frame).
+        cam_from_object: (4, 4) object pose in the camera frame (float32 for GraspNet-1Billion
+            annotations, as graspnetAPI holds them).
+        closure: force-closure tester on the object's SDF or mesh (object frame).
     """
 
     name: str
     model_points: np.ndarray
     cam_from_object: np.ndarray
-    closure: ForceClosure
+    closure: ForceClosure | SdfForceClosure
 
 
 @dataclass
@@ -119,19 +120,16 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
     keep = grasp_nms(rows, proto.nms_translation, proto.nms_rotation)
     det["stage"][keep] = 1
     n_nms = len(keep)
-    # nearest model point -> object
-    from scipy.spatial import cKDTree
-
+    # nearest model point -> object (the first of equally near points, as an argmin over all of them)
     pts = np.concatenate([o.model_points for o in frame.objects])
     owner = np.repeat(np.arange(len(frame.objects)), [len(o.model_points) for o in frame.objects])
-    _, idx = cKDTree(pts).query(rows[keep, 13:16])
-    obj = owner[idx]
+    obj = owner[nearest_points(rows[keep, 13:16], pts)]
     det["object"][keep] = obj
     # per-object top 10 by confidence
     per_obj = []
     for k in range(len(frame.objects)):
         sel = keep[obj == k]
-        sel = sel[np.argsort(-rows[sel, 0], kind="stable")][: proto.per_object]
+        sel = sel[np.argsort(rows[sel, 0])[::-1]][: proto.per_object]  # GraspGroup.sort_by_score, then [:10]
         per_obj.append(sel)
     kept = np.concatenate(per_obj)
     det["stage"][kept] = 2
@@ -158,21 +156,35 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         good = np.flatnonzero(~(coll | empty))
         if len(good):
             o = frame.objects[k]
-            obj_from_cam = np.linalg.inv(o.cam_from_object)
-            ro = r[good].copy()
-            rot = ro[:, 4:13].reshape(-1, 3, 3)
-            ro[:, 4:13] = (obj_from_cam[:3, :3] @ rot).reshape(-1, 9)
-            ro[:, 13:16] = ro[:, 13:16] @ obj_from_cam[:3, :3].T + obj_from_cam[:3, 3]
-            score[good] = min_friction(o.closure.contact_angles(ro), proto.frictions)
+            score[good] = min_friction(*o.closure.contact_alphas(r[good], o.cam_from_object), proto.frictions)
         det["stage"][sel] = 3
         det["collision"][sel], det["empty"][sel], det["min_mu"][sel] = coll, empty, score
         evaluated.append(sel)
     ev = np.concatenate(evaluated)
-    ev = ev[np.argsort(-rows[ev, 0], kind="stable")]
+    ev = ev[np.argsort(-rows[ev, 0])]  # eval_scene's argsort of the per-object lists, concatenated
     det["rank"][ev] = np.arange(len(ev))
     s = det["min_mu"][ev]
     return FrameResult(precision_at_k(s, proto), s, det["collision"][ev] | det["empty"][ev],
                        {"predicted": len(rows), "after_nms": n_nms, "evaluated": len(ev)}, details=det)
+
+
+def nearest_points(queries: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(q,) index of the nearest of ``points`` (m, 3) to each query (q, 3); the lowest index among ties.
+
+    A k-d tree finds the two nearest; where they are within rounding of each other the distances
+    are recomputed as graspnetAPI's ``compute_closest_points`` computes them (``np.linalg.norm`` of
+    the differences, first minimum), so that the same object wins.
+    """
+    from scipy.spatial import cKDTree
+
+    if len(points) == 1:
+        return np.zeros(len(queries), np.int64)
+    d, idx = cKDTree(points).query(queries, k=2)
+    out = idx[:, 0].copy()
+    close = np.flatnonzero(d[:, 1] - d[:, 0] <= 1e-9 * np.maximum(d[:, 1], 1e-300) + 1e-15)
+    if len(close):
+        out[close] = np.argmin(np.linalg.norm(queries[close, None, :] - points[None], axis=-1), axis=-1)
+    return out
 
 
 def summarise(precisions: np.ndarray, proto: Protocol) -> dict[str, Any]:

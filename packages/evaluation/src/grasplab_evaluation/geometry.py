@@ -16,35 +16,61 @@ def rotations(rows: np.ndarray) -> np.ndarray:
     return rows[:, 4:13].reshape(-1, 3, 3)
 
 
-def grasp_nms(rows: np.ndarray, translation: float, rotation: float, block: int = 1024) -> np.ndarray:
+def grasp_nms(rows: np.ndarray, translation: float, rotation: float, block: int = 512) -> np.ndarray:
     """Greedy NMS as ``grasp_nms.nms_grasp``: indices of the kept rows, best score first.
 
     A kept grasp removes every later (lower-scored) grasp with translation distance < ``translation``
     AND geodesic rotation angle < ``rotation``. The 180-degree twin about the approach (angle pi)
     survives, as in the reference.
+
+    The greedy pass runs over blocks of ``block`` grasps in score order: a block's grasps near a
+    grasp kept by an earlier block are found with a KD-tree over the kept translations (kept
+    grasps are pairwise apart, so each has a bounded number of kept neighbours), those near an
+    earlier grasp of the same block with one dense ``(block, block)`` test. Time and memory grow
+    with n (not n^2): 1e5 rows take about a second.
     """
+    from scipy.spatial import cKDTree
+
     n = len(rows)
     if n == 0:
         return np.zeros(0, np.int64)
     order = np.argsort(-rows[:, 0], kind="stable")
-    t = rows[order, 13:16]
-    r = rotations(rows[order])
-    alive = np.ones(n, bool)
+    t = np.ascontiguousarray(rows[order, 13:16], dtype=np.float64)
+    r = np.ascontiguousarray(rotations(rows[order]), dtype=np.float64).reshape(n, 9)
     cos_thr = np.cos(rotation)
-    for i in range(n):
-        if not alive[i]:
-            continue
-        j = np.arange(i + 1, n)
-        j = j[alive[i + 1:]]
-        if not len(j):
-            break
+
+    def close(i: np.ndarray, j: np.ndarray) -> np.ndarray:
         near = np.linalg.norm(t[j] - t[i], axis=1) < translation
-        if near.any():
-            jj = j[near]
-            tr = np.einsum("ab,nab->n", r[i], r[jj])  # trace(R_i R_j^T)
-            cos = np.clip((tr - 1) / 2, -1.0, 1.0)
-            alive[jj[cos > cos_thr]] = False  # angle < threshold  <=>  cos(angle) > cos(threshold)
-    return order[alive]
+        tr = np.einsum("nk,nk->n", r[i], r[j])  # trace(R_i R_j^T)
+        return near & (np.clip((tr - 1) / 2, -1.0, 1.0) > cos_thr)  # angle < threshold <=> cos > cos(threshold)
+
+    kept: list[tuple[object, np.ndarray]] = []  # KD-trees over the kept grasps, merged binary-counter style
+    reach = translation * (1 + 1e-9) + 1e-12  # candidates by the trees; the exact test decides
+    for s in range(0, n, block):
+        idx = np.arange(s, min(s + block, n))
+        alive = np.ones(len(idx), bool)
+        bt = cKDTree(t[idx])
+        for tree, tree_rows in kept:  # suppressed by a grasp kept in an earlier block
+            pairs = tree.sparse_distance_matrix(bt, reach, output_type="ndarray")
+            if len(pairs):
+                alive[pairs["j"][close(tree_rows[pairs["i"]], idx[pairs["j"]])]] = False
+        # within the block, in score order: each surviving grasp removes its later close ones
+        pairs = bt.query_pairs(reach, output_type="ndarray")  # (m, 2), first < second
+        pairs = pairs[alive[pairs[:, 0]] & alive[pairs[:, 1]]]
+        pairs = pairs[close(idx[pairs[:, 0]], idx[pairs[:, 1]])]
+        if len(pairs):
+            pairs = pairs[np.argsort(pairs[:, 0], kind="stable")]
+            src, start = np.unique(pairs[:, 0], return_index=True)
+            for a, lo, hi in zip(src, start, np.append(start[1:], len(pairs)), strict=True):
+                if alive[a]:
+                    alive[pairs[lo:hi, 1]] = False
+        new = idx[alive]
+        while kept and len(kept[-1][1]) <= len(new):
+            new = np.concatenate([kept.pop()[1], new])
+        if len(new):
+            kept.append((cKDTree(t[new]), new))
+    out = np.sort(np.concatenate([k for _, k in kept])) if kept else np.zeros(0, np.int64)
+    return order[out]
 
 
 def table_points(lx: float, ly: float, thickness: float, grid: float) -> np.ndarray:
@@ -79,9 +105,9 @@ def collision_and_empty(rows: np.ndarray, scene: np.ndarray, proto: Protocol = P
     for s in range(0, n, chunk):
         r, t = rot[s:s + chunk], rows[s:s + chunk, 13:16]
         w, d = rows[s:s + chunk, 1:2], rows[s:s + chunk, 3:4]
-        p = np.einsum("mj,gjk->gmk", scene, r) - np.einsum("gj,gjk->gk", t, r)[:, None]  # (g, m, 3) = R^T (p - t)
+        p = np.matmul(scene[None] - t[:, None], r)  # (g, m, 3) = R^T (p - t), the reference's arithmetic
         x, y, z = p[..., 0], p[..., 1], p[..., 2]
-        m1 = np.abs(z) < h / 2
+        m1 = (z > -h / 2) & (z < h / 2)
         m2 = (x > -db) & (x < d)
         m3, m4 = y > -(w / 2 + fw), y < -w / 2
         m5, m6 = y < w / 2 + fw, y > w / 2
@@ -89,21 +115,69 @@ def collision_and_empty(rows: np.ndarray, scene: np.ndarray, proto: Protocol = P
         left = m1 & m2 & m3 & m4
         right = m1 & m2 & m5 & m6
         bottom = m1 & m3 & m5 & m7
-        inner = m1 & m2 & (y >= -w / 2) & (y <= w / 2)
+        inner = m1 & m2 & ~m4 & ~m6
         coll[s:s + chunk] = (left | right | bottom).any(axis=1)
         empty[s:s + chunk] = inner.sum(axis=1) < proto.empty_points
     return coll, empty
 
 
-class ForceClosure:
-    """Minimum friction coefficient of grasps on one object mesh (two-contact antipodal test).
+def _norm(v: np.ndarray) -> np.ndarray:
+    """(n,) Euclidean norms of (n, 3) rows, bit for bit as ``np.linalg.norm`` of one 3-vector (a BLAS dot)."""
+    return np.sqrt(_dot(v, v))
 
-    The closing line runs through the fingertip point ``t + depth * approach`` along the width
-    axis; each jaw starts ``width / 2`` out and travels to the centre (half the width, as dexnet's
-    ``create_line_of_action`` with no minimum width); its contact is the first surface hit, with
-    that triangle's normal (sign ignored). Force closure at
-    ``mu`` holds iff both contact normals make an angle <= atan(mu) with the line joining the
-    contacts.
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(n,) dot products of (n, 3) rows, bit for bit as ``a[i].dot(b[i])``."""
+    return np.matmul(a[:, None, :], b[:, :, None])[:, 0, 0]
+
+
+def dexnet_grasps(rows: np.ndarray, cam_from_object: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The object-frame closing line of each grasp, as graspnetAPI builds its dexnet grasps.
+
+    The fingertip centre ``t + R [depth, 0, 0]`` is mapped by the inverse of the object pose
+    (computed in the pose's own dtype: graspnetAPI's poses are float32), the closing axis is the
+    second column of ``pose[:3, :3]^T R``, normalised.
+
+    Args:
+        rows: (n, 17) grasps, camera frame.
+        cam_from_object: (4, 4) object pose (float32 as graspnetAPI parses it, or float64).
+
+    Returns:
+        centres (n, 3) and unit closing axes (n, 3), object frame, m.
+    """
+    r = rotations(rows)
+    tip = np.zeros((len(rows), 3, 1))
+    tip[:, 0, 0] = rows[:, 3]
+    centre = np.matmul(r, tip)[:, :, 0] + rows[:, 13:16]
+    homog = np.concatenate([centre, np.ones((len(rows), 1))], 1)
+    centre = np.matmul(np.linalg.inv(cam_from_object), homog[:, :, None])[:, :3, 0]
+    axis = np.matmul(cam_from_object[:3, :3].T, r)[:, :, 1]
+    return centre, axis / _norm(axis)[:, None]
+
+
+def min_friction(alpha1: np.ndarray, alpha2: np.ndarray, found: np.ndarray, frictions: tuple[float, ...]) -> np.ndarray:
+    """(n,) the smallest mu in ``frictions`` at which both contact angles pass, -1 where none does.
+
+    A contact passes at ``mu`` unless its angle (rad) exceeds ``atan(mu)`` (so a NaN angle, from
+    an arccos argument rounded above 1, passes, as in dexnet's ``force_closure``). Rows without
+    two contacts (``found`` false) fail. Force closure is monotone in mu, so this equals
+    graspnetAPI's scan from 1.2 downwards.
+    """
+    mus = np.asarray(sorted(frictions))
+    lim = np.arctan(mus)[None, :]
+    ok = found[:, None] & ~(alpha1[:, None] > lim) & ~(alpha2[:, None] > lim)
+    first = ok.argmax(axis=1)
+    return np.where(ok.any(axis=1), mus[first], -1.0)
+
+
+class ForceClosure:
+    """Contact angles of grasps on one object mesh (two-contact antipodal test), by ray casting.
+
+    For meshes without a signed-distance grid (our library objects). The closing line runs
+    through the fingertip point ``t + depth * approach`` along the width axis; each jaw starts
+    ``width / 2`` out and travels to the centre (as dexnet's ``create_line_of_action`` with no
+    minimum width); its contact is the first surface hit, with that triangle's normal (sign
+    ignored).
 
     Args:
         vertices: (V, 3) mesh in the object frame.  faces: (F, 3).
@@ -117,51 +191,67 @@ class ForceClosure:
         self.scene.add_triangles(o3d.core.Tensor(np.asarray(vertices, np.float32)),
                                  o3d.core.Tensor(np.asarray(faces, np.uint32)))
 
-    def contact_angles(self, rows_obj: np.ndarray) -> np.ndarray:
-        """(n,) the larger contact angle (rad) of grasps given in the object frame; inf without two contacts."""
-        n = len(rows_obj)
-        if n == 0:
-            return np.zeros(0)
-        rot = rotations(rows_obj)
-        a, b = rot[:, :, 0], rot[:, :, 1]
-        w = rows_obj[:, 1]
-        centre = rows_obj[:, 13:16] + rows_obj[:, 3:4] * a
-        g1, g2 = centre + (w / 2)[:, None] * b, centre - (w / 2)[:, None] * b
-        rays = np.concatenate([np.concatenate([g1, -b], 1), np.concatenate([g2, b], 1)]).astype(np.float32)
+    def contact_alphas(self, rows: np.ndarray, cam_from_object: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angles (rad) between each contact normal and the line joining the contacts, (n,) each, and
+        whether both contacts exist (n,), for camera-frame rows of an object posed ``cam_from_object``."""
+        n = len(rows)
+        centre, b = dexnet_grasps(rows, cam_from_object)
+        w = rows[:, 1]
+        g1, g2 = centre - (w / 2)[:, None] * b, centre + (w / 2)[:, None] * b
+        rays = np.concatenate([np.concatenate([g1, b], 1), np.concatenate([g2, -b], 1)]).astype(np.float32)
         r = self.scene.cast_rays(self._o3d.core.Tensor(rays))
         t = r["t_hit"].numpy().astype(np.float64)
         nrm = r["primitive_normals"].numpy().astype(np.float64)
         ok = np.isfinite(t) & (t <= np.concatenate([w, w]) / 2)
         c = rays[:, :3].astype(np.float64) + np.where(ok, t, 0)[:, None] * rays[:, 3:].astype(np.float64)
-        c1, c2, n1, n2 = c[:n], c[n:], nrm[:n], nrm[n:]
-        line = c2 - c1
-        length = np.linalg.norm(line, axis=1)
-        valid = ok[:n] & ok[n:] & (length > 1e-9)
-        u = line / np.maximum(length, 1e-12)[:, None]
-        cos1 = np.abs(np.einsum("ij,ij->i", n1, u)) / np.maximum(np.linalg.norm(n1, axis=1), 1e-12)
-        cos2 = np.abs(np.einsum("ij,ij->i", n2, u)) / np.maximum(np.linalg.norm(n2, axis=1), 1e-12)
-        ang = np.arccos(np.clip(np.minimum(cos1, cos2), 0.0, 1.0))
-        return np.where(valid, ang, np.inf)
+        return _alphas(c[:n], c[n:], nrm[:n], nrm[n:], ok[:n] & ok[n:])
 
 
-def min_friction(angles: np.ndarray, frictions: tuple[float, ...]) -> np.ndarray:
-    """(n,) the smallest mu in ``frictions`` with atan(mu) >= angle, or -1 where none is."""
-    mus = np.asarray(sorted(frictions))
-    ok = np.arctan(mus)[None, :] >= angles[:, None] - 1e-12
-    first = ok.argmax(axis=1)
-    return np.where(ok.any(axis=1), mus[first], -1.0)
+def _alphas(p1: np.ndarray, p2: np.ndarray, n1: np.ndarray, n2: np.ndarray, ok: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """dexnet's ``force_closure`` angles: arccos(|n . d| / |n| / |d|) at each contact (sign ignored)."""
+    diff = p2 - p1
+    length = _norm(diff)
+    ok = ok & ~(p1 == p2).all(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        a1 = np.arccos(np.abs(_dot(n1, diff)) / _norm(n1) / length)
+        a2 = np.arccos(np.abs(_dot(n2, -diff)) / _norm(n2) / length)
+    return a1, a2, ok
+
+
+# dexnet's trilinear corner order (Sdf3D min/max coordinate tables)
+_CORNERS = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 1, 0], [0, 1, 1], [1, 0, 1], [1, 1, 1]])
+
+
+def _sphere_offsets(delta: float = 1.5) -> np.ndarray:
+    """(27, 3) dexnet's ``surface_normal`` probe offsets (grid units), in its loop order."""
+    out = []
+    for dx in (-delta, 0.0, delta):
+        for dy in (-delta, 0.0, delta):
+            for dz in (-delta, 0.0, delta):
+                d = np.array([dx, dy, dz])
+                out.append(delta * d / np.sqrt(d.dot(d)) if (dx or dy or dz) else d)
+    return np.array(out)
 
 
 class SdfForceClosure:
-    """dexnet's contact search and surface normals on a signed-distance grid, vectorised.
+    """dexnet's contact search and surface normals on a signed-distance grid, vectorised, bit for bit.
 
     What graspnetAPI does per grasp in Python (``ParallelJawPtGrasp3D.close_fingers``,
-    ``find_contact``, ``Sdf3D.surface_normal``), here for all grasps at once: each jaw samples its
-    line of action (``max(int(width / resolution), 3)`` points from ``width / 2`` out to the
-    centre), takes the first sample within ``resolution * sqrt(2) / 2`` of the surface whose
-    successor is not closer, refines it by the quadratic zero crossing of three samples, and
-    fits a plane (SVD) to the surface samples on a sphere of 1.5 cells around the contact for
-    the normal. Used when a GraspNet-1Billion model ships its ``textured.sdf``.
+    ``find_contact``, ``Sdf3D.surface_normal``, ``PointGraspMetrics3D.force_closure``), here for all
+    grasps at once and with the same floating-point operations: object -> grid coordinates through
+    float32 (autolab_core's point clouds) then ``x / resolution - origin / resolution``; each jaw
+    samples ``max(int(width / resolution), 3)`` points (``np.linspace``) from ``width / 2`` out to
+    the centre; the first sample within ``resolution * sqrt(2) / 2`` of the surface whose quadratic
+    zero crossing (``np.linalg.solve`` and ``np.roots`` of three samples) is accepted and whose
+    successor is not closer is the contact; its normal is the smallest singular vector of the
+    surface probes on a 1.5-cell sphere, sorted by signed distance, rounded to float32. Used when a
+    GraspNet-1Billion model ships its ``textured.sdf``.
+
+    Outside the grid dexnet takes the distance to a random subset of surface cells (drawn at load
+    time); here the distance to the grid plus ten surface thresholds. Both are far from the
+    surface, and with the padding of dexnet's SDFs no accepted contact depends on them.
 
     Args:
         data: (nx, ny, nz) signed distances, m.  origin: (3,) position of cell (0, 0, 0), m.
@@ -169,150 +259,158 @@ class SdfForceClosure:
     """
 
     def __init__(self, data: np.ndarray, origin: np.ndarray, resolution: float) -> None:
-        self.data = np.asarray(data, np.float64)
+        self.data = np.ascontiguousarray(data, np.float64)
+        self.flat = self.data.reshape(-1)
         self.origin = np.asarray(origin, np.float64)
         self.res = float(resolution)
         self.thr = self.res * np.sqrt(2) / 2
         self.dims = np.array(self.data.shape)
-        d = np.array([[x, y, z] for x in (-1.5, 0, 1.5) for y in (-1.5, 0, 1.5) for z in (-1.5, 0, 1.5)])
-        nrm = np.linalg.norm(d, axis=1, keepdims=True)
-        self.sphere = np.where(nrm > 0, 1.5 * d / np.maximum(nrm, 1e-12), 0.0)  # (27, 3) grid units
+        self.scale = 1.0 / self.res  # autolab_core's inverse similarity: x * (1 / res) + (-(1 / res) * origin)
+        self.shift = -self.scale * self.origin
+        self.sphere = _sphere_offsets()
 
     @classmethod
     def from_file(cls, path: str) -> SdfForceClosure:
         """Read dexnet's text ``.sdf``: 'nx ny nz', origin, resolution, values with x fastest."""
-        with open(path) as f:
+        with open(path, "rb") as f:
             nx, ny, nz = (int(v) for v in f.readline().split())
             origin = np.array([float(v) for v in f.readline().split()])
             res = float(f.readline())
-            vals = np.loadtxt(f, dtype=np.float64, max_rows=nx * ny * nz)
-        return cls(vals.reshape(nz, ny, nx).transpose(2, 1, 0), origin, res)
+            body = f.read()
+        vals = np.array(body.split(), dtype=np.float64)  # float() of each line, as SdfFile reads them
+        if len(vals) < nx * ny * nz:
+            from grasplab_core.errors import InputError
+
+            raise InputError(f"{path}: {len(vals)} values, the header promises {nx} x {ny} x {nz}")
+        return cls(vals[: nx * ny * nz].reshape(nz, ny, nx).transpose(2, 1, 0), origin, res)
+
+    def to_grid(self, p: np.ndarray) -> np.ndarray:
+        """Object -> grid coordinates as dexnet's ``transform_pt_obj_to_grid`` (through float32)."""
+        return self.scale * p.astype(np.float32).astype(np.float64) + self.shift
+
+    def to_object(self, g: np.ndarray) -> np.ndarray:
+        """Grid -> object coordinates as dexnet's ``transform_pt_grid_to_obj`` (through float32)."""
+        return self.res * g.astype(np.float32).astype(np.float64) + self.origin
 
     def sdf(self, g: np.ndarray) -> np.ndarray:
-        """Trilinear signed distance at grid coordinates (..., 3); outside the grid: far from the surface."""
+        """Trilinear signed distance at grid coordinates (..., 3), dexnet's corner order and sums."""
         shape = g.shape[:-1]
         g = g.reshape(-1, 3)
-        out_of_bounds = np.any(g < 0, axis=1) | np.any(g >= self.dims, axis=1)
+        oob = np.any(g < 0, axis=1) | np.any(g >= self.dims, axis=1)
         c = np.clip(g, 0, self.dims - 1)
         lo = np.floor(c).astype(np.int64)
         val = np.zeros(len(g))
-        for corner in np.ndindex(2, 2, 2):
-            p = lo + np.array(corner)
+        for corner in _CORNERS:
+            p = lo + corner
             inside = np.all(p < self.dims, axis=1)
             pc = np.minimum(p, self.dims - 1)
-            v = np.where(inside, self.data[pc[:, 0], pc[:, 1], pc[:, 2]], 0.0)
-            w = np.prod(1 - np.abs(p - c), axis=1)
-            val += w * v
-        val = np.where(out_of_bounds, 10 * self.thr + self.res * np.linalg.norm(g - c, axis=1), val)
-        return val.reshape(shape)
+            v = np.where(inside, self.flat[(pc[:, 0] * self.dims[1] + pc[:, 1]) * self.dims[2] + pc[:, 2]], 0.0)
+            wt = -np.abs(p - c) + 1
+            val = val + (wt[:, 0] * wt[:, 1]) * wt[:, 2] * v
+        far = 10 * self.thr + self.res * np.sqrt(((g - c) ** 2).sum(axis=1))
+        return np.where(oob, far, val).reshape(shape)
 
-    def _zero_crossing(self, x1, y1, x2, y2, x3, y3) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
-        """dexnet's ``find_zero_crossing_quadratic`` for (m, 3) points and (m,) values."""
+    @staticmethod
+    def _zero_crossing(x1, y1, x2, y2, x3, y3) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
+        """dexnet's ``find_zero_crossing_quadratic`` (eps 1) for (m, 3) points and (m,) values."""
+        m = len(x1)
         v = x2 - x1
-        v = v / np.maximum(np.linalg.norm(v, axis=1, keepdims=True), 1e-300)
-        # as dexnet: parameters from the first non-zero component (not a projection), so that the
-        # float32 noise of the sample coordinates bends the fit exactly as it does there
+        v = v / _norm(v)[:, None]
         j = np.argmax(v != 0, axis=1)
-        r = np.arange(len(v))
+        r = np.arange(m)
         vj = np.where(v[r, j] != 0, v[r, j], 1.0)
         t2 = (x2 - x1)[r, j] / vj
         t3 = (x3 - x1)[r, j] / vj
-        X = np.stack([np.stack([np.zeros_like(t2), np.zeros_like(t2), np.ones_like(t2)], 1),
-                      np.stack([t2 ** 2, t2, np.ones_like(t2)], 1), np.stack([t3 ** 2, t3, np.ones_like(t3)], 1)], 1)
-        ok = np.abs(np.linalg.det(X)) > 1e-300
-        w = np.zeros((len(x1), 3))
-        w[ok] = np.linalg.solve(X[ok], np.stack([y1, y2, y3], 1)[ok][..., None])[..., 0]
-        t_zc = np.full(len(x1), np.nan)
-        quad = np.abs(w[:, 0]) >= 1e-10
-        # np.roots = eigenvalues of the companion matrix; keep the last real root in [0, 10]
-        comp = np.zeros((len(x1), 2, 2))
-        comp[:, 0, 0] = -w[:, 1] / np.where(quad, w[:, 0], 1.0)
-        comp[:, 0, 1] = -w[:, 2] / np.where(quad, w[:, 0], 1.0)
-        comp[:, 1, 0] = 1.0
-        roots = np.linalg.eigvals(comp)
-        for j in range(2):
-            r = roots[:, j]
-            good = (np.imag(r) == 0) & (np.real(r) >= 0) & (np.real(r) <= 10)
-            t_zc = np.where(good, np.real(r), t_zc)
-        vertex = -w[:, 1] / (2 * np.where(quad, w[:, 0], 1.0))
-        t_zc = np.where(np.isnan(t_zc), vertex, t_zc)
-        valid = ok & quad & (t_zc >= -1) & (t_zc <= 1)
-        return x1 + np.where(valid, t_zc, 0.0)[:, None] * v, valid
+        X = np.zeros((m, 3, 3))
+        X[:, 0, 2] = 1.0
+        X[:, 1] = np.stack([t2 ** 2, t2, np.ones(m)], 1)
+        X[:, 2] = np.stack([t3 ** 2, t3, np.ones(m)], 1)
+        y = np.stack([y1, y2, y3], 1)[..., None]
+        # where LAPACK finds an exactly zero pivot the reference returns None; an equal t2 and t3 (float32
+        # noise in the samples) need not be one: LAPACK then returns a huge, accepted fit, as there
+        ok = np.ones(m, bool)
+        try:
+            w = np.linalg.solve(X, y)[..., 0]
+        except np.linalg.LinAlgError:
+            w = np.zeros((m, 3))
+            for i in range(m):  # rare: find the singular ones one by one
+                try:
+                    w[i] = np.linalg.solve(X[i], y[i, :, 0])
+                except np.linalg.LinAlgError:
+                    ok[i] = False
+        a = np.where(w[:, 0] != 0, w[:, 0], 1.0)
+        # np.roots: eigenvalues of the companion matrix; a zero constant term gives [-b / a, 0]
+        comp = np.zeros((m, 2, 2))
+        comp[:, 0, 0], comp[:, 0, 1], comp[:, 1, 0] = -w[:, 1] / a, -w[:, 2] / a, 1.0
+        roots = np.linalg.eigvals(comp).astype(complex)
+        lin = w[:, 2] == 0
+        roots[lin, 0], roots[lin, 1] = -w[lin, 1] / a[lin], 0.0
+        t = np.full(m, np.nan)
+        for k in range(2):  # the last real root in [0, 10]
+            rk = roots[:, k]
+            good = (rk.imag == 0) & (rk.real >= 0) & (rk.real <= 10)
+            t = np.where(good, rk.real, t)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(np.isnan(t), -w[:, 1] / (2 * w[:, 0]), t)
+        valid = ok & ~(np.abs(w[:, 0]) < 1e-10) & (t >= -1) & (t <= 1)
+        return x1 + np.where(valid, t, 0.0)[:, None] * v, valid
 
     def _contacts(self, start: np.ndarray, axis: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """First contacts (m, 3 grid coords) of jaws marching from ``start`` along ``axis`` for ``width / 2``."""
         m = len(start)
-        n = np.maximum((width / self.res).astype(np.int64), 3)
-        nmax = int(n.max()) if m else 3
-        s = np.arange(nmax)[None, :] / np.maximum(n - 1, 1)[:, None]  # (m, nmax) fraction of the travel
-        pts = start[:, None] + (s * (width / 2)[:, None])[..., None] * axis[:, None]
-        g = self._to_grid(pts)
+        n = np.maximum((self.scale * width).astype(np.int64), 3)
+        nmax = int(n.max())
+        rows = np.arange(m)
+        step = (width / 2) / (n - 1)  # np.linspace(0, width / 2, n)
+        t = np.arange(nmax)[None, :] * step[:, None]
+        t[rows, n - 1] = width / 2
+        g = self.to_grid(start[:, None] + t[..., None] * axis[:, None])
         sd = self.sdf(g)
-        valid_i = np.arange(nmax)[None, :] < n[:, None]
-        last = n - 1
+        inside = np.arange(nmax)[None, :] < n[:, None]
+        cand_r, cand_i = np.nonzero(inside & (np.abs(sd) < self.thr))
+        last = n[cand_r] - 1
+        a = np.where(cand_i == 0, 0, np.where(cand_i == last, cand_i - 2, cand_i - 1))
+        zc, ok = self._zero_crossing(g[cand_r, a], sd[cand_r, a], g[cand_r, a + 1], sd[cand_r, a + 1],
+                                     g[cand_r, a + 2], sd[cand_r, a + 2])
+        nxt = np.minimum(cand_i + 1, nmax - 1)
+        closer_next = (cand_i != last) & (np.abs(sd[cand_r, nxt]) < np.abs(sd[cand_r, cand_i]))
+        take = np.flatnonzero(ok & ~closer_next)
+        # the first accepted sample of each jaw (candidates come in row, then sample order)
+        first = take[np.unique(cand_r[take], return_index=True)[1]]
         contact = np.zeros((m, 3))
         found = np.zeros(m, bool)
-        on = valid_i & (np.abs(sd) < self.thr)
-        rows = np.arange(m)
-        for i in range(nmax):  # vectorised over grasps; marches at most nmax steps
-            cand = on[:, i] & ~found
-            if not cand.any():
-                continue
-            idx = rows[cand]
-            li = last[idx]
-            first = i == 0
-            at_end = i == li
-            a = np.where(first, 0, np.where(at_end, np.maximum(li - 2, 0), i - 1))
-            b, c = a + 1, np.minimum(a + 2, nmax - 1)
-            zc, ok = self._zero_crossing(g[idx, a], sd[idx, a], g[idx, b], sd[idx, b], g[idx, c], sd[idx, c])
-            nxt = np.minimum(i + 1, nmax - 1)
-            closer_next = (~at_end) & (np.abs(sd[idx, nxt]) < np.abs(sd[idx, i]))
-            take = ok & ~closer_next
-            contact[idx[take]] = zc[take]
-            found[idx[take]] = True
+        contact[cand_r[first]] = zc[first]
+        found[cand_r[first]] = True
         return contact, found
 
-    def _to_grid(self, p: np.ndarray) -> np.ndarray:
-        """Object -> grid coordinates, through float32 as autolab_core's PointCloud stores them.
-
-        The rounding matters: on an exactly planar field three samples are collinear and dexnet's
-        quadratic fit rejects them, unless float32 noise bends them (as it does in the reference).
-        """
-        g = (p.astype(np.float32).astype(np.float64) - self.origin) / self.res
-        return g.astype(np.float32).astype(np.float64)
-
     def _normals(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Plane-fit normals (m, 3) at grid points, and whether the point is on the surface."""
+        """dexnet's plane-fit normals (m, 3, float32-rounded) at grid points, and whether each is on the surface."""
+        m = len(g)
         on = np.abs(self.sdf(g)) < self.thr
         nb = g[:, None] + self.sphere[None]  # (m, 27, 3)
-        keep = np.abs(self.sdf(nb)) < self.thr
-        cnt = np.maximum(keep.sum(1), 1)
-        mean = (nb * keep[..., None]).sum(1) / cnt[:, None]
-        a = (nb - mean[:, None]) * keep[..., None]
-        cov = np.einsum("mki,mkj->mij", a, a)
-        _, vec = np.linalg.eigh(cov)
-        return vec[:, :, 0], on
+        val = self.sdf(nb)
+        keep = np.abs(val) < self.thr
+        nrm = np.zeros((m, 3))
+        k_of = keep.sum(1)
+        order = np.argsort(np.where(keep, val, np.inf), axis=1, kind="stable")  # kept probes sorted by distance
+        for k in np.unique(k_of[on]):
+            sel = np.flatnonzero(on & (k_of == k))
+            pts = np.take_along_axis(nb[sel], order[sel, :k, None], axis=1)  # (s, k, 3)
+            a = pts - pts.mean(axis=1, keepdims=True)
+            u = np.linalg.svd(np.swapaxes(a, 1, 2))[0]
+            nrm[sel] = u[:, :, 2]
+        return nrm.astype(np.float32).astype(np.float64), on
 
-    def contact_angles(self, rows_obj: np.ndarray) -> np.ndarray:
-        """(n,) the larger contact angle of grasps (object frame rows); inf without two contacts."""
-        n = len(rows_obj)
-        if n == 0:
-            return np.zeros(0)
-        rot = rows_obj[:, 4:13].reshape(-1, 3, 3)
-        a, b = rot[:, :, 0], rot[:, :, 1]
-        w = rows_obj[:, 1]
-        centre = rows_obj[:, 13:16] + rows_obj[:, 3:4] * a
-        g1, g2 = centre - (w / 2)[:, None] * b, centre + (w / 2)[:, None] * b
+    def contact_alphas(self, rows: np.ndarray, cam_from_object: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angles (rad) between each contact normal and the line joining the contacts, (n,) each, and
+        whether both contacts exist (n,), for camera-frame rows of an object posed ``cam_from_object``."""
+        n = len(rows)
+        centre, b = dexnet_grasps(rows, cam_from_object)
+        w = rows[:, 1]
+        g1, g2 = centre - (w / 2.0)[:, None] * b, centre + (w / 2.0)[:, None] * b
         c, found = self._contacts(np.concatenate([g1, g2]), np.concatenate([b, -b]), np.concatenate([w, w]))
-        p = (self.origin + self.res * c).astype(np.float32).astype(np.float64)  # Contact3D.point
-        nrm, on = self._normals(self._to_grid(p))
+        p = self.to_object(c)  # Contact3D.point
+        nrm, on = self._normals(self.to_grid(p))
         ok = found & on
-        p1, p2, n1, n2 = p[:n], p[n:], nrm[:n], nrm[n:]
-        diff = p2 - p1
-        length = np.linalg.norm(diff, axis=1)
-        valid = ok[:n] & ok[n:] & (length > 0)
-        u = diff / np.maximum(length, 1e-300)[:, None]
-        cos1 = np.abs(np.einsum("ij,ij->i", n1, u)) / np.maximum(np.linalg.norm(n1, axis=1), 1e-300)
-        cos2 = np.abs(np.einsum("ij,ij->i", n2, u)) / np.maximum(np.linalg.norm(n2, axis=1), 1e-300)
-        ang = np.arccos(np.clip(np.minimum(cos1, cos2), -1.0, 1.0))
-        return np.where(valid, ang, np.inf)
+        return _alphas(p[:n], p[n:], nrm[:n], nrm[n:], ok[:n] & ok[n:])

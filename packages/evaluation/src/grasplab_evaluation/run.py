@@ -33,7 +33,15 @@ def map_parallel(fn: Callable[[Any], Any], items: Sequence[Any], workers: int, d
 
 
 def _eval_group(args: tuple[Any, str, list[str], Protocol, bool]) -> list[dict[str, Any]]:
-    source, predictions, keys, proto, details = args
+    from threadpoolctl import threadpool_limits
+
+    # one BLAS thread: the products are small, extra threads only spin (and the results are the same)
+    with threadpool_limits(1):
+        return _eval_frames(*args)
+
+
+def _eval_frames(source: Any, predictions: str, keys: list[str], proto: Protocol, details: bool
+                 ) -> list[dict[str, Any]]:
     out = []
     for key in keys:
         frame = source.frame(key, proto)

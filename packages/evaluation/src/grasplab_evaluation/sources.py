@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
-from grasplab_core.grasps import quaternion_matrix
 from grasplab_core.sampling import voxel_downsample
 
 from grasplab_evaluation.ap import Frame, FrameObject
@@ -176,8 +175,46 @@ class EmbeddedSource:
 
 # --- GraspNet-1Billion root -----------------------------------------------------------------------
 
+def graspnet_pose(position: list[float], quaternion: list[float]) -> np.ndarray:
+    """(4, 4) float32 model -> camera pose as graspnetAPI parses an annotation ``<obj>``.
+
+    graspnetAPI turns the quaternion (w, x, y, z) into static-xyz Euler angles, to degrees and
+    back, then into a rotation matrix, and stores the pose in float32 (``xmlReader`` +
+    ``parse_posevector``, with transforms3d's formulas). The same arithmetic here, operation for
+    operation, so that both evaluators see the same object poses to the last bit.
+    """
+    import math
+
+    w, x, y, z = (float(v) for v in quaternion)
+    nq = w * w + x * x + y * y + z * z
+    if nq < np.finfo(np.float64).eps:
+        m = np.eye(3)
+    else:
+        s = 2.0 / nq
+        X, Y, Z = x * s, y * s, z * s
+        wX, wY, wZ = w * X, w * Y, w * Z
+        xX, xY, xZ = x * X, x * Y, x * Z
+        yY, yZ, zZ = y * Y, y * Z, z * Z
+        m = np.array([[1.0 - (yY + zZ), xY - wZ, xZ + wY], [xY + wZ, 1.0 - (xX + zZ), yZ - wX],
+                      [xZ - wY, yZ + wX, 1.0 - (xX + yY)]])
+    cy = math.sqrt(m[0, 0] * m[0, 0] + m[1, 0] * m[1, 0])
+    if cy > np.finfo(float).eps * 4.0:
+        ax, ay, az = math.atan2(m[2, 1], m[2, 2]), math.atan2(-m[2, 0], cy), math.atan2(m[1, 0], m[0, 0])
+    else:
+        ax, ay, az = math.atan2(-m[1, 2], m[1, 1]), math.atan2(-m[2, 0], cy), 0.0
+    ai, aj, ak = (a * (180.0 / np.pi) / 180.0 * np.pi for a in (ax, ay, az))
+    si, sj, sk = math.sin(ai), math.sin(aj), math.sin(ak)
+    ci, cj, ck = math.cos(ai), math.cos(aj), math.cos(ak)
+    cc, cs, sc, ss = ci * ck, ci * sk, si * ck, si * sk
+    pose = np.zeros((4, 4), np.float32)
+    pose[:3, :3] = [[cj * ck, sj * sc - cs, sj * cc + ss], [cj * sk, sj * ss + cc, sj * cs - sc], [-sj, cj * si, cj * ci]]
+    pose[:3, 3] = [float(v) for v in position]
+    pose[3, 3] = 1
+    return pose
+
+
 def read_annotation(path: Path) -> list[tuple[int, np.ndarray]]:
-    """(object id, 4x4 model->camera pose) per ``<obj>`` of a GraspNet annotation xml."""
+    """(object id, 4x4 float32 model->camera pose) per ``<obj>`` of a GraspNet annotation xml (see :func:`graspnet_pose`)."""
     import xml.etree.ElementTree as ET
 
     try:
@@ -188,38 +225,90 @@ def read_annotation(path: Path) -> list[tuple[int, np.ndarray]]:
     for obj in root.iter("obj"):
         try:
             oid = int(obj.findtext("obj_id"))
-            pos = np.array([float(x) for x in obj.findtext("pos_in_world").split()])
-            quat = np.array([float(x) for x in obj.findtext("ori_in_world").split()])
+            pos = [float(x) for x in obj.findtext("pos_in_world").split()]
+            quat = [float(x) for x in obj.findtext("ori_in_world").split()]
+            if len(pos) != 3 or len(quat) != 4:
+                raise ValueError
         except (TypeError, ValueError, AttributeError):
-            raise InputError(f"{path}: an <obj> lacks obj_id / pos_in_world / ori_in_world") from None
-        t = np.eye(4)
-        t[:3, :3] = quaternion_matrix(quat)
-        t[:3, 3] = pos
-        out.append((oid, t))
+            raise InputError(f"{path}: an <obj> lacks obj_id / pos_in_world (3 numbers) / ori_in_world (4)") from None
+        out.append((oid, graspnet_pose(pos, quat)))
     return out
+
+
+def transform_points(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """(n, 3) ``pose @ [p, 1]`` computed as graspnetAPI's ``transform_points`` (one matrix product)."""
+    homog = np.concatenate([points, np.ones((len(points), 1), points.dtype)], axis=-1)
+    if len(points) == 1:  # numpy takes another BLAS path for one column; the reference never has one
+        return np.matmul(pose, np.concatenate([homog, homog]).T).T[:1, :3]
+    return np.matmul(pose, homog.T).T[:, :3]
+
+
+def _read_ply_points(path: Path) -> np.ndarray:
+    """(n, 3) float64 vertex positions of a PLY file (ASCII or binary), as Open3D reads them."""
+    import open3d as o3d
+
+    pts = np.asarray(o3d.io.read_point_cloud(str(path)).points, np.float64)
+    if len(pts) == 0:
+        raise InputError(f"{path}: no points (a GraspNet model's nontextured.ply holds its point model)")
+    return pts
 
 
 @lru_cache(maxsize=512)
 def _graspnet_model(root: str, oid: int, voxel: float) -> tuple[np.ndarray, ForceClosure | SdfForceClosure]:
-    import trimesh
-
     d = Path(root) / "models" / f"{oid:03d}"
     ply, obj = d / "nontextured.ply", d / "textured.obj"
     for p in (ply, obj):
         if not p.exists():
             raise InputError(f"{p}: missing; a GraspNet-1Billion root needs models/{oid:03d}/nontextured.ply and textured.obj")
-    cloud = trimesh.load(ply, process=False)
-    pts = np.asarray(cloud.vertices, np.float64)
+    pts = voxel_downsample(_read_ply_points(ply), voxel)
     sdf = d / "textured.sdf"
     if sdf.exists():  # the reference's contact model: dexnet on the signed-distance grid
-        return voxel_downsample(pts, voxel), SdfForceClosure.from_file(str(sdf))
+        return pts, SdfForceClosure.from_file(str(sdf))
     v, f = _mesh(str(obj))
-    return voxel_downsample(pts, voxel), ForceClosure(v, f)
+    return pts, ForceClosure(v, f)
+
+
+class _Table:
+    """The reference's 1 m table grid (125 x 125 x 6 points, table frame) and the part of it near a box."""
+
+    def __init__(self, proto: Protocol) -> None:
+        n_xy, n_z = int(1.0 / proto.table_grid), int(proto.table_thickness / proto.table_grid)
+        self.x = np.linspace(0, 1.0, n_xy) - 0.5  # create_table_points(1, 1, 0.05, dx=-0.5, dy=-0.5, dz=-0.05)
+        self.z = np.linspace(0, proto.table_thickness, n_z) - proto.table_thickness
+
+    def near(self, cam_from_table: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """(m, 3) camera-frame table points that can lie in one of the camera-frame boxes [lo, hi] (a superset).
+
+        Each box is taken to the table frame (its corners' bounding box, widened by 1 um), the
+        grid points inside any of them are moved to the camera frame by ``transform_points``:
+        the same values as moving the whole grid, for a fraction of the work.
+        """
+        table_from_cam = np.linalg.inv(cam_from_table)
+        sel = np.zeros((len(self.x), len(self.x), len(self.z)), bool)
+        for lo, hi in boxes:
+            corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])])
+            c = corners @ table_from_cam[:3, :3].T + table_from_cam[:3, 3]
+            tlo, thi = c.min(0) - 1e-6, c.max(0) + 1e-6
+            ix = np.flatnonzero((self.x >= tlo[0]) & (self.x <= thi[0]))
+            iy = np.flatnonzero((self.x >= tlo[1]) & (self.x <= thi[1]))
+            iz = np.flatnonzero((self.z >= tlo[2]) & (self.z <= thi[2]))
+            if len(ix) and len(iy) and len(iz):
+                sel[ix[0]:ix[-1] + 1, iy[0]:iy[-1] + 1, iz[0]:iz[-1] + 1] = True
+        i, j, k = np.nonzero(sel)
+        if not len(i):
+            return np.zeros((0, 3))
+        return transform_points(np.stack([self.x[i], self.x[j], self.z[k]], 1), cam_from_table)
 
 
 @dataclass
 class GraspNetSource:
-    """Frames of a GraspNet-1Billion root: every annotated frame of the split's scenes found on disk."""
+    """Frames of a GraspNet-1Billion root: every annotated frame of the split's scenes found on disk.
+
+    Frames are built as graspnetAPI's ``eval_scene`` builds them: the objects and their order
+    from annotation 0, poses from each frame's annotation (float32, :func:`graspnet_pose`), model
+    points voxelised once and moved by ``transform_points``, the table grid moved by the inverse
+    of ``cam0_wrt_table @ camera_poses[frame]`` (only the part that can reach an object's crop).
+    """
 
     root: str
     camera: str
@@ -243,6 +332,7 @@ class GraspNetSource:
                           f"{len(self.scenes)}", stacklevel=2)
         self.identity = {"graspnet_root": str(Path(self.root).resolve()), "camera": self.camera, "split": self.split,
                          "scenes": self.scenes}
+        self._scene_cache: dict[int, tuple] = {}
 
     def _dir(self, scene: int) -> Path:
         return Path(self.root) / "scenes" / f"scene_{scene:04d}" / self.camera
@@ -254,24 +344,36 @@ class GraspNetSource:
             out.extend(f"{s:04d}/{int(a.stem):04d}" for a in anns)
         return out
 
+    def _scene(self, s: int) -> tuple:
+        """Per scene, once: camera poses, the table alignment and the object order (annotation 0)."""
+        if s not in self._scene_cache:
+            d = self._dir(s)
+            try:
+                cam_poses = np.load(d / "camera_poses.npy")
+                align = np.load(d / "cam0_wrt_table.npy")
+            except (OSError, ValueError) as e:
+                raise InputError(f"{d}: needs camera_poses.npy and cam0_wrt_table.npy ({e})") from None
+            order = [oid for oid, _ in read_annotation(d / "annotations" / "0000.xml")]
+            self._scene_cache = {s: (cam_poses, align, order)}  # scenes come one after the other
+        return self._scene_cache[s]
+
     def frame(self, key: str, proto: Protocol) -> Frame:
         s, a = (int(x) for x in key.split("/"))
-        d = self._dir(s)
-        try:
-            cam_poses = np.load(d / "camera_poses.npy")
-            align = np.load(d / "cam0_wrt_table.npy")
-        except OSError as e:
-            raise InputError(f"{d}: needs camera_poses.npy and cam0_wrt_table.npy ({e})") from None
-        order = [oid for oid, _ in read_annotation(d / "annotations" / "0000.xml")]
-        poses = dict(read_annotation(d / "annotations" / f"{a:04d}.xml"))
+        cam_poses, align, order = self._scene(s)
+        ann = read_annotation(self._dir(s) / "annotations" / f"{a:04d}.xml")
+        if [oid for oid, _ in ann] != order:
+            raise InputError(f"{self._dir(s) / 'annotations' / f'{a:04d}.xml'}: its objects {[o for o, _ in ann]} are "
+                             f"not those of annotation 0000 {order} in the same order (graspnetAPI pairs them by position)")
         objects = []
-        for oid in order:
+        for oid, pose in ann:
             pts, fc = _graspnet_model(self.root, oid, proto.model_voxel)
-            t = poses[oid]
-            objects.append(FrameObject(str(oid), pts @ t[:3, :3].T + t[:3, 3], t, fc))
-        cam_from_table = np.linalg.inv(align @ cam_poses[a])
-        table = table_points(1.0, 1.0, proto.table_thickness, proto.table_grid)
-        return Frame(key, objects, table @ cam_from_table[:3, :3].T + cam_from_table[:3, 3])
+            objects.append(FrameObject(str(oid), transform_points(pts, pose), pose, fc))
+        if a >= len(cam_poses):
+            raise InputError(f"{self._dir(s) / 'camera_poses.npy'}: {len(cam_poses)} poses, no pose for frame {a}")
+        cam_from_table = np.linalg.inv(np.matmul(align, cam_poses[a]))
+        m = proto.crop_margin
+        boxes = [(o.model_points.min(0) - m, o.model_points.max(0) + m) for o in objects]
+        return Frame(key, objects, _TABLES.setdefault(proto.table_grid, _Table(proto)).near(cam_from_table, boxes))
 
     def prediction_path(self, predictions: str, key: str) -> Path:
         s, a = key.split("/")
@@ -279,6 +381,9 @@ class GraspNetSource:
 
     def group_of(self, key: str) -> str:
         return f"scene_{key.split('/')[0]}"
+
+
+_TABLES: dict[float, _Table] = {}
 
 
 def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = 0.08) -> int:
