@@ -5,9 +5,10 @@ roots written by grasplab's own code: 1 to 12 objects per scene, 10 to 1000 pred
 widths at the 0.1 clip, NMS twins, grasps pushed into the objects and the table, random poses) are
 evaluated by both evaluators on the same files, each single-process:
 
-* graspnetAPI in the separate venv of scripts/setup_graspnetapi.sh, twice: its own
-  ``eval_scene`` untouched (the CPU time), and with its functions wrapped to log the per-grasp
-  record (``graspnet_ref_eval.py record``);
+* graspnetAPI in the separate venv of scripts/setup_graspnetapi.sh: its own ``eval_scene`` with
+  its functions wrapped to log the per-grasp record (``graspnet_ref_eval.py record``; the CPU time
+  of that run), and on the sets of ``PLAIN_TIMED`` once more untouched (``time``: its CPU time is
+  the one compared there, and the results must be the same as with the wrappers);
 * ours through ``grasplab_evaluation.run._eval_group`` with the per-grasp record (CPU time with
   the model caches emptied first, so model loading is included for both).
 
@@ -33,7 +34,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 REF_PY = os.environ.get("GRASPNETAPI_PYTHON", ".venv-graspnetapi/bin/python")
 DATA = Path(os.environ.get("BENCH_EVAL_DATA", "data/parity"))
-MU = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
+PLAIN_TIMED = ("obj6_p50",)  # sets also timed with graspnetAPI untouched (the rest: in the record run)
 
 
 def run_ours(root: Path, scenes: list[int]) -> tuple[list[dict], float]:
@@ -167,16 +168,19 @@ def main(out: str = "reports/bench_eval.json", *names: str) -> None:
         if not have_ref:
             row["graspnetAPI"] = f"skipped: {REF_PY} missing (run scripts/setup_graspnetapi.sh)"
         else:
-            timed = run_reference("time", root, scenes, refdir / f"{name}_time.npz")
             rec = run_reference("record", root, scenes, refdir / f"{name}_record.npz")
-            if not np.array_equal(timed["res"], rec["res"]):
-                raise SystemExit(f"{name}: graspnetAPI gave different results with and without the record wrappers")
-            cmp = compare(name, frames, rec, timed["res"], scenes)
-            ref_cpu = float(timed["cpu_seconds"].sum())
+            ref_cpu, how = float(rec["cpu_seconds"].sum()), "eval_scene with the record wrappers"
+            if name in PLAIN_TIMED:  # graspnetAPI untouched: the wrappers' cost, and the same results
+                timed = run_reference("time", root, scenes, refdir / f"{name}_time.npz")
+                if not np.array_equal(timed["res"], rec["res"]):
+                    raise SystemExit(f"{name}: graspnetAPI gave other results with the record wrappers than without")
+                row["graspnetAPI_cpu_seconds_with_wrappers"] = ref_cpu
+                ref_cpu, how = float(timed["cpu_seconds"].sum()), "eval_scene untouched"
+            cmp = compare(name, frames, rec, rec["res"], scenes)
             union = sum(s["grasps_compared"] for s in cmp["per_scene"])
             same = sum(s["grasps_identical"] for s in cmp["per_scene"])
-            row |= {"graspnetAPI_cpu_seconds": ref_cpu, "speedup": ref_cpu / ours_cpu,
-                    "AP_graspnetAPI": 100 * float(timed["res"].mean()),
+            row |= {"graspnetAPI_cpu_seconds": ref_cpu, "graspnetAPI_timed": how, "speedup": ref_cpu / ours_cpu,
+                    "AP_graspnetAPI": 100 * float(rec["res"].mean()),
                     "AP_ours": float(np.mean([100 * f["precision"].mean() for f in frames])),
                     "grasps_identical_percent": 100.0 * same / max(union, 1), **cmp}
             row["AP_difference"] = row["AP_ours"] - row["AP_graspnetAPI"]

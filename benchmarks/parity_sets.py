@@ -181,26 +181,27 @@ def distinct_scores(n: int, rng: np.random.Generator, dtype: str) -> np.ndarray:
     return rng.choice(grid, size=n, replace=False).astype(dtype)
 
 
-def write_set(ps: ParitySet, out: Path, lib: Path, grasps: Path) -> Path:
-    """Write parity set ``ps`` under ``out / ps.name``; returns the root (skipped when complete)."""
+def write_root(root: Path, lib: Path, scenes: list[tuple[list[str], np.ndarray, np.ndarray]], per_frame: int,
+               edge: float, dtype: str, seed: int, sdf_cells: int = 90, ply_points: int = 20000) -> list[dict]:
+    """A GraspNet-1Billion-layout root with 256 frames per scene and a prediction dump.
+
+    Args:
+        root: folder to write.
+        lib: our object library (meshes).
+        scenes: per scene (ids 100, 101, ...): object names, (k, 4, 4) ``world_from_object`` (world =
+            table frame, top at z = 0) and (g, 4, 4) ground-truth Panda grasps, world frame.
+        per_frame, edge, dtype, seed: predictions per frame, share of edge cases, dump dtype, seed.
+        sdf_cells, ply_points: SDF cells along the longest side, surface samples of the point model.
+
+    Returns:
+        per scene: id, objects, ground-truth grasps.
+    """
     import trimesh
-    from grasplab_core.store import open_store
     from grasplab_datagen.render.cameras import sample_camera_poses
     from grasplab_datagen.scenes.assets import library_index
-    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
 
-    root = out / ps.name
-    done = root / "parity_set.json"
-    if done.exists() and json.loads(done.read_text())["set"] == asdict(ps) | {"objects": list(ps.objects)}:
-        return root
-    ds = out / f"{ps.name}-scenes"
-    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=ps.scenes,
-                              split=ps.split, min_objects=ps.objects[0], max_objects=ps.objects[1], seed=ps.seed),
-                 ds, progress=False)
-    st = open_store(ds / "scenes.zarr", kind="scenes")
     index = library_index(str(lib))
-    all_names = st["scene_objects"].strings("object_name")
-    model_id = {name: j for j, name in enumerate(sorted(set(all_names)))}
+    model_id = {name: j for j, name in enumerate(sorted({n for names, _, _ in scenes for n in names}))}
     for name, j in model_id.items():
         m = root / "models" / f"{j:03d}"
         if (m / "textured.sdf").exists():
@@ -208,19 +209,14 @@ def write_set(ps: ParitySet, out: Path, lib: Path, grasps: Path) -> Path:
         m.mkdir(parents=True, exist_ok=True)
         mesh = trimesh.load(lib / index[name]["mesh_path"], force="mesh", process=False)
         mesh.export(m / "textured.obj")
-        pts = trimesh.sample.sample_surface(mesh, 20000, seed=j)[0]
+        pts = trimesh.sample.sample_surface(mesh, ply_points, seed=j)[0]
         trimesh.PointCloud(np.concatenate([pts, mesh.vertices])).export(m / "nontextured.ply")
-        write_sdf(m / ".tmp-textured.sdf", np.asarray(mesh.vertices), np.asarray(mesh.faces))
+        write_sdf(m / ".tmp-textured.sdf", np.asarray(mesh.vertices), np.asarray(mesh.faces), cells=sdf_cells)
         (m / ".tmp-textured.sdf").replace(m / "textured.sdf")
-    rng = np.random.default_rng(ps.seed)
+    rng = np.random.default_rng(seed)
     counts = []
-    for k in range(ps.scenes):
+    for k, (names, world_from_obj, gt) in enumerate(scenes):
         scene_id = 100 + k
-        os_ = st.child_slice("scenes", "object_ends", k)
-        names = all_names[os_]
-        world_from_obj = np.asarray(st["scene_objects"]["world_from_object"][os_])
-        gs = st.child_slice("scenes", "grasp_ends", k)
-        gt = np.asarray(st["grasps"]["world_from_grasp"][gs], np.float64)
         counts.append({"scene": scene_id, "objects": len(names), "ground_truth_grasps": len(gt)})
         d = root / "scenes" / f"scene_{scene_id:04d}" / "realsense"
         (d / "annotations").mkdir(parents=True, exist_ok=True)
@@ -243,15 +239,42 @@ def write_set(ps: ParitySet, out: Path, lib: Path, grasps: Path) -> Path:
                             f"<pos_in_world>{p[0]!r} {p[1]!r} {p[2]!r}</pos_in_world>"
                             f"<ori_in_world>{q[0]!r} {q[1]!r} {q[2]!r} {q[3]!r}</ori_in_world></obj>")
             (d / "annotations" / f"{a:04d}.xml").write_text("<scene>" + "".join(objs) + "</scene>")
-            rows = predictions(gt, centres, ps.per_frame, ps.edge, rng)
+            rows = predictions(gt, centres, per_frame, edge, rng)
             rows[:, 0] = distinct_scores(len(rows), rng, "float64")
             rot = rows[:, 4:13].reshape(-1, 3, 3)
             rows[:, 4:13] = (cam_from_world[:3, :3] @ rot).reshape(-1, 9)
             rows[:, 13:16] = rows[:, 13:16] @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]
             rows[:, 16] = -1
-            np.save(dump / f"{a:04d}.npy", rows.astype(ps.dtype))
-    done.write_text(json.dumps({"set": asdict(ps) | {"objects": list(ps.objects)}, "scenes": counts,
-                                "models": {str(j): n for n, j in model_id.items()}}, indent=2))
+            np.save(dump / f"{a:04d}.npy", rows.astype(dtype))
+    return counts
+
+
+def write_set(ps: ParitySet, out: Path, lib: Path, grasps: Path) -> Path:
+    """Write parity set ``ps`` under ``out / ps.name`` (scenes from ``datagen``'s builder); returns the root.
+
+    Skipped when the folder already holds the same set.
+    """
+    from grasplab_core.store import open_store
+    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
+
+    root = out / ps.name
+    done = root / "parity_set.json"
+    if done.exists() and json.loads(done.read_text())["set"] == asdict(ps) | {"objects": list(ps.objects)}:
+        return root
+    ds = out / f"{ps.name}-scenes"
+    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=ps.scenes,
+                              split=ps.split, min_objects=ps.objects[0], max_objects=ps.objects[1], seed=ps.seed),
+                 ds, progress=False)
+    st = open_store(ds / "scenes.zarr", kind="scenes")
+    all_names = st["scene_objects"].strings("object_name")
+    scenes = []
+    for k in range(ps.scenes):
+        os_ = st.child_slice("scenes", "object_ends", k)
+        gs = st.child_slice("scenes", "grasp_ends", k)
+        scenes.append((list(all_names[os_]), np.asarray(st["scene_objects"]["world_from_object"][os_]),
+                       np.asarray(st["grasps"]["world_from_grasp"][gs], np.float64)))
+    counts = write_root(root, lib, scenes, ps.per_frame, ps.edge, ps.dtype, ps.seed)
+    done.write_text(json.dumps({"set": asdict(ps) | {"objects": list(ps.objects)}, "scenes": counts}, indent=2))
     return root
 
 
