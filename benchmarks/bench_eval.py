@@ -146,6 +146,36 @@ def compare(name: str, frames: list[dict], ref_rec: dict, ref_res: np.ndarray, s
     return {"per_scene": per_scene, "differences": diffs}
 
 
+NO_AVX512 = "AVX512F AVX512CD AVX512_SKX AVX512_CLX AVX512_CNL AVX512_ICL"
+
+
+def explain(root: Path, diffs: list[dict], out: Path) -> None:
+    """Annotate each differing grasp (``min_mu`` differences) with graspnetAPI's score of it when its
+    numpy runs without AVX-512 (``NPY_DISABLE_CPU_FEATURES``): where that equals ours, graspnetAPI's
+    own verdict depends on the CPU (numpy's SVML arccos on AVX-512 vs libm's elsewhere)."""
+    todo = [d for d in diffs if d["first_difference"] == "min_mu"]
+    for d in diffs:
+        d["explanation"] = "unexplained"
+    if not todo:
+        return
+    req = out.with_suffix(".request.json")
+    req.write_text(json.dumps([[int(d["frame"][:4]), int(d["frame"][5:]), d["row"], d["graspnetAPI"]["object"]]
+                               for d in todo]))
+    scores = {}
+    for tag, env in (("avx512", {}), ("no_avx512", {"NPY_DISABLE_CPU_FEATURES": NO_AVX512})):
+        dst = out.with_suffix(f".{tag}.json")
+        subprocess.run([REF_PY, str(Path(__file__).parent / "graspnet_ref_eval.py"), "explain", str(root),
+                        str(root / "dump"), "realsense", str(dst), str(req)], check=True, env={**os.environ, **env},
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        scores[tag] = [r["score"] for r in json.loads(dst.read_text())]
+    for d, a, b in zip(todo, scores["avx512"], scores["no_avx512"], strict=True):
+        d["graspnetAPI_min_mu_rerun"], d["graspnetAPI_min_mu_without_avx512"] = a, b
+        if a == d["graspnetAPI"]["min_mu"] and b == d["ours"]["min_mu"] and a != b:
+            d["explanation"] = ("graspnetAPI's own score depends on the CPU: with numpy's AVX-512 (SVML) arccos it "
+                                f"is {a}, without AVX-512 (libm's arccos) {b}, as ours; a contact angle within an "
+                                "ulp of atan(mu)")
+
+
 def main(out: str = "reports/bench_eval.json", *names: str) -> None:
     from _report import write_report
     from parity_sets import SETS, library_fixture, write_set
@@ -177,6 +207,7 @@ def main(out: str = "reports/bench_eval.json", *names: str) -> None:
                 row["graspnetAPI_cpu_seconds_with_wrappers"] = ref_cpu
                 ref_cpu, how = float(timed["cpu_seconds"].sum()), "eval_scene untouched"
             cmp = compare(name, frames, rec, rec["res"], scenes)
+            explain(root, cmp["differences"], refdir / f"{name}_explain.json")
             union = sum(s["grasps_compared"] for s in cmp["per_scene"])
             same = sum(s["grasps_identical"] for s in cmp["per_scene"])
             row |= {"graspnetAPI_cpu_seconds": ref_cpu, "graspnetAPI_timed": how, "speedup": ref_cpu / ours_cpu,

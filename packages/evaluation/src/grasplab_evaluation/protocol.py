@@ -69,23 +69,32 @@ class Protocol:
 
 
 DEVIATIONS: tuple[str, ...] = (
-    "Force closure on GraspNet-1Billion models follows dexnet on the model's textured.sdf (jaw "
-    "marching, quadratic zero crossing, plane-fit normals), vectorised; models without a .sdf (our "
-    "library objects) use ray casting on the triangle mesh with the hit triangle's normal instead: "
-    "same closing line (t + depth * approach), same jaw travel (half the width, to the centre), same "
-    "antipodal test with the normal's sign ignored.",
+    "Force closure on GraspNet-1Billion models repeats dexnet's floating-point operations on the "
+    "model's textured.sdf (float32 poses through Euler degrees, float32 grid transforms, np.linspace "
+    "samples, LAPACK solve and np.roots for the quadratic zero crossing, SVD plane normals, arccos "
+    "angles), vectorised; models without a .sdf (our library objects) use ray casting on the triangle "
+    "mesh with the hit triangle's normal instead: same closing line, same jaw travel, same antipodal "
+    "test with the normal's sign ignored.",
+    "Contact angles within an ulp or two of atan(mu) (e.g. normals at exactly 45 degrees on box edges) "
+    "follow this numpy's arccos; graspnetAPI's verdict there depends on its numpy build and CPU "
+    "(numpy 1.23 uses SVML's arccos on AVX-512 and libm's elsewhere, which differ in the last bit for "
+    "a third of all inputs), so no evaluator can match it on every machine.",
+    "Sample points outside the SDF grid get the distance to the grid plus ten surface thresholds; "
+    "dexnet takes the distance to 1000 surface cells drawn at random (unseeded) when the model loads. "
+    "Both are far from the surface; with dexnet's padding no accepted contact depends on them.",
     "A frame whose prediction file is missing, empty, unreadable or of the wrong shape scores zero "
     "with a warning (the reference crashes); rows with NaN or a non-orthonormal rotation are dropped "
     "with a warning naming the file and row.",
-    "NMS ties (equal scores) are broken by row order (stable sort); the reference's std::sort leaves "
-    "their order unspecified.",
+    "Equal confidences: NMS breaks ties by row order (stable sort); the reference's std::sort leaves "
+    "their order unspecified, and numpy's quicksort (the per-object and final sorts, used here too) "
+    "orders ties differently across numpy versions.",
     "Frames: every annotated frame found on disk is evaluated (the reference assumes 256 per scene); "
     "scenes of the split missing on disk are skipped with a warning.",
     "Embedded datasets: the table grid covers the scene's support top (its extents), not a fixed "
     "1 m square, and object model points are area-uniform samples of the library mesh (5 per cm^2) "
     "voxelised like GraspNet's point models.",
-    "The minimum friction is found by one contact computation per grasp (mu >= tan of the larger "
-    "contact angle), which equals the reference's scan from 1.2 downwards because force closure is "
-    "monotone in mu.",
+    "The minimum friction is found from one contact computation per grasp (the smallest mu whose "
+    "atan no contact angle exceeds), which equals the reference's scan from 1.2 downwards because "
+    "dexnet's contacts do not depend on mu.",
 )
 """Deliberate differences from graspnetAPI, listed in every report."""
