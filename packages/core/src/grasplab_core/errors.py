@@ -1,4 +1,8 @@
-"""Errors with messages that say what went wrong, where, and what to do about it."""
+"""Errors with messages that say what went wrong, where, and what to do about it.
+
+The command-line tools print one of these as one ``error:`` line (:mod:`grasplab_core.cli`):
+:class:`OptionError` exits 2 (usage), every other :class:`GrasplabError` exits 1 (data).
+"""
 
 from __future__ import annotations
 
@@ -17,3 +21,7 @@ class StoreError(GrasplabError):
 
 class InputError(GrasplabError):
     """A user-supplied file or argument is unusable."""
+
+
+class OptionError(InputError):
+    """A command-line option is unusable (out of range, unknown value): a usage error, exit status 2."""

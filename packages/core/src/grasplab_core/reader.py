@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from grasplab_core.errors import StoreError
+from grasplab_core.integrity import rebuild_hint
 from grasplab_core.store import Store, open_store, store_location
 
 POINT_ARRAYS = ("points", "point_instance", "point_grasp")
@@ -52,6 +54,26 @@ class ViewReader:
         self.grasp_ends = np.asarray(v["grasp_ends"][:], np.int64)
         self.has_features = "point_features" in v
         self.feature_names = list(self.store.header.get("feature_names", []))
+        self._check_small()
+
+    def _check_small(self) -> None:
+        """The per-view arrays every item uses, checked once: rigid camera poses, pinhole
+        intrinsics, ends that add up (a store written by another tool may hold anything)."""
+        where, hint = str(self.path), rebuild_hint(self.store.header)
+        bad = np.flatnonzero(~rigid(self.world_from_cam))
+        if bad.size:
+            raise StoreError(f"{where}: views/world_from_cam of view {int(bad[0])} is not a rigid transform "
+                             f"({bad.size} views); {hint}")
+        k = self.intrinsics
+        bad = np.flatnonzero(~(np.isfinite(k).all(axis=(1, 2)) & (k[:, 0, 0] > 0) & (k[:, 1, 1] > 0)
+                               & np.all(k[:, 2] == [0, 0, 1], axis=1)))
+        if bad.size:
+            raise StoreError(f"{where}: views/intrinsics of view {int(bad[0])} is not a pinhole matrix; {hint}")
+        e = self.grasp_ends
+        n_g = self.store.n("view_grasps")
+        if e.size and (np.any(np.diff(e) < 0) or e[0] < 0 or e[-1] != n_g):
+            raise StoreError(f"{where}: views/grasp_ends do not add up to the {n_g} view grasps; {hint}")
+
 
     def __getstate__(self) -> dict[str, Any]:
         return {"path": self.path, "images": self.images, "features": self.features}
@@ -91,3 +113,13 @@ class ViewReader:
         order = np.random.default_rng(seed).permutation(len(self)) if shuffle else range(len(self))
         for i in order:
             yield self[int(i)]
+
+
+def rigid(t: np.ndarray, tol: float = 1e-4) -> np.ndarray:
+    """(n,) bool: which of the (n, 4, 4) transforms are finite and rigid (rotation, last row 0 0 0 1)."""
+    t = np.asarray(t, np.float64)
+    ok = np.isfinite(t).all(axis=(1, 2))
+    r = np.where(ok[:, None, None], t[:, :3, :3], 0.0)
+    err = np.abs(r @ np.swapaxes(r, 1, 2) - np.eye(3)).max(axis=(1, 2))
+    last = np.abs(np.where(ok[:, None], t[:, 3], 0.0) - [0, 0, 0, 1]).max(axis=1)
+    return ok & (err < tol) & (last < tol) & (np.linalg.det(r) > 0)

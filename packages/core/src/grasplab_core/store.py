@@ -2,7 +2,14 @@
 
 Writing is atomic: a :class:`StoreWriter` writes under a hidden temporary name next to the target
 and renames it into place on :meth:`StoreWriter.commit`, after validating it. A store that exists
-under its final name is therefore always complete.
+under its final name is therefore always complete. One process writes a store at a time
+(:mod:`grasplab_core.lock`); a writer that finds the leftovers of a killed one removes them.
+
+Every chunk carries a crc32c checksum and the commit records a manifest of every file with its
+size and hash, and a content digest (:mod:`grasplab_core.integrity`): :func:`open_store` refuses
+a store with a missing, resized or added file, reads of damaged chunks raise
+:class:`~grasplab_core.errors.StoreError`, and :func:`validate_store` hashes every byte and checks
+the stores it was built from.
 
 Example:
     >>> with StoreWriter(path, "library") as w:          # doctest: +SKIP
@@ -16,7 +23,9 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 import uuid
+import warnings
 from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -24,12 +33,35 @@ from typing import Any
 import numpy as np
 import zarr
 
-from grasplab_core.errors import StoreError
+from grasplab_core import integrity, lock
+from grasplab_core.errors import SchemaVersionError, StoreError
+from grasplab_core.integrity import MANIFEST_ATTR, CheckedArray, with_checksum
 from grasplab_core.spec import GROUPS, KINDS, RAGGED, ArraySpec, chunk_rows
 from grasplab_core.version import SCHEMA_VERSION, check_compatible
 
 ATTR = "grasplab"
 """Root attribute holding the store header."""
+
+
+def _command() -> str:
+    """The command line of this process (recorded in headers: the command that rebuilds a store)."""
+    return " ".join([Path(sys.argv[0]).name, *sys.argv[1:]])[:1000]
+
+
+def _seal(root: zarr.Group, tmp: Path, header: dict[str, Any], external: Collection[str] = ()) -> None:
+    """Hash every file of the finished temporary store and write the complete header with its
+    manifest and content digest (one write of the root ``zarr.json``)."""
+    header = json.loads(json.dumps({**header, "complete": True}, default=json_default))
+    manifest = integrity.build_manifest(tmp, external)
+    header["content_digest"] = integrity.content_digest(header, manifest)
+    root.attrs.update({ATTR: header, MANIFEST_ATTR: manifest})
+
+
+def _remove_leftovers(path: Path) -> None:
+    """Remove the temporary stores of killed writers of ``path`` (called with its lock held)."""
+    for p in path.parent.glob(f".tmp-{path.name}-*"):
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
 
 
 def _coerce(spec: ArraySpec, value: Any, group: str) -> np.ndarray:
@@ -83,16 +115,20 @@ class StoreWriter:
         path: final path of the store (a ``.zarr`` folder).
         kind: one of :data:`grasplab_core.spec.KINDS`.
         dims: values of the letter dimensions (``{"H": 480, "W": 640, "N": 20000}``).
-        attrs: extra JSON-serialisable metadata (config, provenance, reports) kept in the header.
+        attrs: extra JSON-serialisable metadata (config, provenance, reports) kept in the header;
+            ``references`` = ``{role: integrity.reference(path)}`` names the stores it was built from.
         overwrite: replace an existing complete store at ``path`` on commit.
+        external: files outside the store it depends on, relative to its parent folder (a
+            library's meshes); their sizes and hashes go into the manifest.
 
     Raises:
-        StoreError: when ``path`` holds a complete store and ``overwrite`` is false, or when the
-            parent folder cannot be written.
+        StoreError: when ``path`` holds a complete store and ``overwrite`` is false, when another
+            process is writing it, or when the parent folder cannot be written.
     """
 
     def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int] | None = None,
-                 attrs: Mapping[str, Any] | None = None, overwrite: bool = False) -> None:
+                 attrs: Mapping[str, Any] | None = None, overwrite: bool = False,
+                 external: Collection[str] = ()) -> None:
         if is_url(path):
             raise StoreError(f"{path}: stores are written to a local folder (an atomic rename needs one); write it "
                              "locally, then copy the folder to the object store (e.g. `aws s3 sync`); readers open URLs")
@@ -103,13 +139,17 @@ class StoreWriter:
         self.dims = {k: int(v) for k, v in (dims or {}).items()}
         self.attrs = dict(attrs or {})
         self.overwrite = overwrite
+        self.external = list(external)
         if self.path.exists() and not overwrite:
             raise StoreError(f"{self.path} already exists; pass overwrite (--overwrite) or remove it")
+        lock.acquire(self.path)
+        self._locked = True
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            _remove_leftovers(self.path)
             self.tmp = self.path.with_name(f".tmp-{self.path.name}-{uuid.uuid4().hex[:8]}")
             self.root = zarr.open_group(str(self.tmp), mode="w", zarr_format=3)
         except OSError as e:
+            self._unlock()
             raise StoreError(f"cannot write {self.path}: {e.strerror or e}; choose a writable --out") from None
         self._buffers: dict[str, dict[str, list[np.ndarray]]] = {g: {} for g in KINDS[kind]}
         self._rows: dict[str, int] = dict.fromkeys(KINDS[kind], 0)
@@ -122,6 +162,11 @@ class StoreWriter:
 
     def __enter__(self) -> StoreWriter:
         return self
+
+    def _unlock(self) -> None:
+        if self._locked:
+            self._locked = False
+            lock.release(self.path)
 
     def __exit__(self, exc_type: object, exc: object, tb: object) -> None:
         if not self._committed:
@@ -166,7 +211,8 @@ class StoreWriter:
                 chunks = (chunk_rows(group, name), *data.shape[1:])
                 arr = self.root[group].create_array(
                     name, shape=(0, *data.shape[1:]), dtype=spec.np_dtype if spec.dtype == "str" else data.dtype,
-                    chunks=chunks, attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+                    chunks=chunks, compressors=with_checksum(),
+                    attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
                 self._arrays[group][name] = arr
             arr.append(data, axis=0)
         self._rows[group] += self._buffered[group]
@@ -183,7 +229,7 @@ class StoreWriter:
                 not isinstance(d, str) or d in self.dims for d in spec.shape) else tuple(0 for _ in spec.shape)
             self._arrays[group][spec.name] = self.root[group].create_array(
                 spec.name, shape=(0, *trailing), dtype=spec.np_dtype,
-                chunks=(chunk_rows(group, spec.name), *[max(1, t) for t in trailing]),
+                chunks=(chunk_rows(group, spec.name), *[max(1, t) for t in trailing]), compressors=with_checksum(),
                 attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
 
     def commit(self) -> Path:
@@ -204,25 +250,31 @@ class StoreWriter:
             "dims": self.dims,
             "complete": False,
             "counts": dict(self._rows),
+            "command": _command(),
             **self.attrs,
         }
         self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
-        problems = validate_store(self.tmp, allow_incomplete=True)
+        problems = validate_store(self.tmp, allow_incomplete=True, references=False)
         if problems:
             self.abort()
             raise StoreError(f"refusing to write {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
-        header["complete"] = True
-        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
+        try:
+            _seal(self.root, self.tmp, header, self.external)
+        except StoreError:
+            self.abort()
+            raise
         if self.path.exists():
             shutil.rmtree(self.path)
         self.tmp.rename(self.path)
         self._committed = True
+        self._unlock()
         return self.path
 
     def abort(self) -> None:
-        """Remove the temporary store (nothing is left half-written)."""
+        """Remove the temporary store (nothing is left half-written) and release the lock."""
         shutil.rmtree(self.tmp, ignore_errors=True)
         self._committed = True
+        self._unlock()
 
 
 PARTIAL_SUFFIX = ".partial"
@@ -256,14 +308,17 @@ class RegionWriter:
             its own). Writers then fill whole shards: set it to the rows one writer writes.
         overwrite: replace an existing complete store at ``path`` on commit.
 
+    The creating process holds the store's lock until :meth:`commit` (or :meth:`release`); the
+    worker processes that :meth:`open` it to fill rows do not lock.
+
     Raises:
-        StoreError: ``path`` exists (without ``overwrite``), or a partial store of another layout
-            is in the way.
+        StoreError: ``path`` exists (without ``overwrite``), another process is writing it, or a
+            partial store of another layout is in the way.
     """
 
     def __init__(self, path: str | Path, kind: str, dims: Mapping[str, int], rows: Mapping[str, int],
                  attrs: Mapping[str, Any] | None = None, optional: Mapping[str, list[str]] | None = None,
-                 overwrite: bool = False, shard_rows: Mapping[str, int] | None = None) -> None:
+                 overwrite: bool = False, shard_rows: Mapping[str, int] | None = None, _worker: bool = False) -> None:
         if is_url(path):
             raise StoreError(f"{path}: stores are written to a local folder (resumable writes need one); write it "
                              "locally, then copy the folder to the object store; readers open URLs")
@@ -280,41 +335,82 @@ class RegionWriter:
                   "shard_rows": {k: int(v) for k, v in (shard_rows or {}).items()}}
         if self.path.exists() and not overwrite:
             raise StoreError(f"{self.path} already exists; pass overwrite (--overwrite) or remove it")
-        if self.tmp.exists():
-            root = zarr.open_group(str(self.tmp), mode="r+")
-            old = root.attrs.get(ATTR, {}).get("layout")
-            if old != layout:
-                raise StoreError(f"{self.tmp} is an interrupted write of another layout ({old} vs {layout}); "
-                                 "remove it or rerun with the original options")
-            self.root = root
-            self.resumed = True
-        else:
-            try:
-                self.path.parent.mkdir(parents=True, exist_ok=True)
-                self.root = zarr.open_group(str(self.tmp), mode="w", zarr_format=3)
-            except OSError as e:
-                raise StoreError(f"cannot write {self.path}: {e.strerror or e}; choose a writable --out") from None
-            for g in KINDS[kind]:
-                zg = self.root.create_group(g)
-                if g not in rows:
-                    continue
-                gspec = GROUPS[g]
-                for spec in gspec.arrays:
-                    if not spec.required and spec.name not in layout["optional"].get(g, []):
-                        continue
-                    trailing = spec.trailing_shape(self.dims)
-                    shard = _shard(layout, g, spec.name)
-                    zg.create_array(spec.name, shape=(int(rows[g]), *trailing), dtype=spec.np_dtype,
-                                    chunks=(chunk_rows(g, spec.name), *trailing), fill_value=_fill(spec),
-                                    shards=(shard, *trailing) if shard else None,
-                                    compressors=_FAST_CODECS.get((g, spec.name), _FAST_ZSTD),
-                                    attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
-            self.root.attrs[ATTR] = {"schema_version": SCHEMA_VERSION, "kind": kind, "dims": self.dims,
-                                     "complete": False, "layout": layout}
-            self.resumed = False
+        self._locked = False
+        if not _worker:
+            lock.acquire(self.path)
+            self._locked = True
+        try:
+            self._open_partial(layout, _worker)
+        except BaseException:
+            self.release()
+            raise
         self.rows = layout["rows"]
         self.layout = layout
         self._appended: set[str] = set()
+
+    def _open_partial(self, layout: dict[str, Any], worker: bool) -> None:
+        """Reopen the partial store of the same layout (resume), or create it."""
+        root = None
+        if self.tmp.exists():
+            try:
+                root = zarr.open_group(str(self.tmp), mode="r+")
+                old = root.attrs.get(ATTR, {}).get("layout")
+            except Exception:  # noqa: BLE001 - a partial store whose root metadata a kill cut short
+                root, old = None, None
+            if root is None:
+                if worker:
+                    raise StoreError(f"{self.tmp}: the partial store cannot be opened; rerun the command")
+                shutil.rmtree(self.tmp, ignore_errors=True)  # nothing in it can be trusted: start over
+            elif old != layout:
+                raise StoreError(f"{self.tmp} is an interrupted write of another layout ({old} vs {layout}); "
+                                 "remove it or rerun with the original options")
+        if root is not None:
+            self.root = root
+            self.resumed = True
+            return
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self.root = zarr.open_group(str(self.tmp), mode="w", zarr_format=3)
+        except OSError as e:
+            raise StoreError(f"cannot write {self.path}: {e.strerror or e}; choose a writable --out") from None
+        rows = layout["rows"]
+        for g in KINDS[self.kind]:
+            zg = self.root.create_group(g)
+            if g not in rows:
+                continue
+            for spec in GROUPS[g].arrays:
+                if not spec.required and spec.name not in layout["optional"].get(g, []):
+                    continue
+                trailing = spec.trailing_shape(self.dims)
+                shard = _shard(layout, g, spec.name)
+                zg.create_array(spec.name, shape=(int(rows[g]), *trailing), dtype=spec.np_dtype,
+                                chunks=(chunk_rows(g, spec.name), *trailing), fill_value=_fill(spec),
+                                shards=(shard, *trailing) if shard else None,
+                                compressors=with_checksum(_FAST_CODECS.get((g, spec.name), _FAST_ZSTD)),
+                                attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+        self.root.attrs[ATTR] = {"schema_version": SCHEMA_VERSION, "kind": self.kind, "dims": self.dims,
+                                 "complete": False, "layout": layout}
+        self.resumed = False
+
+    def release(self) -> None:
+        """Release the store's lock without committing (the partial store stays for a resume)."""
+        if getattr(self, "_locked", False):
+            self._locked = False
+            lock.release(self.path)
+
+    def _unwritten(self) -> list[str]:
+        """Preallocated arrays with chunk (shard) files that no writer wrote: zarr would read them as
+        fill values, so they are refused at commit."""
+        out = []
+        for g in self.rows:
+            for name, arr in self.root[g].arrays():  # type: ignore[union-attr]
+                outer = arr.shards or arr.chunks
+                want = int(np.prod([-(-n // c) for n, c in zip(arr.shape, outer, strict=True)])) if arr.size else 0
+                have = sum(1 for f in (self.tmp / g / name / "c").rglob("*") if f.is_file()) \
+                    if (self.tmp / g / name / "c").exists() else 0
+                if have < want:
+                    out.append(f"{g}/{name}: {want - have} of its {want} chunk files were never written")
+        return out
 
     @classmethod
     def open(cls, path: str | Path) -> RegionWriter:
@@ -324,7 +420,7 @@ class RegionWriter:
             raise StoreError(f"{tmp}: no partial store to write into (create it with RegionWriter first)")
         layout = zarr.open_group(str(tmp), mode="r").attrs[ATTR]["layout"]
         return cls(path, layout["kind"], layout["dims"], layout["rows"], optional=layout["optional"], overwrite=True,
-                   shard_rows=layout.get("shard_rows"))
+                   shard_rows=layout.get("shard_rows"), _worker=True)
 
     def write(self, group: str, start: int, **arrays: Any) -> None:
         """Write rows ``start : start + n`` of a preallocated group (chunk-aligned).
@@ -370,7 +466,7 @@ class RegionWriter:
                 del zg[name]
             if name not in zg:
                 zg.create_array(name, shape=(0, *arr.shape[1:]), dtype=spec.np_dtype,
-                                chunks=(chunk_rows(group, name), *arr.shape[1:]),
+                                chunks=(chunk_rows(group, name), *arr.shape[1:]), compressors=with_checksum(),
                                 attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
             zg[name].append(arr, axis=0)  # type: ignore[union-attr]
 
@@ -388,25 +484,26 @@ class RegionWriter:
                 if spec.required:
                     trailing = spec.trailing_shape(self.dims)
                     self.root[g].create_array(spec.name, shape=(0, *trailing), dtype=spec.np_dtype,
-                                              chunks=(chunk_rows(g, spec.name), *[max(1, t) for t in trailing]))
+                                              chunks=(chunk_rows(g, spec.name), *[max(1, t) for t in trailing]),
+                                              compressors=with_checksum())
         header = {"schema_version": SCHEMA_VERSION, "kind": self.kind, "dims": self.dims, "complete": False,
-                  "counts": {g: _group_len(self.root[g]) for g in KINDS[self.kind]},
+                  "counts": {g: _group_len(self.root[g]) for g in KINDS[self.kind]}, "command": _command(),
                   **self.attrs, **(attrs or {})}
         header["layout"] = self.root.attrs[ATTR]["layout"]
         self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
         # structure, lengths and ragged offsets of everything, but not the data of the one-row-chunk
         # arrays the workers filled (decoding every view again costs about 5% of rendering it, and
         # runs on one core after the parallel part: `datagen validate` reads them all)
-        problems = validate_store(self.tmp, allow_incomplete=True, read_data=[
+        problems = self._unwritten() + validate_store(self.tmp, allow_incomplete=True, references=False, read_data=[
             f"{g}/{spec.name}" for g in KINDS[self.kind] for spec in GROUPS[g].arrays
             if not (g in self.rows and chunk_rows(g, spec.name) == 1)])
         if problems:
             raise StoreError(f"refusing to commit {self.path}, it would be invalid:\n  " + "\n  ".join(problems))
-        header["complete"] = True
-        self.root.attrs[ATTR] = json.loads(json.dumps(header, default=json_default))
+        _seal(self.root, self.tmp, header)
         if self.path.exists():
             shutil.rmtree(self.path)
         self.tmp.rename(self.path)
+        self.release()
         return self.path
 
 
@@ -440,16 +537,24 @@ def json_default(o: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(o)}")
 
 
-class Group(Mapping[str, zarr.Array]):
-    """Read-only view of one group: a mapping array name -> lazy zarr array."""
+class Group(Mapping[str, CheckedArray]):
+    """Read-only view of one group: a mapping array name -> lazy array whose reads are checked
+    (:class:`~grasplab_core.integrity.CheckedArray`)."""
 
-    def __init__(self, zgroup: zarr.Group, name: str) -> None:
+    def __init__(self, zgroup: zarr.Group, name: str, where: str = "", hint: str = "") -> None:
         self._g = zgroup
         self.name = name
-        self._arrays: dict[str, zarr.Array] = dict(zgroup.arrays())  # type: ignore[arg-type]
+        where = where or str(zgroup.store_path)
+        try:
+            arrays = dict(zgroup.arrays())
+        except Exception as e:  # noqa: BLE001 - a damaged zarr.json of one of its arrays
+            raise StoreError(f"{where}/{name}: its array metadata cannot be read ({type(e).__name__}: {e}); the "
+                             f"store is damaged: {hint or 'rebuild it'}") from None
+        self._arrays: dict[str, CheckedArray] = {
+            k: CheckedArray(v, f"{where}/{name}/{k}", hint or "rebuild it") for k, v in arrays.items()}
         self._names = sorted(self._arrays)
 
-    def __getitem__(self, key: str) -> zarr.Array:
+    def __getitem__(self, key: str) -> CheckedArray:
         if key not in self._arrays:
             raise KeyError(f"{self.name}/{key} is not in this store (has {self._names})")
         return self._arrays[key]
@@ -477,12 +582,14 @@ class Store:
         path: store folder.
         kind: store kind.
         header: the root ``grasplab`` attribute (schema version, dims, counts, config, ...).
+        verified: whether its files were checked against its manifest when opened (schema >= 1.2).
     """
 
-    def __init__(self, path: Path, root: zarr.Group, header: dict[str, Any]) -> None:
+    def __init__(self, path: Path, root: zarr.Group, header: dict[str, Any], verified: bool = False) -> None:
         self.path = path
         self.root = root
         self.header = header
+        self.verified = verified
         self.kind: str = header["kind"]
         self.dims: dict[str, int] = header.get("dims", {})
         self._groups: dict[str, Group] = {}  # a complete store is read-only: groups, arrays, ends are cached
@@ -492,7 +599,8 @@ class Store:
         if group not in self._groups:
             if group not in self.root:
                 raise KeyError(f"group {group!r} is not in {self.path} (kind {self.kind!r})")
-            self._groups[group] = Group(self.root[group], group)  # type: ignore[arg-type]
+            self._groups[group] = Group(self.root[group], group, str(self.path),  # type: ignore[arg-type]
+                                        integrity.rebuild_hint(self.header))
         return self._groups[group]
 
     def __contains__(self, group: str) -> bool:
@@ -530,6 +638,28 @@ def store_location(path: str | Path) -> str | Path:
     return path if is_url(path) else Path(path)
 
 
+def _root_attrs(path: str | Path) -> tuple[zarr.Group, dict[str, Any]]:
+    """The root group of a store and its attributes, with one-line errors for what can go wrong."""
+    path = store_location(path)
+    if isinstance(path, Path):
+        if not path.exists():
+            raise StoreError(f"{path} does not exist")
+        meta = path / "zarr.json"
+        if path.is_dir() and meta.is_file():
+            try:
+                json.loads(meta.read_bytes())
+            except (ValueError, OSError) as e:
+                raise StoreError(f"{meta} is damaged (not valid JSON: {str(e)[:80]}); the store cannot be read, "
+                                 "rebuild it with the command that made it") from None
+    try:
+        root = zarr.open_group(str(path), mode="r")
+        attrs = dict(root.attrs)
+    except Exception:  # noqa: BLE001 - zarr raises several types for a non-store folder
+        raise StoreError(f"{path} is not a Zarr store (or cannot be reached); expected a store written by "
+                         "`datagen`") from None
+    return root, attrs
+
+
 def read_header(path: str | Path) -> dict[str, Any]:
     """Read the root header of a store without any checks beyond it being a grasplab store.
 
@@ -540,66 +670,89 @@ def read_header(path: str | Path) -> dict[str, Any]:
     Raises:
         StoreError: when the path is missing or not a grasplab store.
     """
-    path = store_location(path)
-    if isinstance(path, Path) and not path.exists():
-        raise StoreError(f"{path} does not exist")
-    try:
-        root = zarr.open_group(str(path), mode="r")
-    except Exception:  # zarr raises several types for a non-store folder
-        raise StoreError(f"{path} is not a Zarr store (or cannot be reached); expected a store written by "
-                         "`datagen`") from None
-    header = root.attrs.get(ATTR)
+    _, attrs = _root_attrs(path)
+    header = attrs.get(ATTR)
     if not isinstance(header, dict) or "schema_version" not in header:
         raise StoreError(f"{path} is a Zarr store but not a grasplab store (no '{ATTR}' header)")
     return dict(header)
 
 
+_WARNED: set[str] = set()
+
+
 def open_store(path: str | Path, kind: str | None = None) -> Store:
-    """Open a store for reading after checking its schema version, completeness and kind.
+    """Open a store for reading after checking its schema version, completeness, kind and files.
+
+    The files are checked against the store's manifest (every file there, with the size it was
+    written with, its metadata unchanged, see :func:`grasplab_core.integrity.verify_listing`);
+    chunk bytes are checked by their checksums as they are read. A store of schema 1.1 (no
+    checksums) is read with a warning that damage to it cannot be detected.
 
     Args:
         path: the store folder.
         kind: the expected kind, or None for any.
 
     Raises:
-        StoreError: missing, not a store, incomplete, or of another kind.
+        StoreError: missing, not a store, incomplete, of another kind, or damaged.
         SchemaVersionError: written with another schema major.
     """
     path = store_location(path)
-    header = read_header(path)
+    root, attrs = _root_attrs(path)
+    header = attrs.get(ATTR)
+    if not isinstance(header, dict) or "schema_version" not in header:
+        raise StoreError(f"{path} is a Zarr store but not a grasplab store (no '{ATTR}' header)")
+    header = dict(header)
     check_compatible(str(header["schema_version"]), str(path))
     if not header.get("complete", False):
         raise StoreError(f"{path} is incomplete (an interrupted write); rerun the command that makes it")
     if kind is not None and header.get("kind") != kind:
         raise StoreError(f"{path} is a {header.get('kind')!r} store, expected a {kind!r} store")
-    return Store(path, zarr.open_group(str(path), mode="r"), header)
+    verified = integrity.is_checked(header)
+    if verified:
+        integrity.verify_listing(path, header, attrs.get(MANIFEST_ATTR))
+    elif str(path) not in _WARNED:
+        _WARNED.add(str(path))
+        warnings.warn(f"{path}: schema {header['schema_version']} store without checksums, damage to it cannot be "
+                      f"detected; {integrity.rebuild_hint(header)} (schema {SCHEMA_VERSION})", stacklevel=2)
+    return Store(path, root, header, verified=verified)
 
 
 def validate_store(path: str | Path, allow_incomplete: bool = False,
-                   read_data: bool | Collection[str] = True) -> list[str]:
+                   read_data: bool | Collection[str] = True, references: bool = True,
+                   _seen: set[str] | None = None) -> list[str]:
     """Check a store against the schema and return every problem found (empty list = valid).
 
     Checks: header and version, kind and required groups/arrays, dtypes and trailing shapes,
     equal leading lengths per group, ragged ``*_ends`` (non-decreasing, ending at the child's
-    length), and, with ``read_data``, that every chunk decodes and float arrays hold no NaN and
-    that every ``*_from_*`` transform is rigid (``read_data`` may instead name what to read:
-    groups, ``"group"``, or single arrays, ``"group/array"``).
+    length), and, with ``read_data``, that every chunk decodes (its checksum included) and float
+    arrays hold no NaN and that every ``*_from_*`` transform is rigid (``read_data`` may instead
+    name what to read: groups, ``"group"``, or single arrays, ``"group/array"``). A complete store
+    also has every file hashed against its manifest (nothing missing, added, resized or changed),
+    and with ``references`` every store it was built from is validated the same way and must still
+    hold the content it was built from (its content digest).
     """
     path = Path(path)
     problems: list[str] = []
     try:
+        _, attrs = _root_attrs(path)
         header = read_header(path)
     except StoreError as e:
         return [str(e)]
     try:
         check_compatible(str(header["schema_version"]), str(path))
-    except Exception as e:  # SchemaVersionError
+    except SchemaVersionError as e:
         return [str(e)]
     if not allow_incomplete and not header.get("complete", False):
         problems.append(f"{path}: incomplete (interrupted write)")
     kind = header.get("kind")
     if kind not in KINDS:
         return [*problems, f"{path}: unknown kind {kind!r}"]
+    if header.get("complete", False):
+        if integrity.is_checked(header):
+            problems.extend(integrity.verify_files(path, header, attrs.get(MANIFEST_ATTR)))
+        else:
+            problems.append(f"{path}: schema {header['schema_version']} has no checksums, so damage cannot be "
+                            f"detected; {integrity.rebuild_hint(header)} (schema {SCHEMA_VERSION})")
     dims = header.get("dims", {})
     root = zarr.open_group(str(path), mode="r")
     lengths: dict[str, int] = {}
@@ -608,7 +761,11 @@ def validate_store(path: str | Path, allow_incomplete: bool = False,
             problems.append(f"{gname}: group missing")
             continue
         zg = root[gname]
-        present = {k: v for k, v in zg.arrays()}  # type: ignore[union-attr]
+        try:
+            present = {k: v for k, v in zg.arrays()}  # type: ignore[union-attr]
+        except Exception as e:  # noqa: BLE001 - a damaged array zarr.json
+            problems.append(f"{gname}: array metadata cannot be read ({type(e).__name__}: {e})")
+            continue
         gspec = GROUPS[gname]
         glen = None
         for spec in gspec.arrays:
@@ -652,6 +809,16 @@ def validate_store(path: str | Path, allow_incomplete: bool = False,
         last = int(ends[-1]) if ends.size else 0
         if last != lengths[r.child]:
             problems.append(f"{r.parent}/{r.ends}: ends at {last}, but {r.child} has {lengths[r.child]} rows")
+    if references and header.get("complete", False):
+        seen = _seen if _seen is not None else {str(path.resolve())}
+        problems.extend(integrity.check_references(str(path), header))
+        for role, ref in (header.get("references") or {}).items():
+            rp = ref.get("path")
+            if not rp or not Path(rp).exists() or str(Path(rp).resolve()) in seen:
+                continue  # a missing input is reported by check_references
+            seen.add(str(Path(rp).resolve()))
+            problems.extend(f"{role} store {rp} (an input of {path}): {q}"
+                            for q in validate_store(rp, references=True, _seen=seen))
     return problems
 
 
@@ -663,7 +830,7 @@ def _check_data(gname: str, spec: ArraySpec, arr: zarr.Array) -> list[str]:
         try:
             data = np.asarray(arr[start:stop])
         except Exception as e:
-            return [f"{gname}/{spec.name}: rows {start}:{stop} cannot be read ({type(e).__name__}: {e}); "
+            return [f"{gname}/{spec.name}: rows {start}:{stop} cannot be read ({integrity.decode_error(e)}); "
                     "the chunk is corrupted, regenerate the store"]
         if data.dtype.kind == "f":
             bad = ~np.isfinite(data)

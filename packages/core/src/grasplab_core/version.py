@@ -6,6 +6,17 @@ Rules (lerobot style, direction explicit):
   unit, frame or label meaning). A reader refuses any other major.
 * **minor** adds optional arrays or groups. A reader of an older minor ignores what it does not
   know and warns once; a reader of a newer minor reads older data as is.
+
+History:
+
+* 1.0: the layout of :mod:`grasplab_core.spec`.
+* 1.1: the ``grasps`` kind (``grasp_objects``, ``object_grasps``).
+* 1.2: integrity (:mod:`grasplab_core.integrity`): every chunk ends its codecs with a crc32c
+  checksum, the root holds a manifest of every file (size and hash) and the header a
+  ``content_digest``, ``command`` and ``references`` (the digests of the stores it was built
+  from). Minor: a 1.1 reader reads 1.2 stores as before (zarr checks the checksums). This reader
+  reads 1.1 stores with a warning that damage to them cannot be detected, and ``validate``
+  reports them unverifiable (rebuild them to get checksums).
 """
 
 from __future__ import annotations
@@ -14,7 +25,7 @@ import warnings
 
 from grasplab_core.errors import SchemaVersionError
 
-SCHEMA_VERSION = "1.1"
+SCHEMA_VERSION = "1.2"
 """Version of the on-disk layout written by this package (separate from package versions)."""
 
 
