@@ -168,8 +168,13 @@ def _build(src: SourceObject, cfg: LibraryConfig, out_dir: Path) -> dict[str, An
 
     try:
         loaded = trimesh.load(src.path, force="mesh")
+        raw = trimesh.load(src.path, force="mesh", process=False)  # processing drops NaN vertices silently
     except Exception as e:
         raise RepairError(f"cannot be read as a mesh ({type(e).__name__}: {e}); check the file") from None
+    bad = int((~np.isfinite(np.asarray(raw.vertices, np.float64))).any(axis=1).sum()) if len(raw.vertices) else 0
+    if bad:
+        raise RepairError(f"{src.path} has {bad} NaN or infinite vertices; fix the file (a repair would "
+                          "invent the missing surface)")
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise RepairError("file holds no triangles")
     loaded.apply_scale(src.scale)
@@ -228,9 +233,13 @@ def build_library(cfg: LibraryConfig, out: str | Path, workers: int = 1, schedul
     except OSError as e:
         raise InputError(f"--out {out}: cannot write there ({e.strerror}); choose a writable folder") from None
     cfg_path = out / "config.json"
-    if cfg_path.exists() and not overwrite:
-        old = json.loads(cfg_path.read_text())
-        if LibraryConfig(**old).digest() != cfg.digest():
+    built = any((out / "records").glob("*.json")) or (out / STORE_NAME).exists()  # a failed run built nothing
+    if cfg_path.exists() and not overwrite and built:
+        try:
+            old = LibraryConfig(**json.loads(cfg_path.read_text())).digest()
+        except (ValueError, TypeError):
+            old = None
+        if old != cfg.digest():
             raise InputError(f"{out} was built with another configuration ({cfg_path}); "
                              "use another --out, or --overwrite to rebuild")
     if overwrite:
@@ -262,7 +271,8 @@ def assemble_store(out: Path, cfg: LibraryConfig, records: list[dict[str, Any]],
         "build_seconds_wall": wall,
         "object_seconds_total": float(sum(r.get("seconds", 0.0) for r in records)),
     }
-    w = StoreWriter(out / STORE_NAME, "library", attrs=header, overwrite=True)
+    meshes = [r[k] for r in kept for k in ("mesh_path", "hull_path") if r[k]]  # hashed in the store's manifest
+    w = StoreWriter(out / STORE_NAME, "library", attrs=header, overwrite=True, external=meshes)
     with w:
         n_poses = np.array([len(r["stable_probs"]) for r in kept])
         w.append(

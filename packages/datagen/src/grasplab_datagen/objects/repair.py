@@ -112,6 +112,8 @@ def repair_mesh(mesh: trimesh.Trimesh, dilation: float = 5e-4) -> tuple[trimesh.
         raise RepairError("no closed body could be made from the mesh")
     union = manifolds[0] if len(manifolds) == 1 else m3.Manifold.batch_boolean(manifolds, m3.OpType.Add)
     pieces = union.decompose()
+    if not pieces:
+        raise RepairError("the union of its bodies is empty (degenerate or inside-out triangles); check the file")
     if len(pieces) != 1:
         vols = sorted((p.volume() for p in pieces), reverse=True)
         raise RepairError(

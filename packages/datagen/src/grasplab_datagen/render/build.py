@@ -258,13 +258,22 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
 
 def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
                    overwrite: bool = False, progress: bool = True) -> Path:
-    """Render (or resume rendering) ``cfg.dataset`` into the views store ``out``; returns its path."""
+    """Render (or resume rendering) ``cfg.dataset`` into the views store ``out``; returns its path.
+
+    One process renders into ``out`` at a time (a second is refused at once, naming the first).
+    """
+    from grasplab_core.lock import output_lock
+
+    with output_lock(out):
+        return _render_dataset(cfg, Path(out), workers, scheduler, overwrite, progress)
+
+
+def _render_dataset(cfg: RenderConfig, out: Path, workers: int, scheduler: str | None, overwrite: bool,
+                    progress: bool) -> Path:
     from grasplab_core.store import RegionWriter, open_store, read_header
 
-    from grasplab_datagen.parallel import run_tasks
     from grasplab_datagen.render.cameras import load_intrinsics
 
-    out = Path(out)
     src = scenes_store_path(cfg.dataset)
     if not src.exists():
         raise InputError(f"--dataset {cfg.dataset}: no scenes store there; make one with `datagen scenes --out ...`")
@@ -285,16 +294,24 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
             return out  # already rendered with these options
         raise InputError(f"{out} already exists (made with other options); pass --overwrite or choose another --out")
     cfg_path = tasks_dir / "config.json"
-    if cfg_path.exists() and RenderConfig(**json.loads(cfg_path.read_text())).digest() != cfg.digest():
-        if not overwrite:
+    if cfg_path.exists() and _saved_digest(cfg_path) != cfg.digest():
+        if not overwrite and any(tasks_dir.glob("task-*.npz")):
             raise InputError(f"{tasks_dir} is an interrupted render with other options; rerun with those, "
                              "or pass --overwrite to start over")
         from grasplab_core.store import PARTIAL_SUFFIX
 
         shutil.rmtree(tasks_dir)
         shutil.rmtree(out.with_name(out.name + PARTIAL_SUFFIX), ignore_errors=True)
+    stamp = tasks_dir / "scenes_digest"  # finished tasks are views of these scenes only
+    digest = str(st.header.get("content_digest"))
+    if tasks_dir.exists() and (not stamp.exists() or stamp.read_text() != digest) and any(tasks_dir.glob("task-*.npz")):
+        from grasplab_core.store import PARTIAL_SUFFIX
+
+        shutil.rmtree(tasks_dir)  # the scenes store changed since the interrupted run: nothing of it is reusable
+        shutil.rmtree(out.with_name(out.name + PARTIAL_SUFFIX), ignore_errors=True)
     tasks_dir.mkdir(parents=True, exist_ok=True)
     cfg.save(cfg_path)
+    stamp.write_text(digest)
     n_views = n_scenes * cfg.views_per_scene
     if cfg.features not in (None, *FEATURE_NAMES):
         raise InputError(f"--features {cfg.features}: expected one of {sorted(FEATURE_NAMES)}")
@@ -304,6 +321,29 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
     w = RegionWriter(out, "views", dims=dims, rows={"views": n_views},
                      optional={"views": ["point_features"]} if cfg.features else None, overwrite=overwrite,
                      shard_rows={"views": cfg.scenes_per_task * cfg.views_per_scene})
+    try:
+        _render_and_commit(w, cfg, out, st, src, n_scenes, workers, scheduler, progress)
+    finally:
+        w.release()  # a no-op after the commit; after a failure the partial store stays for a resume
+    shutil.rmtree(tasks_dir, ignore_errors=True)
+    return out
+
+
+def _saved_digest(path: Path) -> str | None:
+    """The digest of a saved RenderConfig (None when the file is damaged: a kill while writing it)."""
+    try:
+        return RenderConfig(**json.loads(path.read_text())).digest()
+    except (ValueError, TypeError, OSError):
+        return None
+
+
+def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path, n_scenes: int, workers: int,
+                       scheduler: str | None, progress: bool) -> None:
+    """Render the tasks not done yet, then write the small arrays and the view grasps and commit."""
+    from grasplab_core.integrity import reference
+
+    from grasplab_datagen.parallel import run_tasks
+
     p = cfg.scenes_per_task
     n_tasks = -(-n_scenes // p)
     todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
@@ -324,10 +364,9 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
     w.write("views", 0, scene_index=cat["scene_index"], intrinsics=cat["intrinsics"],
             world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))
     w.commit(attrs={"config": cfg.model_dump(mode="json"), "scenes_store": str(src.resolve()),
+                    "references": {"scenes": reference(src)},
                     "feature_names": FEATURE_NAMES.get(cfg.features or "", []),
                     "variant": st.header.get("variant"), "timing": _timing(stats, done, wall, workers, scheduler)})
-    shutil.rmtree(tasks_dir, ignore_errors=True)
-    return out
 
 
 def _timing(stats: list[dict[str, Any]], done: list[dict[str, Any]], wall: float, workers: int,

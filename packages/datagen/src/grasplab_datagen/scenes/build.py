@@ -191,14 +191,31 @@ def eligible_objects(cfg: ScenesConfig) -> list[str]:
 
 def build_scenes(cfg: ScenesConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
                  progress: bool = True) -> Path:
-    """Build (or resume) the dataset; returns the path of its ``scenes.zarr``."""
+    """Build (or resume) the dataset; returns the path of its ``scenes.zarr``.
+
+    One process builds a dataset folder at a time (a second is refused at once, naming the first).
+    """
+    from grasplab_core.lock import output_lock
+
+    with output_lock(out):
+        return _build_scenes(cfg, Path(out), workers, scheduler, progress)
+
+
+def _saved_config(path: Path) -> ScenesConfig | None:
+    try:
+        return ScenesConfig(**json.loads(path.read_text()))
+    except (ValueError, TypeError, OSError):
+        return None  # damaged (a kill while writing it): nothing was built from it
+
+
+def _build_scenes(cfg: ScenesConfig, out: Path, workers: int, scheduler: str | None, progress: bool) -> Path:
     from grasplab_datagen.parallel import run_tasks
 
-    out = Path(out)
     cfg_path = out / "config.json"
     if cfg_path.exists():
-        old = ScenesConfig(**json.loads(cfg_path.read_text()))
-        if not old.same_dataset(cfg):
+        old = _saved_config(cfg_path)
+        built = any((out / "parts").glob("part-*.npz")) or (out / STORE_NAME).exists()
+        if built and (old is None or not old.same_dataset(cfg)):  # a run that made nothing blocks nothing
             raise InputError(f"{out} holds scenes made with another configuration ({cfg_path}); "
                              "use another --out, or the same options")
     names = eligible_objects(cfg)
@@ -238,10 +255,15 @@ def assemble_store(cfg: ScenesConfig, out: Path, n_parts: int, names: list[str],
     wfs = support_pose(ext)
     stats: list[dict[str, Any]] = []
     obj_end = grasp_end = 0
+    from grasplab_core.integrity import reference
+
     store_path = out / STORE_NAME
+    refs = {"library": reference(Path(cfg.library) / "library.zarr")}
+    if (Path(cfg.grasps) / "grasps.zarr").exists():
+        refs["grasps"] = reference(Path(cfg.grasps) / "grasps.zarr")
     attrs = {"variant": cfg.variant, "config": cfg.model_dump(mode="json"),
              "library": str(Path(cfg.library).resolve()), "grasps": str(Path(cfg.grasps).resolve()),
-             "pool_objects": len(names)}
+             "pool_objects": len(names), "references": refs}
     w = StoreWriter(store_path, "scenes", attrs=attrs, overwrite=True)
     with w:
         for i in range(n_parts):
