@@ -33,7 +33,7 @@ from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
 from grasplab_models import runs
-from grasplab_models.checkpoints import read_checkpoint
+from grasplab_models.checkpoints import build_model_from, read_checkpoint
 from grasplab_models.collision_net import (
     PRESETS,
     CollisionNetConfig,
@@ -195,9 +195,8 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
 
 def load_checkpoint(path: str | Path) -> torch.nn.Module:
     """A trained model from a run folder or checkpoint file (schema-version checked)."""
-    state = read_checkpoint(path)
-    model = build_model(CollisionNetConfig.from_dict(state["config"]))
-    model.load_state_dict(state["model"])
+    state = read_checkpoint(path, "collision-graspnet", "a collision check (classify, refine, --collision)")
+    model = build_model_from(state, path, lambda c: build_model(CollisionNetConfig.from_dict(c)))
     model.eval()
     return model
 

@@ -22,7 +22,7 @@ from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
 from grasplab_models import runs
-from grasplab_models.checkpoints import read_checkpoint
+from grasplab_models.checkpoints import build_model_from, read_checkpoint
 from grasplab_models.contact_net import PRESETS, ContactGraspNet, ContactNetConfig, centre_labels, losses, predict_view
 from grasplab_models.data import ViewDataset, collate_views
 
@@ -124,9 +124,8 @@ def evaluate_contact(model: ContactGraspNet, ds: ViewDataset, idx: np.ndarray) -
 
 
 def load_contact(path: str | Path) -> ContactGraspNet:
-    st = read_checkpoint(path)
-    model = ContactGraspNet(ContactNetConfig.from_dict(st["config"]))
-    model.load_state_dict(st["model"])
+    st = read_checkpoint(path, "contact-graspnet", "Contact-GraspNet prediction")
+    model = build_model_from(st, path, lambda c: ContactGraspNet(ContactNetConfig.from_dict(c)))
     model.eval()
     return model
 
@@ -168,6 +167,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
             the fingers on the surface and count as a collision. None writes the contact distance.
     """
     from grasplab_core.grasps import pose_to_graspnet
+    from grasplab_core.predictions import clear_predictions, write_manifest
     from tqdm import tqdm
 
     from grasplab_models.observe import save_grasps
@@ -177,6 +177,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
     r = ViewReader(data)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    clear_predictions(out)
     t0 = time.perf_counter()
     n = dropped = 0
     filter_s = 0.0
@@ -206,7 +207,5 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
                "views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "s_high": s_high,
                "s_low": s_low, "collision": collision, "opening": opening, "dropped_as_colliding": dropped,
                "filter_seconds_per_view": filter_s / max(len(r), 1)}
-    tmp = out / ".tmp-predict.json"
-    tmp.write_text(json.dumps(summary, indent=2))
-    tmp.replace(out / "predict.json")
+    write_manifest(out, [f"{i:06d}" for i in range(len(r))], data, r.store.header.get("content_digest"), **summary)
     return summary

@@ -23,7 +23,7 @@ from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
 from grasplab_models import runs
-from grasplab_models.checkpoints import read_checkpoint
+from grasplab_models.checkpoints import build_model_from, read_checkpoint
 from grasplab_models.data import ViewDataset, collate_views
 from grasplab_models.graspnet_net import PRESETS, GraspNet, GraspNetConfig, decode, graspnet_labels, graspnet_losses
 
@@ -166,11 +166,8 @@ def evaluate_graspnet(model: GraspNet, ds: Any, idx: np.ndarray, root: Any = Non
 
 
 def load_graspnet(path: str | Path) -> GraspNet:
-    st = read_checkpoint(path)
-    if st.get("model_type") != "graspnet":
-        raise InputError(f"{path}: not a GraspNet checkpoint (model_type {st.get('model_type')!r})")
-    model = GraspNet(GraspNetConfig.from_dict(st["config"]))
-    model.load_state_dict(st["model"])
+    st = read_checkpoint(path, "graspnet", "GraspNet-baseline prediction")
+    model = build_model_from(st, path, lambda c: GraspNet(GraspNetConfig.from_dict(c)))
     model.eval()
     return model
 
@@ -193,6 +190,7 @@ def predict_graspnet_view(model: GraspNet, points: np.ndarray, seed: int = 0) ->
 def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | Path, collision: str | None = None,
                            progress: bool = True) -> dict[str, Any]:
     """Predictions for every view of a store as ``%06d.npz`` (optionally MFCM / Collision-GraspNet filtered)."""
+    from grasplab_core.predictions import clear_predictions, write_manifest
     from tqdm import tqdm
 
     from grasplab_models.contact_train import collision_post_filter
@@ -203,6 +201,7 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
     r = ViewReader(data)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    clear_predictions(out)
     t0 = time.perf_counter()
     n = dropped = 0
     for i in tqdm(range(len(r)), desc="predict graspnet", disable=not progress):
@@ -218,8 +217,6 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
     summary = {"model": "graspnet", "checkpoint": str(Path(checkpoint).resolve()),
                "views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,
                "dropped_as_colliding": dropped}
-    tmp = out / ".tmp-predict.json"
-    tmp.write_text(json.dumps(summary, indent=2))
-    tmp.replace(out / "predict.json")
+    write_manifest(out, [f"{i:06d}" for i in range(len(r))], data, r.store.header.get("content_digest"), **summary)
     return summary
 

@@ -18,7 +18,7 @@ from grasplab_core.errors import InputError
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
-from grasplab_models.checkpoints import save_checkpoint
+from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 
 C = TypeVar("C")
 
@@ -58,12 +58,22 @@ def split_views(scene_index: np.ndarray, test_fraction: float = 0.1) -> tuple[np
 
 
 def resume(model: torch.nn.Module, ckpt: Path) -> tuple[dict | None, int]:
-    """Load a run's checkpoint into ``model`` when there is one: ``(state or None, step)``."""
-    state = torch.load(ckpt, weights_only=False) if ckpt.exists() else None
-    if state is None:
+    """Load a run's checkpoint into ``model`` when there is one: ``(state or None, step)``.
+
+    Raises:
+        InputError: the checkpoint is unreadable or unsafe (:func:`read_checkpoint`), or holds
+            another model's weights (the run folder belongs to another run).
+    """
+    if not ckpt.exists():
         return None, 0
-    model.load_state_dict(state["model"])
-    return state, int(state["step"])
+    state = read_checkpoint(ckpt)
+    try:
+        model.load_state_dict(state["model"])
+        step = int(state["step"])
+    except (RuntimeError, KeyError, TypeError, ValueError) as e:
+        raise InputError(f"{ckpt}: a {state['model_type']} checkpoint whose weights do not fit this model "
+                         f"({type(e).__name__}); this run folder belongs to another run: use another --out") from None
+    return state, step
 
 
 def start(model: torch.nn.Module, out: Path, ctx: dist.DistContext,
@@ -100,9 +110,8 @@ def log_step(ctx: dist.DistContext, out: Path, row: dict[str, Any], model: torch
     with open(out / "log.jsonl", "a") as f:
         f.write(json.dumps(row) + "\n")
     state = {"model": model.state_dict(), "optimizer": opt.state_dict(), "step": row["step"],
-             "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset}
-    if model_type is not None:
-        state["model_type"] = model_type
+             "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset,
+             "model_type": model_type or "collision-graspnet"}
     save_checkpoint(state, out / "checkpoint.pt")
 
 
