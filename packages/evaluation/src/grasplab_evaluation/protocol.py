@@ -82,9 +82,11 @@ DEVIATIONS: tuple[str, ...] = (
     "Sample points outside the SDF grid get the distance to the grid plus ten surface thresholds; "
     "dexnet takes the distance to 1000 surface cells drawn at random (unseeded) when the model loads. "
     "Both are far from the surface; with dexnet's padding no accepted contact depends on them.",
-    "A frame whose prediction file is missing, empty, unreadable or of the wrong shape scores zero "
-    "with a warning (the reference crashes); rows with NaN or a non-orthonormal rotation are dropped "
-    "with a warning naming the file and row.",
+    "The prediction folder is checked before scoring (the reference crashes mid-way): a frame "
+    "without a file, an unreadable or truncated file, one of a non-numeric dtype or the wrong shape, "
+    "or more rows than --max-rows is an error naming the file (--allow-missing scores missing frames "
+    "zero); a file with no grasps scores zero with a warning; rows with NaN or a non-orthonormal "
+    "rotation are dropped with a warning naming the file and row.",
     "Equal confidences: NMS breaks ties by row order (stable sort); the reference's std::sort leaves "
     "their order unspecified, and numpy's quicksort (the per-object and final sorts, used here too) "
     "orders ties differently across numpy versions.",

@@ -122,10 +122,12 @@ class EmbeddedSource:
     views: str
 
     def __post_init__(self) -> None:
+        from grasplab_core.errors import StoreError
+        from grasplab_core.integrity import check_references
         from grasplab_core.reader import ViewReader
         from grasplab_core.store import open_store
 
-        r = ViewReader(self.views)
+        r = ViewReader(self.views)  # files checked against the manifest, camera poses rigid
         self.n = len(r)
         self.scene_index = r.scene_index
         self.world_from_cam = r.world_from_cam
@@ -134,6 +136,13 @@ class EmbeddedSource:
             raise InputError(f"{self.views}: its scenes store {scenes_path!r} is not there; evaluation needs it")
         self.scenes_path = scenes_path
         sc = open_store(scenes_path, kind="scenes")
+        # the scenes (and their library) must still be what the views were rendered from
+        problems = check_references(str(self.views), r.store.header) + check_references(scenes_path, sc.header)
+        if problems:
+            raise StoreError(problems[0])
+        if self.n and int(self.scene_index.max()) >= sc.n("scenes"):
+            raise StoreError(f"{self.views}: views/scene_index reaches scene {int(self.scene_index.max())}, but "
+                             f"{scenes_path} holds {sc.n('scenes')} scenes; render the views again")
         self.split = sc.header.get("config", {}).get("split")
         lib = Path(sc.header.get("library", ""))
         if not (lib / "library.zarr").exists():
@@ -141,6 +150,7 @@ class EmbeddedSource:
         self.library = str(lib)
         self.identity = {"views": str(Path(self.views).resolve()), "scenes": str(Path(scenes_path).resolve()),
                          "library": self.library, "split": self.split,
+                         "views_digest": r.store.header.get("content_digest"),
                          "render_config": r.store.header.get("config"), "variant": sc.header.get("variant")}
 
     def keys(self) -> list[str]:
@@ -395,11 +405,13 @@ def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = 0.
     """
     import os
 
+    from grasplab_core.predictions import clear_predictions
     from grasplab_core.reader import ViewReader
 
     r = ViewReader(views)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    clear_predictions(out)
     rng = np.random.default_rng(seed)
     for i in range(len(r)):
         g = r[i]["grasps"]
@@ -410,4 +422,8 @@ def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = 0.
             np.savez(f, cam_from_grasp=g["cam_from_grasp"][ok].astype(np.float64), width=np.full(int(ok.sum()), opening),
                      score=rng.random(int(ok.sum())))
         tmp.replace(path)
+    from grasplab_core.predictions import write_manifest
+
+    write_manifest(out, [f"{i:06d}" for i in range(len(r))], views, r.store.header.get("content_digest"),
+                   model="oracle", seed=seed)
     return len(r)
