@@ -189,7 +189,7 @@ def test_main_prints_one_line_errors(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sys, "argv", ["datagen", "objects", "--source", str(tmp_path), "--out", str(tmp_path / "o")])
     with pytest.raises(SystemExit) as e:
         main()
-    assert e.value.code == 2
+    assert e.value.code == 1  # a data error (the folder holds no meshes); 2 is for usage errors
     err = capsys.readouterr().err
     assert err.startswith("error: --source") and "Traceback" not in err
 

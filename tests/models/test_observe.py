@@ -58,8 +58,9 @@ def test_depth_files_back_project_to_the_known_geometry(tmp_path):
     np.save(tmp_path / "small.npy", np.zeros((10, 10), np.uint8))
     with pytest.raises(InputError, match="differs from the depth"):
         load_observation(tmp_path / "depth.npy", tmp_path / "K.txt", tmp_path / "small.npy")
+    np.save(tmp_path / "empty.npy", np.zeros((120, 160), np.float32))
     with pytest.raises(InputError, match="no valid pixels"):
-        load_observation(tmp_path / "small.npy", tmp_path / "K.txt").points()
+        load_observation(tmp_path / "empty.npy", tmp_path / "K.txt").points()
     (tmp_path / "bad.txt").write_text("1 2 3")
     with pytest.raises(InputError, match="3x3 pinhole"):
         load_intrinsics(tmp_path / "bad.txt")

@@ -7,7 +7,11 @@ into the camera-frame cloud the models see.
 Files:
 
 * depth: ``.npy`` (H, W) float metres, or a 16-bit ``.png`` in millimetres (``depth_scale``
-  1000, RealSense / GraspNet-1Billion convention); 0 or non-finite = no return.
+  1000, RealSense / GraspNet-1Billion convention); 0 = no return. NaN, infinite or negative
+  values are refused (write 0 where there is no return), and so is an image whose size does not
+  fit ``K`` (its principal point must lie near the image centre, or, when the ``.json`` gives
+  ``width`` and ``height``, the sizes must be equal): a transposed image, another resolution, or
+  an (N, 3) point cloud saved as ``.npy``.
 * intrinsics ``K``: a ``.txt`` / ``.npy`` 3x3 matrix, or a ``.json`` with ``fx, fy, cx, cy``
   (or ``K``).
 * segmentation: ``.npy`` or ``.png`` (H, W) integer labels, 0 = background.
@@ -134,13 +138,54 @@ def load_observation(depth: str | Path, K: str | Path, segmentation: str | Path 
     d = _read_image(dpath, "depth")
     if d.ndim != 2:
         raise InputError(f"--depth {dpath}: expected a single-channel (H, W) image, got shape {d.shape}")
+    if min(d.shape) < MIN_SIDE:
+        raise InputError(f"--depth {dpath}: shape {d.shape} is not a depth image (an (N, 3) point cloud?); expected "
+                         f"(H, W) with both sides >= {MIN_SIDE}")
+    if d.dtype.kind not in "fiu":
+        raise InputError(f"--depth {dpath}: dtype {d.dtype}, expected float metres or integer millimetres")
     scale = depth_scale if depth_scale is not None else (1000.0 if np.issubdtype(d.dtype, np.integer) else 1.0)
-    d = d.astype(np.float32) / np.float32(scale)
-    d[~np.isfinite(d)] = 0.0
+    with np.errstate(invalid="ignore", over="ignore"):
+        d = d.astype(np.float32) / np.float32(scale)
+    bad = int((~np.isfinite(d)).sum())
+    if bad:
+        raise InputError(f"--depth {dpath}: {bad} pixels are NaN or infinite; write 0 for pixels without a return")
+    neg = int((d < 0).sum())
+    if neg:
+        raise InputError(f"--depth {dpath}: {neg} pixels have negative depth (min {float(d.min()):.4g} m); depth is "
+                         "the distance along the optical axis, 0 for no return")
+    K_ = load_intrinsics(K)
+    check_size(d.shape, K_, Path(K), dpath)
     seg = None
     if segmentation is not None:
         seg = _read_image(Path(segmentation), "segmap")
         if seg.shape != d.shape:
             raise InputError(f"--segmap {segmentation}: shape {seg.shape} differs from the depth's {d.shape}")
         seg = seg.astype(np.int64)
-    return Observation(d, load_intrinsics(K), seg)
+    return Observation(d, K_, seg)
+
+
+MIN_SIDE = 16
+CENTRE_TOLERANCE = 0.15
+"""The principal point may sit this fraction of the image size off its centre (real cameras: < 0.03)."""
+
+
+def check_size(shape: tuple[int, ...], K: np.ndarray, kpath: Path, dpath: Path) -> None:
+    """Refuse a depth image whose size does not fit the intrinsics ``K``.
+
+    Raises:
+        InputError: naming both files, the image size and what ``K`` implies.
+    """
+    h, w = int(shape[0]), int(shape[1])
+    if kpath.suffix == ".json":
+        try:
+            d = json.loads(kpath.read_text())
+        except (OSError, ValueError):
+            d = {}
+        if "width" in d and "height" in d and (int(d["width"]), int(d["height"])) != (w, h):
+            raise InputError(f"--depth {dpath} is {w}x{h} but --K {kpath} is for {int(d['width'])}x{int(d['height'])} "
+                             "images; give the intrinsics of this camera mode")
+    off_x, off_y = abs(K[0, 2] / w - 0.5), abs(K[1, 2] / h - 0.5)
+    if off_x > CENTRE_TOLERANCE or off_y > CENTRE_TOLERANCE:
+        raise InputError(f"--depth {dpath} is {w}x{h} but --K {kpath} puts the principal point at "
+                         f"({K[0, 2]:.1f}, {K[1, 2]:.1f}), far from the image centre: K belongs to another image size "
+                         "(or the image is transposed); give the K of this image")

@@ -25,11 +25,11 @@ def cli() -> None:
               help="'pybullet' (embedded pybullet_data), 'acronym' (with --root) or a folder of meshes.")
 @click.option("--root", type=click.Path(file_okay=False), help="ACRONYM root holding grasps/*.h5 and meshes/.")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Library folder to write.")
-@click.option("--units-scale", default=1.0, show_default=True, help="Mesh units -> metres (folder source).")
-@click.option("--limit", type=int, help="Keep only the first N objects of each split (quick demos).")
-@click.option("--similar-fraction", default=0.1, show_default=True, help="Share held out as 'similar'.")
+@click.option("--units-scale", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True), help="Mesh units -> metres (folder source).")
+@click.option("--limit", type=click.IntRange(min=1), help="Keep only the first N objects of each split (quick demos).")
+@click.option("--similar-fraction", default=0.1, show_default=True, type=click.FloatRange(0, 1), help="Share held out as 'similar'.")
 @click.option("--no-hulls", is_flag=True, help="Skip the coacd convex decomposition.")
-@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Local Dask worker processes.")
 @click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--overwrite", is_flag=True, help="Rebuild from scratch instead of resuming.")
@@ -43,20 +43,28 @@ def objects(source: str, root: str | None, out: str, units_scale: float, limit: 
     datagen objects --source ~/meshes --units-scale 0.001 --out data/mylib --workers 2
     datagen objects --source acronym --root ~/acronym --out data/acronym-lib
     """
+    from grasplab_core.lock import output_lock
+
     from grasplab_datagen.config import LibraryConfig
     from grasplab_datagen.objects.library import build_library, library_summary
 
     cfg = LibraryConfig(source=source, root=root, units_scale=units_scale, limit=limit,
                         similar_fraction=similar_fraction, hulls=not no_hulls, seed=seed)
-    build_library(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
+    with output_lock(out):  # one writer per library folder
+        build_library(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
     _print_summary(library_summary(out))
 
 
 def _print_summary(s: dict) -> None:
     click.echo(f"library {s['path']} (schema {s['schema_version']})")
     click.echo(f"  objects kept: {s['objects_kept']}   dropped: {s['objects_dropped']}")
+    names: dict[str, list[str]] = {}
+    for d in s.get("dropped", []):
+        names.setdefault(d["reason"].split(";")[0].split("(")[0].strip(), []).append(d["name"])
     for reason, n in sorted(s["dropped_by_reason"].items(), key=lambda kv: -kv[1]):
-        click.echo(f"    dropped {n:4d} x {reason}")
+        who = names.get(reason, [])
+        listed = ", ".join(who[:8]) + (f" and {len(who) - 8} more" if len(who) > 8 else "")
+        click.echo(f"    dropped {n:4d} x {reason}" + (f": {listed}" if listed else ""))
     click.echo("  splits: " + ", ".join(f"{k} {v}" for k, v in s["splits"].items()))
     for key in ("largest_extent_m", "smallest_extent_m", "mass_kg", "vertices", "hulls", "stable_poses"):
         st = s[key]
@@ -68,11 +76,11 @@ def _print_summary(s: dict) -> None:
 
 @cli.command()
 @click.option("--library", required=True, type=click.Path(file_okay=False), help="Library folder.")
-@click.option("--grasps-per-object", default=2000, show_default=True)
+@click.option("--grasps-per-object", default=2000, show_default=True, type=click.IntRange(min=1))
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Folder for the .h5 files.")
 @click.option("--split", type=click.Choice(["seen", "similar", "novel"]), help="Only this split.")
-@click.option("--limit", type=int, help="Only the first N objects (quick demos).")
-@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--limit", type=click.IntRange(min=1), help="Only the first N objects (quick demos).")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Local Dask worker processes.")
 @click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--seed", default=0, show_default=True)
 def grasps(library: str, grasps_per_object: int, out: str, split: str | None, limit: int | None, workers: int,
@@ -82,10 +90,13 @@ def grasps(library: str, grasps_per_object: int, out: str, split: str | None, li
     \b
     datagen grasps --library data/library --grasps-per-object 2000 --out data/grasps --workers 2
     """
+    from grasplab_core.lock import output_lock
+
     from grasplab_datagen.grasps.label import GraspsConfig, grasps_summary, label_library
 
     cfg = GraspsConfig(library=library, grasps_per_object=grasps_per_object, split=split, limit=limit, seed=seed)
-    label_library(cfg, out, workers=workers, scheduler=scheduler)
+    with output_lock(out):  # one writer per grasps folder
+        label_library(cfg, out, workers=workers, scheduler=scheduler)
     _print_grasps(grasps_summary(out))
 
 
@@ -108,7 +119,7 @@ def _print_grasps(s: dict) -> None:
 @click.argument("grasps_dir", type=click.Path(exists=True, file_okay=False))
 @click.argument("object_name")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
-@click.option("--max-grasps", default=60, show_default=True)
+@click.option("--max-grasps", default=60, show_default=True, type=click.IntRange(min=1))
 def show_grasps(grasps_dir: str, object_name: str, out: str, max_grasps: int) -> None:
     """Picture of an object with its grasps, green = success, red = failure.
 
@@ -142,20 +153,20 @@ def register_grasps_cmd(grasps_dir: str, library: str | None, simulator: str | N
 @cli.command()
 @click.option("--variant", type=click.Choice(["fork01", "col"]), default="fork01", show_default=True,
               help="fork01: collision-free grasps; col: 1:1 colliding / valid labels.")
-@click.option("--scenes", "n_scenes", default=10000, show_default=True, help="Number of scenes.")
+@click.option("--scenes", "n_scenes", default=10000, show_default=True, type=click.IntRange(min=1), help="Number of scenes.")
 @click.option("--library", required=True, type=click.Path(file_okay=False), help="Library folder.")
 @click.option("--grasps", "grasps_dir", required=True, type=click.Path(file_okay=False),
               help="Folder of object grasp files (datagen grasps).")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Dataset folder to write.")
 @click.option("--split", default="seen", show_default=True, help="Library split the objects come from.")
-@click.option("--min-objects", default=8, show_default=True)
-@click.option("--max-objects", default=12, show_default=True)
+@click.option("--min-objects", default=8, show_default=True, type=click.IntRange(min=1))
+@click.option("--max-objects", default=12, show_default=True, type=click.IntRange(min=1))
 @click.option("--support", nargs=3, type=float, default=(0.6, 0.6, 0.6), show_default=True,
               help="Support box extents x y z, m.")
-@click.option("--support-clearance", default=0.0, show_default=True,
+@click.option("--support-clearance", default=0.0, show_default=True, type=click.FloatRange(min=0),
               help="Lower the support for the grasp check, m (Contact-GraspNet: 0.02).")
-@click.option("--scenes-per-part", default=16, show_default=True, help="Scenes per parallel task.")
-@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--scenes-per-part", default=16, show_default=True, type=click.IntRange(min=1), help="Scenes per parallel task.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Local Dask worker processes.")
 @click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--seed", default=0, show_default=True)
 def scenes(variant: str, n_scenes: int, library: str, grasps_dir: str, out: str, split: str, min_objects: int,
@@ -209,7 +220,7 @@ def _print_scenes(s: dict) -> None:
 @click.argument("dataset", type=click.Path(exists=True))
 @click.argument("scene", type=int)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
-@click.option("--max-grasps", default=150, show_default=True)
+@click.option("--max-grasps", default=150, show_default=True, type=click.IntRange(min=1))
 @click.option("--crv", is_flag=True, help="Colour the objects by curvature (red concave, green convex).")
 def show_scene(dataset: str, scene: int, out: str, max_grasps: int, crv: bool) -> None:
     """Picture of one scene with its grasps coloured by label.
@@ -247,17 +258,17 @@ def _scenes_store(target: str) -> Path:
 
 @cli.command()
 @click.option("--dataset", required=True, type=click.Path(exists=True), help="Scenes dataset (datagen scenes).")
-@click.option("--scenes", "n_scenes", type=int, help="Render the first N scenes (default: all).")
-@click.option("--views-per-scene", default=4, show_default=True)
+@click.option("--scenes", "n_scenes", type=click.IntRange(min=1), help="Render the first N scenes (default: all).")
+@click.option("--views-per-scene", default=4, show_default=True, type=click.IntRange(min=1))
 @click.option("--out", required=True, type=click.Path(), help="Views store to write (SHARDS.zarr).")
 @click.option("--camera", default="realsense", show_default=True,
               help="Intrinsics: realsense (640x480), kinect, graspnet-realsense, or a JSON file.")
-@click.option("--points", default=20000, show_default=True, help="Points sampled per view.")
+@click.option("--points", default=20000, show_default=True, type=click.IntRange(min=1), help="Points sampled per view.")
 @click.option("--depth-noise", is_flag=True, help="Gaussian depth noise (0.001, clip 0.005) + 3x3 blur.")
 @click.option("--all-grasps", is_flag=True, help="Keep every scene grasp per view, not only visible ones.")
 @click.option("--features", type=click.Choice(["curvature"]), help="Extra per-point channels (curvature RGB).")
-@click.option("--scenes-per-task", default=4, show_default=True, help="Scenes per parallel task.")
-@click.option("--workers", default=1, show_default=True, help="Local Dask worker processes.")
+@click.option("--scenes-per-task", default=4, show_default=True, type=click.IntRange(min=1), help="Scenes per parallel task.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Local Dask worker processes.")
 @click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--overwrite", is_flag=True, help="Replace an existing store / start over.")
@@ -273,7 +284,7 @@ def render(dataset: str, n_scenes: int | None, views_per_scene: int, out: str, c
 
     cfg = RenderConfig(dataset=dataset, scenes=n_scenes, views_per_scene=views_per_scene, camera=camera,
                        points=points, depth_noise=depth_noise, all_grasps=all_grasps, features=features,
-                       scenes_per_task=scenes_per_task, seed=seed)
+                       scenes_per_task=scenes_per_task, seed=seed)  # ranges: click options; the rest: pydantic
     path = render_dataset(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
     _print_views(views_summary(path))
 
@@ -308,9 +319,9 @@ def _print_views(s: dict) -> None:
 @click.option("--scene", type=int, multiple=True, help="Scene index (a dataset) or scene id (a GraspNet root; repeatable).")
 @click.option("--graspnet", is_flag=True, help="TARGET is a GraspNet-1Billion root: write scenes/.../<camera>/crv/*.png.")
 @click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True)
-@click.option("--vertices", default=1000, show_default=True, help="GraspNet models are decimated to this many vertices.")
-@click.option("--radius", default=0.01, show_default=True, help="Ball radius r, m.")
-@click.option("--bound", default=0.1, show_default=True, help="Normalisation bound b.")
+@click.option("--vertices", default=1000, show_default=True, type=click.IntRange(min=4), help="GraspNet models are decimated to this many vertices.")
+@click.option("--radius", default=0.01, show_default=True, type=click.FloatRange(min=0, min_open=True), help="Ball radius r, m.")
+@click.option("--bound", default=0.1, show_default=True, type=click.FloatRange(min=0, min_open=True), help="Normalisation bound b.")
 @click.option("--unmodified", is_flag=True, help="Sum every edge in the ball (no edge filter), for comparison.")
 @click.option("--out", type=click.Path(dir_okay=False), help=".ply with curvature vertex colours.")
 def curvature(target: str, scene: tuple[int, ...], graspnet: bool, camera: str, vertices: int, radius: float,
@@ -351,7 +362,7 @@ def curvature(target: str, scene: tuple[int, ...], graspnet: bool, camera: str, 
 
 @cli.command()
 @click.argument("mesh", type=click.Path(exists=True, dir_okay=False))
-@click.option("--vertices", default=1000, show_default=True, help="Target vertex count.")
+@click.option("--vertices", default=1000, show_default=True, type=click.IntRange(min=4), help="Target vertex count.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False))
 def decimate(mesh: str, vertices: int, out: str) -> None:
     """Quadric error metric simplification; prints the Hausdorff distance it costs.
@@ -439,12 +450,18 @@ def inspect(target: str, as_json: bool) -> None:
 @cli.command()
 @click.argument("target", type=click.Path(exists=True))
 def validate(target: str) -> None:
-    """Check a store against the schema; print every problem and exit 1 if any.
+    """Check a store and every store it was built from; print every problem and exit 1 if any.
+
+    Every file is hashed against the manifest written with the store (nothing missing, added,
+    truncated or changed), every chunk decoded (its checksum checked), the schema, the ragged
+    offsets and the transforms checked; then the same for its inputs (a views store's scenes
+    store, a scenes store's library and grasps), which must still hold what it was built from.
 
     \b
+    datagen validate data/col-views.zarr
     datagen validate data/library
     """
-    from grasplab_core.store import validate_store
+    from grasplab_core.store import read_header, validate_store
 
     from grasplab_datagen.objects.library import STORE_NAME
 
@@ -454,22 +471,22 @@ def validate(target: str) -> None:
     if problems:
         for pr in problems:
             click.echo(f"problem: {pr}")
-        click.echo(f"{store}: {len(problems)} problem(s)")
+        try:
+            cmd = read_header(store).get("command")
+        except GrasplabError:
+            cmd = None
+        click.echo(f"{store}: {len(problems)} problem(s)" + (f"; rebuild it with `{cmd}`" if cmd else ""))
         sys.exit(1)
-    click.echo(f"{store}: valid")
+    refs = read_header(store).get("references") or {}
+    click.echo(f"{store}: valid" + (f" (and its inputs: {', '.join(refs)})" if refs else ""))
 
 
 def main() -> None:
-    """Entry point: errors raised on purpose print one line and exit 2."""
-    try:
-        cli(standalone_mode=False)
-    except click.exceptions.Abort:
-        sys.exit(130)
-    except click.exceptions.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except GrasplabError as e:
-        click.echo(f"error: {e}", err=True)
-        sys.exit(2)
-    except SystemExit:
-        raise
+    """Entry point: a result, or one line on stderr (exit 2 usage, 1 data; :mod:`grasplab_core.cli`)."""
+    from grasplab_core.cli import run
+
+    run(cli, "datagen")
+
+
+if __name__ == "__main__":
+    main()

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import click
-from grasplab_core.errors import GrasplabError
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -38,23 +36,34 @@ def info(store: str) -> None:
 @click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True)
 @click.option("--predictions", required=True, type=click.Path(), help="Folder of per-frame prediction files.")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Report folder.")
-@click.option("--workers", default=1, show_default=True, help="Processes (Dask) over scenes.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Processes (Dask) over scenes.")
+@click.option("--allow-missing", is_flag=True, help="Score frames without a prediction file 0 instead of refusing.")
+@click.option("--max-rows", default=250_000, show_default=True, type=click.IntRange(min=1),
+              help="Refuse a prediction file with more grasps than this.")
 @click.option("--details", is_flag=True, help="Also write OUT/details.csv: the per-grasp record of every frame "
               "(NMS, object, cut, collision, empty, min mu, rank) to compare with another evaluator.")
 def ap(split: str, data: str | None, graspnet_root: str | None, camera: str, predictions: str, out: str,
-       workers: int, details: bool) -> None:
+       workers: int, allow_missing: bool, max_rows: int, details: bool) -> None:
     """GraspNet-1Billion AP of predictions: report.json, report.md, precision@k plot.
 
     \b
     evaluation ap --split novel --data data/novel-views.zarr --predictions preds/ --out report/
     evaluation ap --split novel --graspnet-root /data/graspnet --camera realsense --predictions dump/ --out report/
     """
+    from grasplab_core.cli import writable_folder
+
+    from grasplab_evaluation.predictions import check_predictions
     from grasplab_evaluation.protocol import Protocol
     from grasplab_evaluation.run import evaluate_ap, write_report
-    from grasplab_evaluation.sources import EmbeddedSource, GraspNetSource
+    from grasplab_evaluation.sources import GRASPNET_SPLITS, EmbeddedSource, GraspNetSource
 
     if (data is None) == (graspnet_root is None):
         raise click.UsageError("give exactly one of --data (our views store) or --graspnet-root")
+    valid = ("seen", "similar", "novel") if data is not None else tuple(GRASPNET_SPLITS)
+    if split not in valid:
+        raise click.BadParameter(f"{split!r} is not a split of {'our datasets' if data else 'GraspNet-1Billion'}; "
+                                 f"use one of {', '.join(valid)}", param_hint="'--split'")
+    writable_folder(out, "--out")  # before the evaluation, not after it
     if data is not None:
         src = EmbeddedSource(data)
         if src.split is not None and src.split != split:
@@ -63,8 +72,9 @@ def ap(split: str, data: str | None, graspnet_root: str | None, camera: str, pre
     else:
         src = GraspNetSource(graspnet_root, camera, split)
         title = f"AP on GraspNet-1Billion {split} ({camera})"
-    Path(out).mkdir(parents=True, exist_ok=True)
+    checked = check_predictions(src, predictions, allow_missing=allow_missing, max_rows=max_rows)
     rep = evaluate_ap(src, predictions, Protocol(), workers=workers, details=Path(out) / "details.csv" if details else None)
+    rep["warnings"], rep["warning_count"] = checked + rep["warnings"], rep["warning_count"] + len(checked)
     write_report(rep, out, title)
     mu = rep["AP_mu"]
     click.echo(f"{title}: AP {rep['AP']:.2f}  AP0.8 {mu['0.8']:.2f}  AP0.4 {mu['0.4']:.2f}  over {rep['frames']} frames "
@@ -235,12 +245,7 @@ def recheck(data: str, refined: str, out: str) -> None:
 
 
 def main() -> None:
-    """Entry point: errors raised on purpose print one line and exit 2."""
-    try:
-        cli(standalone_mode=False)
-    except click.exceptions.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except GrasplabError as e:
-        click.echo(f"error: {e}", err=True)
-        sys.exit(2)
+    """Entry point: a result, or one line on stderr (exit 2 usage, 1 data; :mod:`grasplab_core.cli`)."""
+    from grasplab_core.cli import run
+
+    run(cli, "evaluation")

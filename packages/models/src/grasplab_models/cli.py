@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import json
-import sys
 
 import click
-from grasplab_core.errors import GrasplabError
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -41,9 +39,9 @@ def info(store: str) -> None:
               help="GraspNet baseline only: train on a GraspNet-1Billion root with its own labels (scenes 0-99).")
 @click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True)
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Run folder (resumes when present).")
-@click.option("--steps", default=300, show_default=True, help="Optimiser steps (batches).")
+@click.option("--steps", default=300, show_default=True, type=click.IntRange(min=1), help="Optimiser steps (batches).")
 @click.option("--seed", default=0, show_default=True)
-@click.option("--max-test", default=4000, show_default=True, help="Held-out samples to test on.")
+@click.option("--max-test", default=4000, show_default=True, type=click.IntRange(min=1), help="Held-out samples to test on.")
 @click.option("--features", type=click.Choice(["curvature"]),
               help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
 def train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
@@ -54,6 +52,18 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
     models train --preset cpu-small --data data/col-views.zarr --out runs/cgn-small --steps 300
     models train --model contact-graspnet --preset cpu-small --data data/col-views.zarr --out runs/contact
     """
+    import os
+
+    from grasplab_core.lock import output_lock
+
+    if os.environ.get("RANK", "0") != "0":  # the other ranks of a torchrun launch: rank 0 holds the lock
+        return _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features)
+    with output_lock(out):  # one writer per run folder
+        _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features)
+
+
+def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
+           steps: int, seed: int, max_test: int, features: str | None) -> None:
     if model_name == "graspnet":
         from grasplab_models.graspnet_train import train_graspnet
 
@@ -94,8 +104,8 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
 @click.option("--data", required=True, type=click.Path(exists=True), help="COL views store.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Results .npz (label, score, scene).")
 @click.option("--seed", default=0, show_default=True, help="The seed of the training run to compare with.")
-@click.option("--max-test", default=4000, show_default=True)
-@click.option("--collision-thresh", default=0.01, show_default=True, help="MFCM threshold (graspnet-baseline: 0.01).")
+@click.option("--max-test", default=4000, show_default=True, type=click.IntRange(min=1))
+@click.option("--collision-thresh", default=0.01, show_default=True, type=click.FloatRange(min=0, min_open=True), help="MFCM threshold (graspnet-baseline: 0.01).")
 def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, collision_thresh: float) -> None:
     """Analytic collision check of the held-out COL samples (the same ones `models train` tests on).
 
@@ -114,13 +124,13 @@ def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, colli
 @click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Run folder or checkpoint.pt.")
 @click.option("--data", required=True, type=click.Path(exists=True), help="COL views store.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Refined proposals .npz.")
-@click.option("--tries", default=100, show_default=True)
+@click.option("--tries", default=100, show_default=True, type=click.IntRange(min=1))
 @click.option("--search", type=click.Choice(["random", "greedy"]), default="random", show_default=True,
               help="random: the thesis' independent tries; greedy: rounds around the best try so far.")
-@click.option("--accept", default=0.5, show_default=True,
+@click.option("--accept", default=0.5, show_default=True, type=click.FloatRange(0, 1),
               help="A try is accepted when its collision probability is below this (the thesis: 0.5).")
 @click.option("--seed", default=0, show_default=True)
-@click.option("--max-test", default=4000, show_default=True)
+@click.option("--max-test", default=4000, show_default=True, type=click.IntRange(min=1))
 def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept: float, seed: int,
            max_test: int) -> None:
     """Refine the held-out proposals the model classifies as colliding (all tries batched).
@@ -133,6 +143,7 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
     import numpy as np
     from grasplab_core.reader import ViewReader
 
+    from grasplab_models.checkpoints import read_checkpoint
     from grasplab_models.collision_net import classify
     from grasplab_models.collision_train import col_samples, load_checkpoint, read_rows, test_subset
     from grasplab_models.refine import refine as run_random
@@ -140,6 +151,7 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
 
     run = refine_greedy if search == "greedy" else run_random
 
+    read_checkpoint(checkpoint, "collision-graspnet", "`models refine`")
     model = load_checkpoint(checkpoint)
     r = ViewReader(data)
     _, test_s = col_samples(r)
@@ -175,7 +187,7 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
 
 
 def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real depth image
-    f = click.option("--depth-scale", type=float, help="Stored depth units per metre (default: 1 for float .npy, "
+    f = click.option("--depth-scale", type=click.FloatRange(min=0, min_open=True), help="Stored depth units per metre (default: 1 for float .npy, "
                      "1000 for 16-bit .png).")(f)
     f = click.option("--segmap", type=click.Path(exists=True, dir_okay=False), help="Segmentation (.npy/.png), 0 = none.")(f)
     f = click.option("--K", "K", type=click.Path(exists=True, dir_okay=False),
@@ -191,9 +203,9 @@ def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real
 @click.option("--local-regions", is_flag=True, help="Depth image: predict per segment in a cube around it (needs --segmap).")
 @click.option("--out", required=True, type=click.Path(),
               help="--data: prediction folder (%06d.npz per view); --depth: one grasps .npz.")
-@click.option("--grasps", "n_grasps", default=200, show_default=True, help="Grasps per view (per segment with regions).")
-@click.option("--s-high", default=0.23, show_default=True, help="Score threshold for FPS coverage (thesis best: 0.18).")
-@click.option("--s-low", default=0.19, show_default=True, help="Score threshold for the top-up (thesis best: 0.15).")
+@click.option("--grasps", "n_grasps", default=200, show_default=True, type=click.IntRange(min=1), help="Grasps per view (per segment with regions).")
+@click.option("--s-high", default=0.23, show_default=True, type=click.FloatRange(0, 1), help="Score threshold for FPS coverage (thesis best: 0.18).")
+@click.option("--s-low", default=0.19, show_default=True, type=click.FloatRange(0, 1), help="Score threshold for the top-up (thesis best: 0.15).")
 @click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
 @click.option("--split", type=click.Choice(["seen", "similar", "novel"]),
               help="With --data: refuse a store rendered from scenes of another split.")
@@ -217,11 +229,13 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
 
         from grasplab_core.observation import load_observation
 
+        from grasplab_models.checkpoints import read_checkpoint
         from grasplab_models.contact_train import load_contact
         from grasplab_models.observe import predict_observation, save_grasps
 
         if K is None:
             raise click.UsageError("--depth needs --K (the camera intrinsics)")
+        read_checkpoint(checkpoint, "contact-graspnet", "`models predict --depth`")
         obs = load_observation(depth, K, segmap, depth_scale)
         t = time.perf_counter()
         g = predict_observation(load_contact(checkpoint), obs, n_grasps=n_grasps, local_regions=local_regions,
@@ -243,9 +257,20 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
             pass  # the scenes store moved: nothing to check against
         if found is not None and found != split:
             raise click.UsageError(f"--split {split}: {data} was rendered from '{found}' scenes")
+    from grasplab_core.lock import output_lock
+
     from grasplab_models.checkpoints import read_checkpoint
 
-    if read_checkpoint(checkpoint).get("model_type") == "graspnet":
+    kind = read_checkpoint(checkpoint, ("contact-graspnet", "graspnet"), "`models predict --data`")["model_type"]
+    if collision not in (None, "mfcm"):
+        read_checkpoint(collision, "collision-graspnet", "`models predict --collision`")
+    with output_lock(out):  # one writer per prediction folder
+        _predict_views(kind, checkpoint, data, out, n_grasps, s_high, s_low, collision, opening)
+
+
+def _predict_views(kind: str, checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, s_low: float,
+                   collision: str | None, opening: str) -> None:
+    if kind == "graspnet":
         from grasplab_models.graspnet_train import predict_views_graspnet
 
         s = predict_views_graspnet(checkpoint, data, out, collision=collision)
@@ -273,9 +298,9 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
 @click.option("--depth", type=click.Path(exists=True, dir_okay=False), help="The depth image, drawn underneath.")
 @click.option("--K", "K", type=click.Path(exists=True, dir_okay=False), help="Intrinsics of the depth image.")
 @click.option("--data", type=click.Path(exists=True), help="Or: the views store the grasps belong to.")
-@click.option("--view", default=0, show_default=True, help="With --data: which view.")
-@click.option("--depth-scale", type=float, help="As in predict.")
-@click.option("--max-grasps", default=100, show_default=True, help="Draw the best N.")
+@click.option("--view", default=0, show_default=True, type=click.IntRange(min=0), help="With --data: which view.")
+@click.option("--depth-scale", type=click.FloatRange(min=0, min_open=True), help="As in predict.")
+@click.option("--max-grasps", default=100, show_default=True, type=click.IntRange(min=1), help="Draw the best N.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="PNG to write.")
 def show(grasps_path: str, depth: str | None, K: str | None, data: str | None, view: int, depth_scale: float | None,
          max_grasps: int, out: str) -> None:
@@ -298,9 +323,7 @@ def show(grasps_path: str, depth: str | None, K: str | None, data: str | None, v
     if missing:
         raise click.UsageError(f"--grasps {grasps_path}: missing {sorted(missing)}")
     if data is not None:
-        from grasplab_core.reader import ViewReader
-
-        item = ViewReader(data, images=True)[view]
+        item = _view(data, view, images=True)
         d, intr = item["depth"], item["intrinsics"]
     elif depth is not None and K is not None:
         from grasplab_core.observation import load_observation
@@ -311,6 +334,17 @@ def show(grasps_path: str, depth: str | None, K: str | None, data: str | None, v
         raise click.UsageError("give --depth with --K, or --data with --view")
     plot_grasps(g, intr, out, d.shape, depth=d, max_grasps=max_grasps)
     click.echo(f"wrote {out}")
+
+
+def _view(data: str, view: int, images: bool = False) -> dict:
+    """View ``view`` of a views store (``--view`` out of range is a usage error naming the range)."""
+    from grasplab_core.errors import OptionError
+    from grasplab_core.reader import ViewReader
+
+    r = ViewReader(data, images=images)
+    if view >= len(r):
+        raise OptionError(f"--view {view}: {data} has views 0-{len(r) - 1}")
+    return r[view]
 
 
 def _proposals(path: str) -> tuple[object, object]:
@@ -338,9 +372,9 @@ def _proposals(path: str) -> tuple[object, object]:
 @click.option("--grasps", "grasps_path", required=True, type=click.Path(exists=True, dir_okay=False),
               help="Proposals: a grasps .npz (cam_from_grasp) or GraspNet rows (P, 17) .npy, camera frame.")
 @click.option("--data", type=click.Path(exists=True), help="The scene: a views store ...")
-@click.option("--view", default=0, show_default=True, help="... and its view.")
+@click.option("--view", default=0, show_default=True, type=click.IntRange(min=0), help="... and its view.")
 @_depth_options
-@click.option("--threshold", default=0.5, show_default=True, help="Colliding when the probability is at least this.")
+@click.option("--threshold", default=0.5, show_default=True, type=click.FloatRange(0, 1), help="Colliding when the probability is at least this.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Labelled .npz (score, colliding).")
 def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, depth: str | None, K: str | None,
              segmap: str | None, depth_scale: float | None, threshold: float, out: str) -> None:
@@ -354,15 +388,15 @@ def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, dep
 
     import numpy as np
 
+    from grasplab_models.checkpoints import read_checkpoint
     from grasplab_models.collision_net import classify as run
     from grasplab_models.collision_train import load_checkpoint
     from grasplab_models.observe import save_grasps
 
+    read_checkpoint(checkpoint, "collision-graspnet", "`models classify`")
     pose, width = _proposals(grasps_path)
     if data is not None:
-        from grasplab_core.reader import ViewReader
-
-        pts = ViewReader(data)[view]["points"]
+        pts = _view(data, view)["points"]
     elif depth is not None and K is not None:
         from grasplab_core.observation import load_observation
 
@@ -380,15 +414,10 @@ def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, dep
 
 
 def main() -> None:
-    """Entry point: errors raised on purpose print one line and exit 2."""
-    try:
-        cli(standalone_mode=False)
-    except click.exceptions.ClickException as e:
-        e.show()
-        sys.exit(e.exit_code)
-    except GrasplabError as e:
-        click.echo(f"error: {e}", err=True)
-        sys.exit(2)
+    """Entry point: a result, or one line on stderr (exit 2 usage, 1 data; :mod:`grasplab_core.cli`)."""
+    from grasplab_core.cli import run
+
+    run(cli, "models")
 
 
 if __name__ == "__main__":
