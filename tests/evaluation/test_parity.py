@@ -100,3 +100,24 @@ def test_nearest_points_breaks_exact_ties_by_the_lowest_index_like_argmin():
     assert nearest_points(q, pts).tolist() == [2, 0, 2]
     q2 = np.array([[0.0, 0.0, 3.0]])  # equidistant from all four except by 0.5 vs 1: points 2 and 3 tie
     assert nearest_points(q2, pts).tolist() == [2]
+
+
+def test_sdf_interpolation_is_dexnets_corner_by_corner_sum_bit_for_bit():
+    rng = np.random.default_rng(0)
+    data = rng.normal(size=(7, 5, 6)) * 1e-3
+    fc = SdfForceClosure(data, np.zeros(3), 0.002)
+    dims = np.array(data.shape)
+    g = np.concatenate([rng.uniform(0, dims - 1, (300, 3)), rng.uniform(dims - 1.5, dims - 1e-9, (100, 3))])
+    order = [(0, 0, 0), (1, 0, 0), (0, 1, 0), (0, 0, 1), (1, 1, 0), (0, 1, 1), (1, 0, 1), (1, 1, 1)]
+
+    def dexnet(pt):  # Sdf3D._signed_distance for an in-bounds float point, one corner after the other
+        c = np.array([max(0, min(pt[i], dims[i] - 1)) for i in range(3)])
+        lo, sd = np.floor(c), 0.0
+        for corner in order:
+            p = (lo + corner).astype(np.int64)
+            v = 0.0 if (p >= dims).any() else data[p[0], p[1], p[2]]
+            sd = sd + np.prod(-np.abs(p - c) + 1) * v
+        return sd
+
+    assert fc.sdf(g).tolist() == [dexnet(p) for p in g]
+    assert (fc.sdf(np.array([[-0.1, 1, 1], [1, 1, 6.0]])) > 10 * fc.thr).all()  # outside the grid: far

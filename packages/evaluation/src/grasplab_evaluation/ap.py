@@ -141,6 +141,8 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
     t = t[(t[:, 0] > lo_all[0]) & (t[:, 0] < hi_all[0]) & (t[:, 1] > lo_all[1]) & (t[:, 1] < hi_all[1])
           & (t[:, 2] > lo_all[2]) & (t[:, 2] < hi_all[2])]
     scene = np.concatenate([pts, t])
+    scene = scene[np.argsort(scene[:, 0], kind="stable")]  # by x: each crop is a slice, then y and z tests
+    xs = scene[:, 0]
     evaluated = []
     for k, sel in enumerate(per_obj):
         sel = sel[rows[sel, 0] >= min_score]
@@ -149,8 +151,8 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         r = rows[sel]
         mp = frame.objects[k].model_points
         lo, hi = mp.min(0) - proto.crop_margin, mp.max(0) + proto.crop_margin
-        crop = scene[(scene[:, 0] > lo[0]) & (scene[:, 0] < hi[0]) & (scene[:, 1] > lo[1]) & (scene[:, 1] < hi[1])
-                     & (scene[:, 2] > lo[2]) & (scene[:, 2] < hi[2])]
+        crop = scene[np.searchsorted(xs, lo[0], "right"):np.searchsorted(xs, hi[0], "left")]  # lo < x < hi
+        crop = crop[(crop[:, 1] > lo[1]) & (crop[:, 1] < hi[1]) & (crop[:, 2] > lo[2]) & (crop[:, 2] < hi[2])]
         coll, empty = collision_and_empty(r, crop, proto)
         score = np.full(len(r), -1.0)
         good = np.flatnonzero(~(coll | empty))

@@ -106,18 +106,15 @@ def collision_and_empty(rows: np.ndarray, scene: np.ndarray, proto: Protocol = P
         r, t = rot[s:s + chunk], rows[s:s + chunk, 13:16]
         w, d = rows[s:s + chunk, 1:2], rows[s:s + chunk, 3:4]
         p = np.matmul(scene[None] - t[:, None], r)  # (g, m, 3) = R^T (p - t), the reference's arithmetic
-        x, y, z = p[..., 0], p[..., 1], p[..., 2]
-        m1 = (z > -h / 2) & (z < h / 2)
-        m2 = (x > -db) & (x < d)
-        m3, m4 = y > -(w / 2 + fw), y < -w / 2
-        m5, m6 = y < w / 2 + fw, y > w / 2
-        m7 = (x > -(db + fw)) & (x < -db)
-        left = m1 & m2 & m3 & m4
-        right = m1 & m2 & m5 & m6
-        bottom = m1 & m3 & m5 & m7
-        inner = m1 & m2 & ~m4 & ~m6
-        coll[s:s + chunk] = (left | right | bottom).any(axis=1)
-        empty[s:s + chunk] = inner.sum(axis=1) < proto.empty_points
+        x, ay = p[..., 0], np.abs(p[..., 1])
+        # the reference's masks, merged where negation is exact: -h/2 < z < h/2 is |z| < h/2, the left and
+        # right fingers are w/2 < |y| < w/2 + fw, the space between them |y| <= w/2
+        band = np.abs(p[..., 2]) < h / 2
+        along = band & (x > -db) & (x < d)
+        fingers = along & (ay > w / 2) & (ay < w / 2 + fw)
+        palm = band & (x > -(db + fw)) & (x < -db) & (ay < w / 2 + fw)
+        coll[s:s + chunk] = (fingers | palm).any(axis=1)
+        empty[s:s + chunk] = (along & (ay <= w / 2)).sum(axis=1) < proto.empty_points
     return coll, empty
 
 
@@ -260,11 +257,15 @@ class SdfForceClosure:
 
     def __init__(self, data: np.ndarray, origin: np.ndarray, resolution: float) -> None:
         self.data = np.ascontiguousarray(data, np.float64)
-        self.flat = self.data.reshape(-1)
         self.origin = np.asarray(origin, np.float64)
         self.res = float(resolution)
         self.thr = self.res * np.sqrt(2) / 2
         self.dims = np.array(self.data.shape)
+        padded = np.zeros(self.dims + 1)
+        padded[: self.dims[0], : self.dims[1], : self.dims[2]] = self.data
+        self._padded = padded.reshape(-1)
+        self._pad_dims = self.dims + 1
+        self._corner_offsets = (_CORNERS[:, 0] * self._pad_dims[1] + _CORNERS[:, 1]) * self._pad_dims[2] + _CORNERS[:, 2]
         self.scale = 1.0 / self.res  # autolab_core's inverse similarity: x * (1 / res) + (-(1 / res) * origin)
         self.shift = -self.scale * self.origin
         self.sphere = _sphere_offsets()
@@ -293,20 +294,27 @@ class SdfForceClosure:
         return self.res * g.astype(np.float32).astype(np.float64) + self.origin
 
     def sdf(self, g: np.ndarray) -> np.ndarray:
-        """Trilinear signed distance at grid coordinates (..., 3), dexnet's corner order and sums."""
+        """Trilinear signed distance at grid coordinates (..., 3), dexnet's corner order and sums.
+
+        Corners past the last cell read 0 (a zero layer padded on the upper sides), as dexnet
+        reads 0 for an out-of-bounds corner; each weight is ``-|corner - c| + 1`` per axis,
+        multiplied x, y, z.
+        """
         shape = g.shape[:-1]
         g = g.reshape(-1, 3)
         oob = np.any(g < 0, axis=1) | np.any(g >= self.dims, axis=1)
         c = np.clip(g, 0, self.dims - 1)
-        lo = np.floor(c).astype(np.int64)
+        lo = np.floor(c)
+        w_lo = -np.abs(lo - c) + 1  # (n, 3): the weight of the lower corner along each axis
+        w_hi = -np.abs(lo + 1 - c) + 1
+        li = lo.astype(np.int64)
+        base = (li[:, 0] * self._pad_dims[1] + li[:, 1]) * self._pad_dims[2] + li[:, 2]
         val = np.zeros(len(g))
-        for corner in _CORNERS:
-            p = lo + corner
-            inside = np.all(p < self.dims, axis=1)
-            pc = np.minimum(p, self.dims - 1)
-            v = np.where(inside, self.flat[(pc[:, 0] * self.dims[1] + pc[:, 1]) * self.dims[2] + pc[:, 2]], 0.0)
-            wt = -np.abs(p - c) + 1
-            val = val + (wt[:, 0] * wt[:, 1]) * wt[:, 2] * v
+        for corner, off in zip(_CORNERS, self._corner_offsets, strict=True):
+            wx = w_hi[:, 0] if corner[0] else w_lo[:, 0]
+            wy = w_hi[:, 1] if corner[1] else w_lo[:, 1]
+            wz = w_hi[:, 2] if corner[2] else w_lo[:, 2]
+            val = val + (wx * wy) * wz * self._padded[base + off]
         far = 10 * self.thr + self.res * np.sqrt(((g - c) ** 2).sum(axis=1))
         return np.where(oob, far, val).reshape(shape)
 
