@@ -18,6 +18,7 @@ step where the two records part (NMS, object, cut, collision, empty, min mu).
 
 Usage: ``python benchmarks/bench_eval.py [OUT.json] [SET ...]``; ``BENCH_EVAL_REUSE=1`` reuses the
 reference outputs already in ``data/parity/ref`` (they are slow: about a second per frame).
+``python benchmarks/bench_eval.py --readme`` rewrites the README's evaluation figure from the report.
 """
 
 from __future__ import annotations
@@ -176,6 +177,55 @@ def explain(root: Path, diffs: list[dict], out: Path) -> None:
                                 "ulp of atan(mu)")
 
 
+def _old_grid(self, p: np.ndarray) -> np.ndarray:  # the earlier evaluator: (p - origin) / res, rounded to float32
+    return ((p.astype(np.float32).astype(np.float64) - self.origin) / self.res).astype(np.float32).astype(np.float64)
+
+
+def _float64_pose(position: list[float], quaternion: list[float]) -> np.ndarray:  # the earlier evaluator's poses
+    from grasplab_core.grasps import quaternion_matrix
+
+    t = np.eye(4)
+    t[:3, :3] = quaternion_matrix(np.asarray(quaternion, np.float64))
+    t[:3, 3] = position
+    return t
+
+
+ABLATIONS = {
+    "grid coordinates rounded to float32 (dexnet rounds only the object-frame point, then computes in float64)":
+        ("geometry", "SdfForceClosure", "to_grid", _old_grid),
+    "object poses in float64 from the quaternion (graspnetAPI: Euler degrees and back, float32)":
+        ("sources", None, "graspnet_pose", _float64_pose),
+}
+
+
+def ablations(root: Path, scenes: list[int], rec: dict) -> dict:
+    """Where the earlier evaluator's upward bias came from: ours with one of its deviations put back at a time."""
+    import importlib
+
+    out = {}
+    for what, (mod, cls, attr, fn) in ABLATIONS.items():
+        owner = importlib.import_module(f"grasplab_evaluation.{mod}")
+        owner = getattr(owner, cls) if cls else owner
+        keep = getattr(owner, attr)
+        setattr(owner, attr, fn)
+        try:
+            frames, _ = run_ours(root, scenes)
+        finally:
+            setattr(owner, attr, keep)
+        c = compare("ablation", frames, rec, rec["res"], scenes)
+        flips = {"fail_to_pass": 0, "pass_to_fail": 0, "other": 0}
+        for d in c["differences"]:
+            o, r = d["ours"], d["graspnetAPI"]
+            k = "other"
+            if o and r and (r["min_mu"] == -1) != (o["min_mu"] == -1):
+                k = "fail_to_pass" if r["min_mu"] == -1 else "pass_to_fail"
+            flips[k] += 1
+        out[what] = {"AP_difference_per_scene": [s["AP_difference"] for s in c["per_scene"]],
+                     "grasps_identical_percent": [s["grasps_identical_percent"] for s in c["per_scene"]],
+                     "differing_grasps": flips}
+    return out
+
+
 def main(out: str = "reports/bench_eval.json", *names: str) -> None:
     from _report import write_report
     from parity_sets import SETS, library_fixture, write_set
@@ -215,10 +265,58 @@ def main(out: str = "reports/bench_eval.json", *names: str) -> None:
                     "AP_ours": float(np.mean([100 * f["precision"].mean() for f in frames])),
                     "grasps_identical_percent": 100.0 * same / max(union, 1), **cmp}
             row["AP_difference"] = row["AP_ours"] - row["AP_graspnetAPI"]
+            if name == "obj6_p50":
+                row["ablations"] = ablations(root, scenes, rec)
         rep["sets"][name] = row
         print(json.dumps({k: v for k, v in row.items() if k not in ("differences", "set")}, indent=1), flush=True)
+    rep["table"] = [{"set": n, "scene": s["scene"], "frames": s["frames"], "AP_graspnetAPI": s["AP_graspnetAPI"],
+                     "AP_ours": s["AP_ours"], "AP_difference": s["AP_difference"],
+                     "grasps_identical_percent": s["grasps_identical_percent"],
+                     "cpu_seconds_graspnetAPI_set": r["graspnetAPI_cpu_seconds"], "cpu_seconds_ours_set": r["ours_cpu_seconds"],
+                     "speedup_set": r["speedup"]}
+                    for n, r in rep["sets"].items() if "per_scene" in r for s in r["per_scene"]]
     write_report(out, rep)
 
 
+def readme_figure(rep: dict) -> str:
+    """The README's evaluation figure (its ``fig:eval`` slot), from a bench_eval report."""
+    sets = [r for r in rep["sets"].values() if "per_scene" in r]
+    scenes = [s for r in sets for s in r["per_scene"]]
+    frames = sum(s["frames"] for s in scenes)
+    union = sum(s["grasps_compared"] for s in scenes)
+    same = sum(s["grasps_identical"] for s in scenes)
+    diffs = [d for r in sets for d in r["differences"]]
+    explained = sum(d["explanation"] != "unexplained" for d in diffs)
+    worst = max(abs(s["AP_difference"]) for s in scenes)
+    speed = sorted(r["speedup"] for r in sets)
+    mid = rep["sets"].get("obj6_p50", sets[0])
+    return (f"Against graspnetAPI 1.2.11 on the same files (`make bench`; {len(sets)} parity sets written from our "
+            f"library by `benchmarks/parity_sets.py`: 1 to 12 objects per scene, 10 to 1000 predictions per frame, "
+            f"widths at the clip, NMS twins, pushed and random grasps; {len(scenes)} scenes, {frames:,} frames): "
+            f"the AP of every scene within {worst:.3f} points, {100 * same / union:.2f} % of {union:,} per-grasp "
+            f"scores identical; {explained} of the {len(diffs)} differing grasps have a contact angle within an ulp "
+            f"of atan(mu), where graspnetAPI's own score changes with the CPU it runs on (rerun without AVX-512 it "
+            f"gives ours). {speed[0]:.0f}x to {speed[-1]:.0f}x less CPU time than graspnetAPI, model loading "
+            f"included (5-6 objects, 50 predictions per frame: {mid['ours_cpu_seconds']:.1f} s vs "
+            f"{mid['graspnetAPI_cpu_seconds']:.0f} s for {mid['frames']} frames); `reports/bench_eval.json`, "
+            f"`docs/eval_profile.md`.")
+
+
+def write_readme(report: str = "reports/bench_eval.json", readme: str = "README.md") -> None:
+    """Rewrite the README's ``fig:eval`` slot from the committed report."""
+    import re
+
+    text = Path(readme).read_text()
+    new, n = re.subn(r"(<!-- fig:eval -->).*?(<!-- /fig:eval -->)",
+                     lambda m: m.group(1) + readme_figure(json.loads(Path(report).read_text())) + m.group(2),
+                     text, flags=re.S)
+    if n != 1:
+        raise SystemExit(f"{readme}: expected one <!-- fig:eval --> slot, found {n}")
+    Path(readme).write_text(new)
+
+
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    if sys.argv[1:2] == ["--readme"]:
+        write_readme(*sys.argv[2:])
+    else:
+        main(*sys.argv[1:])
