@@ -104,13 +104,14 @@ def main(out: str = "reports/bench_contact.json") -> None:
                        "same_neighbours": bool(np.array_equal(np.sort(ours_j, 1), np.sort(j, 1))),
                        "max_abs_feature_difference": float(np.abs(got - want).max())}
 
+    rep["inference_cpu_seconds_per_scene"] = {}  # per preset
     for name in ("cpu-small", "thesis"):
         torch.manual_seed(0)
         model = ContactGraspNet(PRESETS[name])
         predict_view(model, x, 200, seed=0)  # warm-up
         with torch.no_grad():
             _, secs = _cpu(lambda m=model: predict_view(m, x, 200, seed=1), repeat=2)
-        rep[f"inference_{name}_cpu_seconds_per_scene"] = secs
+        rep["inference_cpu_seconds_per_scene"][name] = secs
     write_report(out, rep)
     print(rep)
 
