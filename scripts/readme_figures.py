@@ -1,0 +1,262 @@
+"""The measured figures of README.md and docs/scale.md, generated from the committed reports.
+
+Every figure in those two files that comes from a benchmark sits between marker comments::
+
+    <!-- fig:NAME -->...<!-- /fig:NAME -->
+
+and is written here from ``reports/*.json`` (each made through ``benchmarks/_report.py``, which
+records the commit, CPU, cores, load and command). ``python scripts/readme_figures.py`` rewrites
+the slots; ``--check`` only compares and exits 1 naming the slots that drift (a test runs it).
+Slots listed in :data:`OWNED_ELSEWHERE` are left as they are (another engineer's figures).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FILES = [ROOT / "README.md", ROOT / "docs" / "scale.md"]
+SLOT = re.compile(r"(<!-- fig:(?P<name>[\w-]+) -->)(?P<body>.*?)(<!-- /fig:(?P=name) -->)", re.S)
+
+PRICE_CORE_HOUR = 0.04  # docs/scale.md's assumed price of one core-hour, $
+
+OWNED_ELSEWHERE = {"eval": "the evaluation figures (issue 21): filled from reports/bench_eval.json by its owner"}
+
+
+def _load(name: str) -> dict:
+    p = ROOT / "reports" / f"{name}.json"
+    try:
+        return json.loads(p.read_text())
+    except (OSError, ValueError) as e:
+        raise SystemExit(f"{p}: cannot read the report ({e}); run `make bench` (or the benchmark) to make it") from None
+
+
+def _k(x: float) -> str:
+    """A rate with a thousands unit: 94252 -> '94k', 944 -> '944'."""
+    return f"{x / 1000:.0f}k" if x >= 10000 else (f"{x / 1000:.1f}k" if x >= 1000 else f"{x:.0f}")
+
+
+def _same(frac: float) -> str:
+    return "identical labels" if frac == 1.0 else f"{100 * frac:.1f} % of the labels agreeing"
+
+
+def fig_grasps(_: str) -> str:
+    r = _load("bench_grasps")["collision_check"]
+    return (f"python-fcl, BVHs built once: {r['speedup_vs_baseline']:.0f}x the checks per CPU second of trimesh's "
+            f"`CollisionManager` with the object added once, {_same(float(r['labels_agree_with_baseline']))}; "
+            f"`reports/bench_grasps.json`")
+
+
+def fig_scenes(_: str) -> str:
+    r = _load("bench_scenes")
+    f, o, c = r["filter_whole_scenes"], r["ours_whole_scene"], r["scene_speedup_vs_cgn_filter"]
+    rate = f["checks_per_cpu_second"]
+    cand = ", ".join(f"{n:,}" for n in f["candidates"])
+    p = r["projection_10000_scenes_cpu_hours"]
+    return (f"Measured on this 2-core machine (`reports/bench_scenes.json`, CPU time, one process), on every "
+            f"candidate grasp of {f['scenes']} whole scenes ({cand} candidates): {_k(rate['ours'])} checks per CPU "
+            f"second vs {_k(rate['min_distance_single_cgn'])}/s for trimesh's `min_distance_single`, the query "
+            f"Contact-GraspNet's generator makes ({f['speedup_vs_min_distance_single_cgn']:.0f}x), and "
+            f"{_k(rate['in_collision_single'])}/s for `in_collision_single` ({f['speedup_vs_in_collision_single']:.0f}x), "
+            f"{_same(min(f['labels_agreeing_with_in_collision_single'], f['labels_agreeing_with_min_distance_single']))}. "
+            f"A whole scene takes {o['fork01']['cpu_seconds_per_scene']:.3f} s (fork01) / "
+            f"{o['col']['cpu_seconds_per_scene']:.2f} s (col) of CPU, against "
+            f"{c['cgn_style_filter_cpu_seconds_per_scene']:.0f} s measured for the Contact-GraspNet-style filter "
+            f"alone on the same scenes; 10,000 scenes project to {p['fork01']:.2f} h / {p['col']:.2f} h on one core.")
+
+
+def fig_render(_: str) -> str:
+    r = _load("bench_render")
+    e, n, s = r["end_to_end"], r["end_to_end_depth_noise"], r["per_task_steady_state_extra_row"]
+    ray, cm = r["ray_casting"], r["contact_mapping"]
+    return (f"End to end, the whole `render_dataset` call on one core (every task, the first included, and the "
+            f"final commit) makes {e['views_per_cpu_second']:.1f} views per CPU second at 640x480 "
+            f"({n['views_per_cpu_second']:.1f} with depth noise), {e['bytes_per_view'] / 1000:.0f} kB per view; "
+            f"the store's own per-task figure (each process' first task and the commit left out, the larger of "
+            f"wall and CPU time, so waiting on a shared core counts) is {s['views_per_second_per_core']:.1f}/s. "
+            f"Ray casting is {ray['speedup_vs_baseline']:.0f}x trimesh's own ray engine (no embree) on the same rays "
+            f"({100 * ray['same_hit_or_miss']:.1f} % the same hit or miss), contact mapping "
+            f"{cm['speedup_vs_baseline']:.1f}x plain scipy KD-tree queries with "
+            f"{_same(cm['point_labels_agreeing_with_baseline'])} (`reports/bench_render.json`).")
+
+
+def fig_collision_speed(_: str) -> str:
+    c = _load("bench_collision")["checks"]
+    return (f"Speed (`reports/bench_collision.json`, proposals per CPU second, the same proposals of the same "
+            f"views): the fast model {_k(c['collision_graspnet_cpu-small-fast']['per_cpu_second'])}, MFCM "
+            f"{_k(c['mfcm']['per_cpu_second'])}, the occlusion-aware check {_k(c['occlusion_aware']['per_cpu_second'])}, "
+            f"python-fcl on the full meshes (the ground truth) {_k(c['fcl_full_mesh']['per_cpu_second'])}, the "
+            f"faithful cgn-baseline {c['collision_graspnet_cgn-baseline']['per_cpu_second']:.2f}.")
+
+
+def fig_collision_quality(_: str) -> str:
+    r = _load("experiment_collision")
+    d, m = r["data"], r["methods"]
+    sys.path.insert(0, str(ROOT / "packages" / "evaluation" / "src"))
+    from grasplab_evaluation import thesis
+
+    def run(v: dict) -> str:
+        steps = (v.get("source") or {}).get("steps")
+        return f" ({steps} steps)" if steps else ""
+
+    parts = [f"{n}{run(v)} {v['accuracy']:.3f} / {v['auroc']:.3f}" for n, v in m.items()]
+    s9 = thesis.REFINEMENT_SETTINGS_5_9
+    ref = []
+    for search, x in r["refinement"].items():
+        st = x.get("settings") or {}
+        ref.append(f"{100 * x['fully_valid_of_attempted']:.0f} % of the proposals it attempts fully valid with "
+                   f"{search} search (accept below {st.get('accept')}, {st.get('max_tries')} tries; "
+                   f"{100 * x['fully_valid_of_successful']:.0f} % of its successful refinements)")
+    return (f"Quality (`reports/experiment_collision.json`, `pipelines/experiment_collision.sh`: {d['scenes']} COL "
+            f"scenes of the benchmark library, {d['views']} views, up to {d['held_out_samples']} samples of the "
+            f"held-out scenes): accuracy / AUROC "
+            + ", ".join(parts) + ". Refinement, re-checked on the full meshes, makes " + "; ".join(ref)
+            + f". None of this is comparable with the thesis: other objects, short trainings, and its "
+            f"Table 5.9 (51.5 %) used {s9['search']} search accepting below {s9['accept']}, on Contact-GraspNet "
+            f"proposals for GraspNet-1Billion scenes, as a share of the successful refinements.")
+
+
+def fig_contact(_: str) -> str:
+    r = _load("bench_contact")
+    f, b, t = r["fps"], r["ball_query"], r["three_nn"]
+    ok = f["same_points_chosen"] and b["identical_indices"] and t["same_neighbours"]
+    return (f"The pure-PyTorch PointNet++ ops give {'the same answers as' if ok else 'answers that differ from'} "
+            f"Open3D's farthest point sampling and scipy's KD-tree ball query and 3-NN, which are "
+            f"{1 / f['ours_speed_vs_reference']:.0f}x / {1 / b['ours_speed_vs_reference']:.0f}x / "
+            f"{1 / t['ours_speed_vs_reference']:.0f}x faster on one CPU (ours run batched on any torch device); "
+            f"inference takes {r['inference_cpu_seconds_per_scene']['thesis']:.1f} CPU-s per 20000-point scene with "
+            f"the `thesis` preset, {r['inference_cpu_seconds_per_scene']['cpu-small']:.2f} with `cpu-small` "
+            f"(`reports/bench_contact.json`).")
+
+
+def fig_curvature(_: str) -> str:
+    r = _load("bench_curvature")
+    s, a = r["cpu_seconds_per_scene"], r["same_answers"]
+    sys.path.insert(0, str(ROOT / "packages" / "evaluation" / "src"))
+    from grasplab_evaluation import thesis
+
+    return (f"`reports/bench_curvature.json`: {s['ours_modified']:.3f} CPU-s per 10-object scene "
+            f"(~{r['vertices_per_scene']:,.0f} vertices) for the modified measure; 10,000 scenes project to "
+            f"{r['projection_10000_scenes_cpu_hours']:.2f} h on one core (the thesis reports about "
+            f"{thesis.CRV_HOURS_ACRONYM_FORK01:.0f} h for ACRONYM-FORK01-CRV, hardware not stated). The unmodified "
+            f"measure equals twice trimesh's `discrete_mean_curvature_measure` on "
+            f"{100 * a['fraction_agreeing']:.1f} % of {a['vertices']:,} vertices; trimesh computes it "
+            f"{1 / r['speedup_unmodified_vs_trimesh']:.1f}x faster than ours (it is not the hot path).")
+
+
+def fig_scale_data(_: str) -> str:
+    g, s, c, r = _load("bench_grasps"), _load("bench_scenes"), _load("bench_curvature"), _load("bench_render")
+    o, p = s["ours_whole_scene"], s["projection_10000_scenes_cpu_hours"]
+    e, n = r["end_to_end"], r["end_to_end_depth_noise"]
+    samp, phys = g["sampling"]["per_cpu_second"], g["physics"]["ours_per_cpu_second"]
+    hours = {"sampling": 1000 * 2000 / samp / 3600, "physics": 1000 * 2000 / phys / 3600, "fork01": p["fork01"],
+             "col": p["col"], "crv": c["projection_10000_scenes_cpu_hours"],
+             "render": 40000 / e["views_per_cpu_second"] / 3600, "noise": 40000 / n["views_per_cpu_second"] / 3600}
+
+    def cost(h: float) -> str:
+        return f"${h * PRICE_CORE_HOUR:.2f}" if h * PRICE_CORE_HOUR >= 0.01 else "<$0.01"
+
+    rows = [
+        "| stage | measured rate (one core, CPU time) | source | 10,000 scenes (projection) | cost |",
+        "|---|---|---|---|---|",
+        f"| object grasps, 2000 per object for ~1000 objects: antipodal sampling | {samp:.0f} candidates/s | "
+        f"`reports/bench_grasps.json` | {hours['sampling']:.1f} core-h | {cost(hours['sampling'])} |",
+        f"| object grasps: pybullet shake labels ({g['physics']['batch']} per world) | {phys:.1f} grasps/s | same | "
+        f"{hours['physics']:.0f} core-h | {cost(hours['physics'])} |",
+        f"| scenes, FORK01 | {o['fork01']['cpu_seconds_per_scene']:.3f} s per scene | `reports/bench_scenes.json` | "
+        f"{hours['fork01']:.2f} core-h | {cost(hours['fork01'])} |",
+        f"| scenes, COL (1:1 perturbed + clutter) | {o['col']['cpu_seconds_per_scene']:.2f} s per scene | same | "
+        f"{hours['col']:.2f} core-h | {cost(hours['col'])} |",
+        f"| curvature (CRV) per scene | {c['cpu_seconds_per_scene']['ours_modified']:.3f} s per scene | "
+        f"`reports/bench_curvature.json` | {hours['crv']:.2f} core-h | {cost(hours['crv'])} |",
+        f"| rendering, end to end (the whole `render_dataset` call: every task and the commit) | "
+        f"{e['views_per_cpu_second']:.1f} views/s ({n['views_per_cpu_second']:.1f} with depth noise) | "
+        f"`reports/bench_render.json` | 40,000 views: {hours['render']:.2f} core-h ({hours['noise']:.2f} with noise) | "
+        f"{cost(hours['render'])} |",
+        f"| shards on disk | {e['bytes_per_view'] / 1000:.0f} kB per view ({n['bytes_per_view'] / 1000:.0f} kB with "
+        f"depth noise) | same | {40000 * e['bytes_per_view'] / 1e9:.0f} GB ({40000 * n['bytes_per_view'] / 1e9:.0f} GB) | |",
+    ]
+    total = sum(hours[k] for k in ("sampling", "physics", "col", "crv", "render"))
+    return ("\n" + "\n".join(rows) + "\n\n"
+            f"Sampling and physics labels for ~1000 objects, then 10,000 COL scenes with curvature and 4 views each: "
+            f"about {total:.0f} core-hours ({100 * hours['physics'] / total:.0f} % of them the physics labels), "
+            f"{cost(total)} of CPU at ${PRICE_CORE_HOUR} per core-hour, or {total / 16:.1f} hours on a 16-core machine "
+            f"(a projection).\n")
+
+
+def fig_scale_proposals(_: str) -> str:
+    c = _load("bench_collision")["checks"]
+    names = [("collision_graspnet_cpu-small-fast", "Collision-GraspNet fast mode (`cpu-small-fast`)"),
+             ("fcl_full_mesh", "python-fcl on the full meshes, prebuilt BVHs (ground truth)"),
+             ("mfcm", "MFCM (graspnet-baseline's detector, vectorised)"),
+             ("occlusion_aware", "occlusion-aware analytic check"),
+             ("collision_graspnet_cgn-baseline", "faithful Collision-GraspNet (`cgn-baseline`, 22,000 points per proposal)")]
+    rows = ["| check | proposals per CPU second | 1.8M proposals, one core (projection) | source |", "|---|---|---|---|"]
+    for key, label in names:
+        rate = c[key]["per_cpu_second"]
+        h = 1.8e6 / rate / 3600
+        when = f"{h * 3600:.0f} s" if h < 0.1 else (f"{h * 60:.0f} min" if h < 2 else f"{h:.0f} h")
+        rows.append(f"| {label} | {rate:,.{2 if rate < 10 else 0}f} | {when} | `reports/bench_collision.json` |")
+    return "\n" + "\n".join(rows) + "\n"
+
+
+GENERATORS: dict[str, Callable[[str], str]] = {
+    "grasps": fig_grasps, "scenes": fig_scenes, "render": fig_render, "collision-speed": fig_collision_speed,
+    "collision-quality": fig_collision_quality,
+    "contact": fig_contact, "curvature": fig_curvature, "scale-data": fig_scale_data,
+    "scale-proposals": fig_scale_proposals,
+}
+
+
+def render(text: str) -> tuple[str, list[str]]:
+    """``text`` with every known slot regenerated, and the names of the slots found."""
+    found: list[str] = []
+
+    def sub(m: re.Match) -> str:
+        name = m.group("name")
+        found.append(name)
+        if name in OWNED_ELSEWHERE:
+            return m.group(0)
+        if name not in GENERATORS:
+            raise SystemExit(f"unknown figure slot '{name}': add a generator to scripts/readme_figures.py")
+        return m.group(1) + GENERATORS[name](m.group("body")) + m.group(4)
+
+    return SLOT.sub(sub, text), found
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--check", action="store_true", help="compare only; exit 1 when a file drifts from the reports")
+    args = ap.parse_args(argv)
+    drift = []
+    for path in FILES:
+        old = path.read_text()
+        new, found = render(old)
+        if new != old:
+            if args.check:
+                drift.append(f"{path.relative_to(ROOT)}: " + ", ".join(
+                    n for n in found if n not in OWNED_ELSEWHERE and SLOT.search(old) and
+                    _slot(old, n) != _slot(new, n)))
+            else:
+                path.write_text(new)
+                print(f"wrote {path.relative_to(ROOT)} ({', '.join(found)})")
+    if drift:
+        print("figures drift from reports/*.json (run `python scripts/readme_figures.py`): " + "; ".join(drift))
+        return 1
+    return 0
+
+
+def _slot(text: str, name: str) -> str | None:
+    for m in SLOT.finditer(text):
+        if m.group("name") == name:
+            return m.group("body")
+    return None
+
+
+if __name__ == "__main__":
+    sys.exit(main())
