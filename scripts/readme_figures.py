@@ -7,7 +7,8 @@ Every figure in those two files that comes from a benchmark sits between marker 
 and is written here from ``reports/*.json`` (each made through ``benchmarks/_report.py``, which
 records the commit, CPU, cores, load and command). ``python scripts/readme_figures.py`` rewrites
 the slots; ``--check`` only compares and exits 1 naming the slots that drift (a test runs it).
-Slots listed in :data:`OWNED_ELSEWHERE` are left as they are (another engineer's figures).
+The evaluation slot takes ``benchmarks/bench_eval.py``'s own text (``readme_figure``) from its report;
+slots listed in :data:`OWNED_ELSEWHERE` are left as they are.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ SLOT = re.compile(r"(<!-- fig:(?P<name>[\w-]+) -->)(?P<body>.*?)(<!-- /fig:(?P=n
 
 PRICE_CORE_HOUR = 0.04  # docs/scale.md's assumed price of one core-hour, $
 
-OWNED_ELSEWHERE = {"eval": "the evaluation figures (issue 21): filled from reports/bench_eval.json by its owner"}
+OWNED_ELSEWHERE: dict[str, str] = {}  # slot -> owner, for figures another script writes
 
 
 def _load(name: str) -> dict:
@@ -121,6 +122,17 @@ def fig_collision_quality(_: str) -> str:
             f"proposals for GraspNet-1Billion scenes, as a share of the successful refinements.")
 
 
+def fig_eval(body: str) -> str:
+    """The evaluation figure: ``benchmarks/bench_eval.py``'s own text from its report (kept as it is
+    until that report is committed)."""
+    if not (ROOT / "reports" / "bench_eval.json").exists():
+        return body
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import bench_eval
+
+    return bench_eval.readme_figure(_load("bench_eval"))
+
+
 def fig_contact(_: str) -> str:
     r = _load("bench_contact")
     f, b, t = r["fps"], r["ball_query"], r["three_nn"]
@@ -207,7 +219,7 @@ def fig_scale_proposals(_: str) -> str:
 
 GENERATORS: dict[str, Callable[[str], str]] = {
     "grasps": fig_grasps, "scenes": fig_scenes, "render": fig_render, "collision-speed": fig_collision_speed,
-    "collision-quality": fig_collision_quality,
+    "collision-quality": fig_collision_quality, "eval": fig_eval,
     "contact": fig_contact, "curvature": fig_curvature, "scale-data": fig_scale_data,
     "scale-proposals": fig_scale_proposals,
 }

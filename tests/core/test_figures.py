@@ -38,8 +38,9 @@ def test_every_figure_slot_has_a_generator_or_an_owner_and_a_drifted_slot_is_rew
     assert stale != readme
     fixed, _ = fig.render(stale)
     assert fixed == readme  # the slot is written from reports/bench_scenes.json again
-    owned = re.sub(r"(<!-- fig:eval -->).*?(<!-- /fig:eval -->)", r"\1theirs\2", readme, flags=re.S)
-    assert "<!-- fig:eval -->theirs<!-- /fig:eval -->" in fig.render(owned)[0]  # left to its owner
+    if not (ROOT / "reports" / "bench_eval.json").exists():  # the evaluation slot waits for its report
+        kept = re.sub(r"(<!-- fig:eval -->).*?(<!-- /fig:eval -->)", r"\1as written\2", readme, flags=re.S)
+        assert "<!-- fig:eval -->as written<!-- /fig:eval -->" in fig.render(kept)[0]
 
 
 def _keys(d, prefix=""):
