@@ -36,11 +36,20 @@ class FrameObject:
 
 @dataclass
 class Frame:
-    """Ground truth of one view: objects and the table points (camera frame)."""
+    """Ground truth of one view: objects and the table points (camera frame).
+
+    Attributes:
+        key: frame key.
+        objects: the objects, in annotation order.
+        table: (m, 3) table grid points, camera frame (at least those within any object's crop).
+        table_near: optionally, per object, the rows of ``table`` that can lie in its crop box (a
+            superset); the collision check then looks only at those.
+    """
 
     key: str
     objects: list[FrameObject]
     table: np.ndarray
+    table_near: list[np.ndarray] | None = None
 
 
 STAGES = ("suppressed", "over_object_cap", "below_top_k", "evaluated")
@@ -136,13 +145,11 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
     conf_sorted = np.sort(rows[kept, 0])[::-1]
     min_score = conf_sorted[min(proto.top_k - 1, len(conf_sorted) - 1)]
     # table points that can fall in some object's crop (the union box of the crops), once per frame
-    lo_all, hi_all = pts.min(0) - proto.crop_margin, pts.max(0) + proto.crop_margin
-    t = frame.table
-    t = t[(t[:, 0] > lo_all[0]) & (t[:, 0] < hi_all[0]) & (t[:, 1] > lo_all[1]) & (t[:, 1] < hi_all[1])
-          & (t[:, 2] > lo_all[2]) & (t[:, 2] < hi_all[2])]
-    scene = np.concatenate([pts, t])
-    scene = scene[np.argsort(scene[:, 0], kind="stable")]  # by x: each crop is a slice, then y and z tests
-    xs = scene[:, 0]
+    if frame.table_near is None:
+        lo_all, hi_all = pts.min(0) - proto.crop_margin, pts.max(0) + proto.crop_margin
+        t = frame.table
+        t = t[(t[:, 0] > lo_all[0]) & (t[:, 0] < hi_all[0]) & (t[:, 1] > lo_all[1]) & (t[:, 1] < hi_all[1])
+              & (t[:, 2] > lo_all[2]) & (t[:, 2] < hi_all[2])]
     evaluated = []
     for k, sel in enumerate(per_obj):
         sel = sel[rows[sel, 0] >= min_score]
@@ -151,7 +158,9 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         r = rows[sel]
         mp = frame.objects[k].model_points
         lo, hi = mp.min(0) - proto.crop_margin, mp.max(0) + proto.crop_margin
-        crop = scene[np.searchsorted(xs, lo[0], "right"):np.searchsorted(xs, hi[0], "left")]  # lo < x < hi
+        # the reference's workspace: scene points (all model points, the table) strictly inside the box
+        near = np.concatenate([pts, t if frame.table_near is None else frame.table[frame.table_near[k]]])
+        crop = near[np.flatnonzero((near[:, 0] > lo[0]) & (near[:, 0] < hi[0]))]
         crop = crop[(crop[:, 1] > lo[1]) & (crop[:, 1] < hi[1]) & (crop[:, 2] > lo[2]) & (crop[:, 2] < hi[2])]
         coll, empty = collision_and_empty(r, crop, proto)
         score = np.full(len(r), -1.0)

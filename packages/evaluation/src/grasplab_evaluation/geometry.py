@@ -278,7 +278,7 @@ class SdfForceClosure:
             origin = np.array([float(v) for v in f.readline().split()])
             res = float(f.readline())
             body = f.read()
-        vals = np.array(body.split(), dtype=np.float64)  # float() of each line, as SdfFile reads them
+        vals = np.fromstring(body, dtype=np.float64, sep=" ")  # correctly rounded, as float() of each line
         if len(vals) < nx * ny * nz:
             from grasplab_core.errors import InputError
 

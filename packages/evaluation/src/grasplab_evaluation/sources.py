@@ -286,15 +286,18 @@ class _Table:
         self.x = np.linspace(0, 1.0, n_xy) - 0.5  # create_table_points(1, 1, 0.05, dx=-0.5, dy=-0.5, dz=-0.05)
         self.z = np.linspace(0, proto.table_thickness, n_z) - proto.table_thickness
 
-    def near(self, cam_from_table: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-        """(m, 3) camera-frame table points that can lie in one of the camera-frame boxes [lo, hi] (a superset).
+    def near(self, cam_from_table: np.ndarray, boxes: list[tuple[np.ndarray, np.ndarray]]
+             ) -> tuple[np.ndarray, list[np.ndarray]]:
+        """Camera-frame table points that can lie in one of the camera-frame boxes [lo, hi] (a superset),
+        (m, 3), and per box the rows of them that can lie in it.
 
         Each box is taken to the table frame (its corners' bounding box, widened by 1 um), the
         grid points inside any of them are moved to the camera frame by ``transform_points``:
         the same values as moving the whole grid, for a fraction of the work.
         """
         table_from_cam = np.linalg.inv(cam_from_table)
-        sel = np.zeros((len(self.x), len(self.x), len(self.z)), bool)
+        shape = (len(self.x), len(self.x), len(self.z))
+        ranges = []
         for lo, hi in boxes:
             corners = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])])
             c = corners @ table_from_cam[:3, :3].T + table_from_cam[:3, 3]
@@ -302,12 +305,19 @@ class _Table:
             ix = np.flatnonzero((self.x >= tlo[0]) & (self.x <= thi[0]))
             iy = np.flatnonzero((self.x >= tlo[1]) & (self.x <= thi[1]))
             iz = np.flatnonzero((self.z >= tlo[2]) & (self.z <= thi[2]))
-            if len(ix) and len(iy) and len(iz):
-                sel[ix[0]:ix[-1] + 1, iy[0]:iy[-1] + 1, iz[0]:iz[-1] + 1] = True
+            ranges.append(None if not (len(ix) and len(iy) and len(iz)) else
+                          (slice(ix[0], ix[-1] + 1), slice(iy[0], iy[-1] + 1), slice(iz[0], iz[-1] + 1)))
+        sel = np.zeros(shape, bool)
+        for r in ranges:
+            if r is not None:
+                sel[r] = True
         i, j, k = np.nonzero(sel)
         if not len(i):
-            return np.zeros((0, 3))
-        return transform_points(np.stack([self.x[i], self.x[j], self.z[k]], 1), cam_from_table)
+            return np.zeros((0, 3)), [np.zeros(0, np.int64) for _ in boxes]
+        row = np.full(shape, -1, np.int64)
+        row[i, j, k] = np.arange(len(i))
+        per_box = [np.zeros(0, np.int64) if r is None else row[r].reshape(-1) for r in ranges]
+        return transform_points(np.stack([self.x[i], self.x[j], self.z[k]], 1), cam_from_table), per_box
 
 
 @dataclass
@@ -383,7 +393,8 @@ class GraspNetSource:
         cam_from_table = np.linalg.inv(np.matmul(align, cam_poses[a]))
         m = proto.crop_margin
         boxes = [(o.model_points.min(0) - m, o.model_points.max(0) + m) for o in objects]
-        return Frame(key, objects, _TABLES.setdefault(proto.table_grid, _Table(proto)).near(cam_from_table, boxes))
+        table, near = _TABLES.setdefault(proto.table_grid, _Table(proto)).near(cam_from_table, boxes)
+        return Frame(key, objects, table, near)
 
     def prediction_path(self, predictions: str, key: str) -> Path:
         s, a = key.split("/")
