@@ -54,6 +54,7 @@ bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.js
 	$(PY) benchmarks/bench_curvature.py reports/bench_curvature.json
 	bash scripts/setup_graspnetapi.sh .venv-graspnetapi
 	$(PY) benchmarks/bench_eval.py reports/bench_eval.json
+	$(PY) benchmarks/bench_nms.py reports/bench_nms.json
 
 experiment-collision: setup ## the Collision-GraspNet experiment (160 COL scenes, held-out scenes, refinement) -> reports/experiment_collision.json
 	bash pipelines/experiment_collision.sh "$(DATA)" "$(WORKERS)"
