@@ -51,6 +51,19 @@ def test_real_panda_mesh_opening():
         G.collision_mesh(0.2)
 
 
+def test_real_panda_mesh_sits_on_acronyms_collision_mesh():
+    # ACRONYM's franka_gripper_collision_mesh.stl (NVlabs/acronym, commit d02f58f) is the same Franka
+    # collision mesh in the same frame; its bounds and centre of volume, read off that file, are
+    # asymmetric in x (the hand is longer on one side), so a hand turned 180 degrees fails here.
+    m = G.collision_mesh(G.MAX_OPENING)
+    np.testing.assert_allclose(m.bounds, [[-0.100426, -0.031636, -0.025925], [0.103990, 0.031616, 0.112249]],
+                               atol=2e-6)
+    np.testing.assert_allclose(m.center_mass, [5.7954e-04, -2.6051e-06, 2.73306e-02], atol=5e-7)
+    hand, left, right = G.collision_parts(G.MAX_OPENING)
+    assert left.bounds[0, 0] == pytest.approx(0.0398674, abs=1e-6)  # the left finger is the +x one
+    assert right.bounds[1, 0] == pytest.approx(-0.0398674, abs=1e-6)
+
+
 def test_gripper_points_cover_the_fork():
     pts = G.gripper_points(2000, seed=1)
     assert pts.shape == (2000, 3)

@@ -5,15 +5,16 @@ import trimesh
 from grasplab_core import gripper as G
 from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, read_grasps, write_grasps
 from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
-from grasplab_datagen.grasps.sampling import GripperCollider, poses_from_chords, sample_antipodal
+from grasplab_datagen.grasps.sampling import GripperCollider, SamplingConfig, poses_from_chords, sample_antipodal
 
 BOX = trimesh.creation.box([0.04, 0.04, 0.04])
 BOX_MASS = 150 * 0.04 ** 3
 
 
 def _across_faces(roll=0.0, depth=0.0, shift=(0.0, 0.0, 0.0)):
+    """The Panda across two faces of BOX, pads' centre line ``depth`` deeper than the box centre."""
     pose = poses_from_chords(np.array([[-0.02, 0, 0]]), np.array([[0.02, 0, 0]]), np.array([roll]),
-                             np.array([depth]))[0]
+                             np.array([G.PAD_DEPTH - depth]))[0]
     pose[:3, 3] += shift
     return pose
 
@@ -48,10 +49,11 @@ def test_sampler_box_widths_and_no_collisions():
     assert len(s.obj_from_grasp) == 200
     # every chord of a cube through face points along the inward normal is 4 cm
     np.testing.assert_allclose(s.chord_width, 0.04, atol=1e-5)
-    # pads' midpoint within the depth jitter of the chord midpoint; closing axis along the chord
+    # the chord midpoint sits at (0, 0, depth) of the hand frame (ACRONYM: 0.100 m, no jitter);
+    # the closing axis runs along the chord
     mid = s.contacts.mean(axis=1)
-    pads = s.obj_from_grasp[:, :3, 3] + G.PAD_DEPTH * s.obj_from_grasp[:, :3, 2]
-    assert np.all(np.abs(np.einsum("ij,ij->i", pads - mid, s.obj_from_grasp[:, :3, 2])) <= 0.01 + 1e-9)
+    local = np.einsum("nji,nj->ni", s.obj_from_grasp[:, :3, :3], mid - s.obj_from_grasp[:, :3, 3])
+    np.testing.assert_allclose(local, np.tile([0.0, 0.0, SamplingConfig().depth], (len(local), 1)), atol=1e-9)
     b = s.contacts[:, 1] - s.contacts[:, 0]
     np.testing.assert_allclose(np.abs(np.einsum("ij,ij->i", b / 0.04, s.obj_from_grasp[:, :3, 0])), 1, atol=1e-6)
     # an independent check with trimesh's collision manager agrees: none collide

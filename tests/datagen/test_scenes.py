@@ -69,7 +69,7 @@ def _reference_manager(meshes):
 def test_fork_contacts_of_a_box_grasped_across_its_faces():
     box = trimesh.creation.box([0.05, 0.04, 0.04])
     pose = poses_from_chords(np.array([[-0.025, 0, 0]]), np.array([[0.025, 0, 0]]), np.array([0.3]),
-                             np.array([0.0]))
+                             np.array([G.PAD_DEPTH]))
     c, ok = fork_contacts(box.vertices, box.faces, pose)
     assert ok[0]
     np.testing.assert_allclose(np.sort(c[0, :, 0]), [-0.025, 0.025], atol=1e-6)

@@ -165,14 +165,17 @@ def _collision_parts(opening: float) -> tuple[Any, Any, Any]:
     finger = trimesh.load(d / "finger.obj", force="mesh")
     for m in (hand, finger):
         m.merge_vertices(merge_tex=True, merge_norm=True)
-    # URDF frames: fingers slide along y; rotate so that they slide along x (ACRONYM frame).
-    to_acronym = trimesh.transformations.rotation_matrix(-np.pi / 2, [0, 0, 1])
+    # URDF frames: fingers slide along y. A +90 degree turn about z makes them slide along x and
+    # puts the hand exactly on ACRONYM's franka_gripper_collision_mesh.stl (a -90 degree turn gives
+    # the same outline turned 180 degrees: 1.9 mm mean surface distance to ACRONYM's mesh).
+    # The URDF's -y finger then lands at +x: it is the "left" finger.
+    to_acronym = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 0, 1])
     q = opening / 2
     left = finger.copy()
-    left.apply_transform(trimesh.transformations.translation_matrix([0, q, FINGER_BASE_DEPTH]))
+    left.apply_transform(trimesh.transformations.translation_matrix([0, -q, FINGER_BASE_DEPTH])
+                         @ trimesh.transformations.rotation_matrix(np.pi, [0, 0, 1]))
     right = finger.copy()
-    right.apply_transform(trimesh.transformations.translation_matrix([0, -q, FINGER_BASE_DEPTH])
-                          @ trimesh.transformations.rotation_matrix(np.pi, [0, 0, 1]))
+    right.apply_transform(trimesh.transformations.translation_matrix([0, q, FINGER_BASE_DEPTH]))
     for m in (hand, left, right):
         m.apply_transform(to_acronym)
     return hand, left, right

@@ -26,6 +26,10 @@ def cli() -> None:
 @click.option("--root", type=click.Path(file_okay=False), help="ACRONYM root holding grasps/*.h5 and meshes/.")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Library folder to write.")
 @click.option("--units-scale", default=1.0, show_default=True, type=click.FloatRange(min=0, min_open=True), help="Mesh units -> metres (folder source).")
+@click.option("--keep-scale", is_flag=True, help="Folder source: keep each mesh's size (after --units-scale) "
+              "instead of rescaling it into the graspable range.")
+@click.option("--graspable-only", is_flag=True, help="Drop objects whose smallest extent exceeds the Panda's 0.08 m "
+              "opening (by default every object is kept).")
 @click.option("--limit", type=click.IntRange(min=1), help="Keep only the first N objects of each split (quick demos).")
 @click.option("--similar-fraction", default=0.1, show_default=True, type=click.FloatRange(0, 1), help="Share held out as 'similar'.")
 @click.option("--no-hulls", is_flag=True, help="Skip the coacd convex decomposition.")
@@ -33,7 +37,8 @@ def cli() -> None:
 @click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
 @click.option("--seed", default=0, show_default=True)
 @click.option("--overwrite", is_flag=True, help="Rebuild from scratch instead of resuming.")
-def objects(source: str, root: str | None, out: str, units_scale: float, limit: int | None,
+def objects(source: str, root: str | None, out: str, units_scale: float, keep_scale: bool, graspable_only: bool,
+            limit: int | None,
             similar_fraction: float, no_hulls: bool, workers: int, scheduler: str | None, seed: int,
             overwrite: bool) -> None:
     """Build an object library: one watertight piece per object, mass, stable poses, coacd hulls.
@@ -41,14 +46,19 @@ def objects(source: str, root: str | None, out: str, units_scale: float, limit: 
     \b
     datagen objects --source pybullet --out data/library
     datagen objects --source ~/meshes --units-scale 0.001 --out data/mylib --workers 2
+    datagen objects --source ~/meshes --units-scale 0.001 --keep-scale --out data/mylib
     datagen objects --source acronym --root ~/acronym --out data/acronym-lib
+
+    ACRONYM objects keep ACRONYM's scale, mass and centre of mass. Every dropped object is listed
+    with its reason.
     """
     from grasplab_core.lock import output_lock
 
     from grasplab_datagen.config import LibraryConfig
     from grasplab_datagen.objects.library import build_library, library_summary
 
-    cfg = LibraryConfig(source=source, root=root, units_scale=units_scale, limit=limit,
+    cfg = LibraryConfig(source=source, root=root, units_scale=units_scale, keep_scale=keep_scale,
+                        graspable_only=graspable_only, limit=limit,
                         similar_fraction=similar_fraction, hulls=not no_hulls, seed=seed)
     with output_lock(out):  # one writer per library folder
         build_library(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
@@ -113,6 +123,56 @@ def _print_grasps(s: dict) -> None:
                                       "not registered (run `datagen register-grasps` on the folder)"))
     for f in s["failures"]:
         click.echo(f"  skipped {f['name']}: {f['reason']}")
+
+
+@cli.command("label")
+@click.option("--library", required=True, type=click.Path(file_okay=False), help="Library folder holding the objects.")
+@click.option("--grasps", "grasps_path", required=True, type=click.Path(exists=True),
+              help="An ACRONYM-layout .h5 file or a folder of them (ACRONYM's grasps/, or a `datagen grasps` folder).")
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="Folder for the labelled copies.")
+@click.option("--limit", type=click.IntRange(min=1), help="Only the first N grasps of each file.")
+@click.option("--physics", multiple=True, metavar="NAME=VALUE",
+              help="Override a physics constant (PhysicsConfig field), e.g. --physics close_force=10; repeatable.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Local Dask worker processes.")
+@click.option("--scheduler", help="Address of an existing Dask scheduler (tcp://host:8786).")
+def label(library: str, grasps_path: str, out: str, limit: int | None, physics: tuple[str, ...], workers: int,
+          scheduler: str | None) -> None:
+    """Label given grasp poses with our pybullet physics, next to their original labels.
+
+    \b
+    datagen label --library data/acr --grasps ~/acronym/grasps --out data/acr-labels --workers 2
+
+    Each output file is a copy of its input with grasps/qualities/pybullet/* added (FleX labels
+    untouched); summary.json gives, per object, our success rate and, for every other label source
+    in the file, its success rate, our agreement with it and Cohen's kappa.
+    """
+    from grasplab_core.lock import output_lock
+
+    from grasplab_datagen.grasps.relabel import LabelConfig, relabel
+
+    overrides = {}
+    for item in physics:
+        name, sep, value = item.partition("=")
+        try:
+            overrides[name.strip()] = float(value) if sep else None
+        except ValueError:
+            overrides[name.strip()] = None
+        if overrides[name.strip()] is None:
+            raise click.BadParameter(f"{item!r}: expected NAME=NUMBER, e.g. close_force=10", param_hint="--physics")
+    try:
+        cfg = LabelConfig(library=library, grasps=grasps_path, limit=limit, physics=overrides)
+    except ValueError as e:
+        msg = e.errors()[0]["msg"] if hasattr(e, "errors") else str(e)
+        raise click.BadParameter(msg.removeprefix("Value error, "), param_hint="--physics") from None
+    with output_lock(out):
+        summaries = relabel(cfg, out, workers=workers, scheduler=scheduler)
+    for s in summaries:
+        line = f"{s['name']}: {s['grasps']} grasps, pybullet success {s['success_rate']:.3f}"
+        for sim in sorted(k for k, v in s.items() if isinstance(v, dict)):
+            v = s[sim]
+            line += f" | {sim} {v['success_rate']:.3f}, agreement {v['agreement']:.3f}, kappa {v['kappa']:.3f}"
+        click.echo(line)
+    click.echo(f"labelled files and summary.json in {out}")
 
 
 @cli.command("show-grasps")

@@ -39,6 +39,9 @@ class LibraryConfig(Config):
     source: str = Field("pybullet", description="'pybullet', 'acronym' or a folder of meshes")
     root: str | None = Field(None, description="ACRONYM root (with grasps/ and meshes/) for source 'acronym'")
     units_scale: float = Field(1.0, gt=0, description="mesh units -> m for a folder source")
+    keep_scale: bool = Field(False, description="a folder source keeps its size (units_scale only): no rescaling")
+    graspable_only: bool = Field(False, description="drop objects whose smallest extent exceeds the Panda's "
+                                                    "0.08 m opening (by default every object is kept)")
     limit: int | None = Field(None, ge=1, description="keep only the first N objects per split group (for demos)")
     similar_fraction: float = Field(0.1, ge=0, le=1, description="share of generator objects held out as 'similar'")
     min_size: float = Field(0.05, gt=0, description="smallest largest-extent after normalisation, m")

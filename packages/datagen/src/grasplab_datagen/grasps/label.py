@@ -105,7 +105,8 @@ def label_object(args: tuple[dict[str, Any], dict[str, Any], str]) -> dict[str, 
         friction = cfg.friction if cfg.friction is not None else row["friction"]
         mass = row["mass"] * cfg.mass_scale
         phys = PhysicsConfig()
-        with ShakeSimulator(hulls, mass, np.asarray(row["com"]), friction, phys) as sim:
+        inertia = np.asarray(row["inertia"]) * cfg.mass_scale
+        with ShakeSimulator(hulls, mass, np.asarray(row["com"]), friction, phys, inertia=inertia) as sim:
             r = sim.label(s.obj_from_grasp)
         t2 = time.perf_counter()
     except Exception as e:

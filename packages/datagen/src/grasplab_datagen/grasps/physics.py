@@ -1,12 +1,21 @@
-"""Physics labels: close a free-floating Panda on the object, shake, check it is still held.
+"""Physics labels: close a free-floating Panda on the object, shake it, check the object is still held.
 
-pybullet in DIRECT mode (no display). The object is the union of its coacd convex hulls with the
-library's mass, centre of mass and friction; the gripper is the Panda hand (0.81 kg) with two
-prismatic fingers driven by velocity motors of bounded force, held by a fixed constraint whose
-target is moved to shake. Many grasps are simulated side by side in one world (each in its own
-cell, 2 m apart), so one ``stepSimulation`` advances them all.
+pybullet in DIRECT mode (no display). The object is the union of its convex hulls (coacd) with the
+library's mass, centre of mass and full inertia tensor; the gripper is the Panda hand with the real
+finger collision meshes on two prismatic joints, coupled by a gear constraint and closed by
+velocity motors of bounded force. The hand hangs on a fixed constraint of bounded force whose
+target follows the shake trajectory.
 
-Every constant lives in :class:`PhysicsConfig`.
+**A label is a function of the pose, the object and the config, nothing else.** Many grasps are
+simulated in one world, but every one of them sits at the world origin (object frame = world
+frame), and collision filter bits (one per slot) make each gripper see only its own object. So
+every slot computes with the same coordinates, and the solver runs a fixed number of iterations
+(no residual-based early exit, which would couple the slots), so a grasp gets the same label in any
+slot, batch size and batch composition (``tests/datagen/test_physics.py``). Bullet's convex-hull
+collision margin is set by :attr:`PhysicsConfig.margin` (pybullet's default, 1 mm, fattens every
+hull and finger by 1 mm).
+
+Every constant lives in :class:`PhysicsConfig` and is saved with the labels.
 """
 
 from __future__ import annotations
@@ -19,8 +28,12 @@ from pathlib import Path
 import numpy as np
 from grasplab_core import gripper as G
 
-PAD_THICKNESS = 0.012
-"""Finger pad thickness along the closing axis in simulation, m."""
+URDF_MARGIN = 0.001
+"""Collision margin pybullet gives every shape of a URDF, m (fixed at load time)."""
+
+
+_SOLVERS = {"si": lambda pb: pb.CONSTRAINT_SOLVER_LCP_SI, "pgs": lambda pb: pb.CONSTRAINT_SOLVER_LCP_PGS,
+            "dantzig": lambda pb: pb.CONSTRAINT_SOLVER_LCP_DANTZIG}
 
 
 @dataclass(frozen=True)
@@ -30,7 +43,9 @@ class PhysicsConfig:
     Attributes:
         timestep: simulation step, s.
         substeps: solver substeps per step.
-        close_force: maximum force of each finger motor, N (the Panda's continuous force is 70 N).
+        solver_iterations: sequential-impulse iterations per substep (always all of them).
+        margin: Bullet collision margin of the object's hulls and the gripper, m.
+        close_force: maximum force of each finger motor, N.
         close_speed: finger closing speed, m/s.
         close_seconds: closing phase (gravity off, the object floats in place).
         settle_seconds: hold with gravity on before shaking.
@@ -39,31 +54,42 @@ class PhysicsConfig:
         shake_translation: amplitude of the translation along the approach axis, m.
         shake_rotation: amplitude of the rotation about the approach axis, rad.
         shake_tilt: amplitude of the rotation about the hand's y axis, rad (GraspGen's shake axis).
+        finger_friction: Coulomb friction of the finger surfaces (Bullet multiplies it with the object's).
+        spinning_friction: torsional friction of a contact, m (torque = this x normal force x the
+            object's spinning friction of 1); a point contact has none, a pad of radius r about 2/3 r.
+        contact_stiffness: stiffness of a finger contact, N/m; 0 = rigid (Bullet's penetration
+            recovery); a rubber pad is compliant (pybullet's Panda uses 30000).
+        contact_damping: damping of a compliant finger contact, N s/m.
+        finger_mass: kg per finger.
+        hand_mass: kg.
         hold_force: maximum force of the constraint that moves the hand, N.
         gear_force: maximum force of the constraint that couples the two fingers, N.
-        gravity: m/s^2, along world -z.
-        fling_distance: an object farther than this from the hand at the end is "flung", m.
-        cell: spacing of the side-by-side simulations, m.
-        batch: grasps simulated together.
+        gravity: m/s^2, along the object frame's -z.
     """
 
     timestep: float = 1.0 / 240.0
-    substeps: int = 2
+    substeps: int = 1
+    solver_iterations: int = 30
+    solver: str = "si"
+    margin: float = 0.0002
     close_force: float = 20.0
     close_speed: float = 0.1
-    close_seconds: float = 0.6
+    close_seconds: float = 0.5
     settle_seconds: float = 0.25
     shake_seconds: float = 1.0
     shake_hz: float = 2.0
     shake_translation: float = 0.03
     shake_rotation: float = 0.4
     shake_tilt: float = 0.3
+    finger_friction: float = 1.0
+    spinning_friction: float = 0.0
+    contact_stiffness: float = 0.0
+    contact_damping: float = 0.0
+    finger_mass: float = 0.015
+    hand_mass: float = 0.73
     hold_force: float = 2000.0
     gear_force: float = 100.0
     gravity: float = 9.81
-    fling_distance: float = 0.3
-    cell: float = 2.0
-    batch: int = 32
 
 
 @dataclass
@@ -72,9 +98,12 @@ class PhysicsResult:
 
     Attributes:
         success: (n,) int64 0/1, object in gripper after shaking (ACRONYM's ``object_in_gripper``).
-        closing_linear, closing_angular: (n,) object motion in the hand frame while closing, m / rad.
-        shaking_linear, shaking_angular: (n,) object motion in the hand frame while shaking, m / rad.
+        closing_linear, closing_angular: (n,) motion of the object frame relative to the hand while
+            closing, m / rad (ACRONYM's ``object_motion_during_closing_*``).
+        shaking_linear, shaking_angular: (n,) the same while shaking.
         failure: (n,) str, '' or why a simulation was discarded ('exploded').
+        fingers: (n, 2) finger joint positions at the end (left, right: each finger's inner face
+            from the hand's yz-plane), m; their sum is the final opening.
     """
 
     success: np.ndarray
@@ -83,65 +112,102 @@ class PhysicsResult:
     shaking_linear: np.ndarray
     shaking_angular: np.ndarray
     failure: np.ndarray
+    fingers: np.ndarray
 
 
-def gripper_urdf() -> str:
-    """URDF of the free Panda hand in the ACRONYM frame (fingers slide along +-x)."""
+def gripper_urdf(cfg: PhysicsConfig | None = None, hand_mesh: str | Path | None = None,
+                 finger_mesh: str | Path | None = None) -> str:
+    """URDF of the free Panda hand in the ACRONYM hand frame (fingers slide along +-x).
+
+    The hand and finger collision meshes are the ones of :func:`grasplab_core.gripper.collision_mesh`
+    (pybullet makes each a convex hull; the finger mesh is convex already), placed exactly as there:
+    joint value q is the distance of a finger's inner face from the hand's yz-plane (0.04 = open).
+
+    Args:
+        cfg: constants (masses).
+        hand_mesh, finger_mesh: mesh files in the frames of pybullet_data's ``hand.obj`` /
+            ``finger.obj`` (default: those files).
+    """
+    cfg = cfg or PhysicsConfig()
     d = G.panda_mesh_dir()
-    rot = "0 0 -1.5707963267948966"
-    # Finger pads as boxes (inner face at the joint's y = 0): pybullet would otherwise use the
-    # convex hull of the tapered finger mesh, whose slanted faces squeeze objects out.
-    pad = {"pad_w": G.FINGER_THICKNESS, "pad_t": PAD_THICKNESS, "pad_y": PAD_THICKNESS / 2,
-           "pad_l": G.TIP_DEPTH - G.FINGER_BASE_DEPTH, "pad_z": (G.TIP_DEPTH - G.FINGER_BASE_DEPTH) / 2}
+    hand_mesh = hand_mesh or d / "hand.obj"
+    finger_mesh = finger_mesh or d / "finger.obj"
+    fm = cfg.finger_mass
+    fi = fm * 1e-3  # a light finger: inertia of about a 2.5 x 2 x 5 cm box
     finger = """
   <link name="{name}">
-    <contact><lateral_friction value="1.0"/><spinning_friction value="0.1"/></contact>
-    <inertial><origin xyz="0 0.01 0.02"/><mass value="0.1"/>
-      <inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
-    <collision><origin xyz="0 {pad_y} {pad_z}"/><geometry><box size="{pad_w} {pad_t} {pad_l}"/></geometry></collision>
+    <inertial><origin xyz="{cx} 0 0.027"/><mass value="{fm}"/>
+      <inertia ixx="{fi}" ixy="0" ixz="0" iyy="{fi}" iyz="0" izz="{fi}"/></inertial>
+    <collision><origin rpy="0 0 {rot}"/><geometry><mesh filename="{mesh}"/></geometry></collision>
   </link>
   <joint name="{name}_joint" type="prismatic">
     <parent link="hand"/><child link="{name}"/>
-    <origin rpy="{rpy}" xyz="0 0 {z}"/><axis xyz="0 1 0"/>
-    <limit effort="{effort}" lower="0.0" upper="0.04" velocity="0.2"/>
+    <origin xyz="0 0 {z}"/><axis xyz="{ax} 0 0"/>
+    <limit effort="1000" lower="0.0" upper="{q}" velocity="1.0"/>
   </joint>"""
+    common = {"fm": fm, "fi": fi, "mesh": finger_mesh, "z": G.FINGER_BASE_DEPTH, "q": G.MAX_OPENING / 2}
+    hi = cfg.hand_mass * 2e-3
     return f"""<?xml version="1.0"?>
 <robot name="panda_hand">
   <link name="hand">
-    <inertial><origin xyz="0 0 0"/><mass value="0.81"/>
-      <inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/></inertial>
-    <collision><origin rpy="{rot}"/><geometry><mesh filename="{d / 'hand.obj'}"/></geometry></collision>
-  </link>{finger.format(name='left', rpy=rot, z=G.FINGER_BASE_DEPTH, effort=1000, **pad)}{
-        finger.format(name='right', rpy='0 0 1.5707963267948966', z=G.FINGER_BASE_DEPTH, effort=1000, **pad)}
+    <inertial><origin xyz="0 0 0"/><mass value="{cfg.hand_mass}"/>
+      <inertia ixx="{hi}" ixy="0" ixz="0" iyy="{hi}" iyz="0" izz="{hi}"/></inertial>
+    <collision><origin rpy="0 0 {np.pi / 2!r}"/><geometry><mesh filename="{hand_mesh}"/></geometry></collision>
+  </link>{finger.format(name='left', rot=repr(-np.pi / 2), ax=1, cx=0.012, **common)}{
+        finger.format(name='right', rot=repr(np.pi / 2), ax=-1, cx=-0.012, **common)}
 </robot>
 """
 
 
-def _quat_from_matrix(r: np.ndarray) -> list[float]:
+def _quats(r: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations -> (..., 4) quaternions x, y, z, w (pybullet's order)."""
     from scipy.spatial.transform import Rotation
 
-    return Rotation.from_matrix(r).as_quat().tolist()  # x, y, z, w as pybullet
+    return Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat().reshape(*r.shape[:-2], 4)
 
 
-def _pose_mat(pos: tuple, quat: tuple) -> np.ndarray:
+def _matrices(pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """(k, 3) positions + (k, 4) quaternions -> (k, 4, 4)."""
     from scipy.spatial.transform import Rotation
 
-    t = np.eye(4)
-    t[:3, :3] = Rotation.from_quat(quat).as_matrix()
-    t[:3, 3] = pos
+    t = np.zeros((len(pos), 4, 4))
+    t[:, :3, :3] = Rotation.from_quat(quat).as_matrix()
+    t[:, :3, 3] = pos
+    t[:, 3, 3] = 1.0
     return t
 
 
-def _relative_motion(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    """Linear (m) and angular (rad) difference of two (4, 4) poses."""
-    lin = float(np.linalg.norm(a[:3, 3] - b[:3, 3]))
-    r = a[:3, :3].T @ b[:3, :3]
-    ang = float(np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1)))
+def _relative_motion(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Linear (m) and angular (rad) difference of (k, 4, 4) poses ``a`` and ``b``."""
+    lin = np.linalg.norm(a[:, :3, 3] - b[:, :3, 3], axis=1)
+    r = np.einsum("kji,kjl->kil", a[:, :3, :3], b[:, :3, :3])
+    ang = np.arccos(np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1, 1))
     return lin, ang
 
 
+def shake_trajectory(cfg: PhysicsConfig) -> np.ndarray:
+    """(steps, 4, 4) hand targets of the shake, in the hand frame at rest (identity = no motion)."""
+    from scipy.spatial.transform import Rotation
+
+    steps = int(round(cfg.shake_seconds / cfg.timestep))
+    phase = np.sin(2 * np.pi * cfg.shake_hz * (np.arange(steps) + 1) * cfg.timestep)
+    local = np.tile(np.eye(4), (steps, 1, 1))
+    rotvec = np.stack([np.zeros(steps), cfg.shake_tilt * phase, cfg.shake_rotation * phase], axis=1)
+    local[:, :3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    local[:, 2, 3] = cfg.shake_translation * phase
+    return local
+
+
+def principal_inertia(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Principal moments (3,) kg m^2 and the (3, 3) rotation whose columns are the principal axes."""
+    moments, axes = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    return np.maximum(moments, 1e-12), axes
+
+
 class ShakeSimulator:
-    """A pybullet world that labels grasps of one object at a time.
+    """A pybullet world that labels grasps of one object.
 
     Args:
         hulls: list of (V_i, 3) convex hull vertex arrays, object frame, m.
@@ -149,30 +215,50 @@ class ShakeSimulator:
         com: (3,) centre of mass, object frame, m.
         friction: object friction coefficient.
         cfg: constants.
+        inertia: (3, 3) inertia tensor about the centre of mass, object axes, kg m^2; None = that of
+            a uniform solid box of the hulls' bounds (what pybullet would assume).
     """
 
     def __init__(self, hulls: list[np.ndarray], mass: float, com: np.ndarray, friction: float,
-                 cfg: PhysicsConfig | None = None) -> None:
+                 cfg: PhysicsConfig | None = None, inertia: np.ndarray | None = None) -> None:
         import pybullet as pb
 
         if not hulls:
             raise ValueError("object has no convex hulls (build the library with hulls)")
         self.cfg = cfg or PhysicsConfig()
         self.pb = pb
-        self.client = pb.connect(pb.DIRECT)
-        pb.setPhysicsEngineParameter(fixedTimeStep=self.cfg.timestep, numSubSteps=self.cfg.substeps,
-                                     numSolverIterations=50, physicsClientId=self.client)
         self.hulls = [np.asarray(h, np.float64) for h in hulls]
         self.mass, self.com, self.friction = float(mass), np.asarray(com, np.float64), float(friction)
+        if inertia is None:
+            ext = np.ptp(np.concatenate(self.hulls), axis=0)
+            inertia = np.diag(self.mass / 12 * (ext[[1, 0, 0]] ** 2 + ext[[2, 2, 1]] ** 2))
+        self.moments, axes = principal_inertia(np.asarray(inertia, np.float64))
+        self.inertial_quat = _quats(axes).tolist()
+        self.obj_from_inertial = np.eye(4)
+        self.obj_from_inertial[:3, :3] = axes
+        self.obj_from_inertial[:3, 3] = self.com
+        self.client = pb.connect(pb.DIRECT)
         tmp = Path(tempfile.mkdtemp(prefix="grasplab-sim-"))
         self._tmp = tmp
+        import trimesh
+
+        from grasplab_datagen.objects.hulls import shrink_hull, write_hull_obj
+
+        # every hull shrunk by the margin that Bullet grows it by: the collision shapes keep their size
+        # (pybullet gives URDF shapes a fixed margin; changeDynamics does not change it for URDF links)
+        meshes = {}
+        for part in ("hand", "finger"):
+            v = trimesh.load(G.panda_mesh_dir() / f"{part}.obj", force="mesh").vertices
+            meshes[part] = tmp / f"{part}.obj"
+            write_hull_obj(meshes[part], [shrink_hull(v, URDF_MARGIN)])
+        m = self.cfg.margin
         self._urdf = tmp / "hand.urdf"
-        self._urdf.write_text(gripper_urdf())
+        self._urdf.write_text(gripper_urdf(self.cfg, meshes["hand"], meshes["finger"]))
         # pybullet turns every 'o' group of an .obj into one convex piece of a compound shape
         self._hull_file = tmp / "hulls.obj"
-        from grasplab_datagen.objects.hulls import write_hull_obj
-
-        write_hull_obj(self._hull_file, self.hulls)
+        write_hull_obj(self._hull_file, [shrink_hull(h, m) for h in self.hulls])
+        self._shake = shake_trajectory(self.cfg)
+        self._shape: int | None = None
 
     def close(self) -> None:
         """Disconnect the physics client and remove the temporary URDF/hull files."""
@@ -189,91 +275,110 @@ class ShakeSimulator:
         self.close()
 
     def label(self, obj_from_grasp: np.ndarray) -> PhysicsResult:
-        """Simulate every grasp (n, 4, 4) and return its labels."""
-        n = len(obj_from_grasp)
-        parts = [self._batch(obj_from_grasp[s:s + self.cfg.batch]) for s in range(0, n, self.cfg.batch)]
-        if not parts:
-            z = np.zeros(0)
-            return PhysicsResult(z.astype(np.int64), z, z, z, z, np.zeros(0, dtype=str))
-        return PhysicsResult(*[np.concatenate([getattr(p, k) for p in parts])
-                               for k in ("success", "closing_linear", "closing_angular", "shaking_linear",
-                                         "shaking_angular", "failure")])
+        """Simulate every grasp (n, 4, 4) ``obj_from_grasp`` and return its labels."""
+        poses = np.asarray(obj_from_grasp, np.float64).reshape(-1, 4, 4)
+        n = len(poses)
+        out = {k: np.zeros(n) for k in ("closing_linear", "closing_angular", "shaking_linear", "shaking_angular")}
+        success = np.zeros(n, dtype=np.int64)
+        failure = np.full(n, "", dtype=object)
+        fingers = np.zeros((n, 2))
+        for i in range(n):
+            r = self._one(poses[i])
+            success[i] = r.pop("success")
+            failure[i] = r.pop("failure")
+            fingers[i] = r.pop("fingers")
+            for key, v in r.items():
+                out[key][i] = v
+        return PhysicsResult(success, out["closing_linear"], out["closing_angular"], out["shaking_linear"],
+                             out["shaking_angular"], failure.astype(str), fingers)
 
-    def _batch(self, poses: np.ndarray) -> PhysicsResult:
+    def _one(self, pose: np.ndarray) -> dict:
+        """One grasp in a world of its own: the object at the origin, the hand at ``pose``."""
         pb, c, cfg = self.pb, self.client, self.cfg
-        pb.resetSimulation(physicsClientId=c)
-        pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSubSteps=cfg.substeps, physicsClientId=c)
+        if self._shape is None:
+            pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSubSteps=cfg.substeps,
+                                         numSolverIterations=cfg.solver_iterations, solverResidualThreshold=0.0,
+                                         deterministicOverlappingPairs=1,
+                                         constraintSolverType=_SOLVERS[cfg.solver](pb), physicsClientId=c)
+            self._shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self._hull_file), physicsClientId=c)
+        shape = self._shape
         pb.setGravity(0, 0, 0, physicsClientId=c)
-        k = len(poses)
-        shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self._hull_file), physicsClientId=c)
-        objs, grippers, cons, world_from_grasp = [], [], [], []
-        for i in range(k):
-            offset = np.eye(4)
-            offset[0, 3] = cfg.cell * (i % 16)
-            offset[1, 3] = cfg.cell * (i // 16)
-            o = pb.createMultiBody(baseMass=self.mass, baseCollisionShapeIndex=shape,
-                                   basePosition=offset[:3, 3].tolist(), baseInertialFramePosition=self.com.tolist(),
-                                   physicsClientId=c)
-            pb.changeDynamics(o, -1, lateralFriction=self.friction, spinningFriction=0.001, physicsClientId=c)
-            w = offset @ poses[i]
-            g = pb.loadURDF(str(self._urdf), w[:3, 3].tolist(), _quat_from_matrix(w[:3, :3]), physicsClientId=c)
-            for j in (0, 1):
-                pb.resetJointState(g, j, 0.04, physicsClientId=c)
-                pb.changeDynamics(g, j, lateralFriction=1.0, physicsClientId=c)
-                pb.setJointMotorControl2(g, j, pb.VELOCITY_CONTROL, targetVelocity=-cfg.close_speed,
-                                         force=cfg.close_force, physicsClientId=c)
-            # the Panda's fingers are coupled (URDF mimic): a gear constraint keeps them symmetric
-            gear = pb.createConstraint(g, 0, g, 1, pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
-            pb.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=cfg.gear_force, physicsClientId=c)
-            cid = pb.createConstraint(g, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], w[:3, 3].tolist(),
-                                      childFrameOrientation=_quat_from_matrix(w[:3, :3]), physicsClientId=c)
-            pb.changeConstraint(cid, maxForce=cfg.hold_force, physicsClientId=c)
-            objs.append(o)
-            grippers.append(g)
-            cons.append(cid)
-            world_from_grasp.append(w)
+        quat = _quats(pose[:3, :3]).tolist()
+        pos = pose[:3, 3].tolist()
+        o = pb.createMultiBody(baseMass=self.mass, baseCollisionShapeIndex=shape, basePosition=[0, 0, 0],
+                               baseInertialFramePosition=self.com.tolist(),
+                               baseInertialFrameOrientation=self.inertial_quat, physicsClientId=c)
+        pb.changeDynamics(o, -1, lateralFriction=self.friction, spinningFriction=1.0, rollingFriction=0.0,
+                          localInertiaDiagonal=self.moments.tolist(), linearDamping=0.0, angularDamping=0.0,
+                          collisionMargin=cfg.margin, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
+                          physicsClientId=c)
+        g = pb.loadURDF(str(self._urdf), pos, quat, physicsClientId=c)
+        pb.changeDynamics(g, -1, linearDamping=0.0, angularDamping=0.0,
+                          activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
+        for j in (0, 1):
+            pb.resetJointState(g, j, G.MAX_OPENING / 2, physicsClientId=c)
+            pb.changeDynamics(g, j, lateralFriction=cfg.finger_friction, spinningFriction=cfg.spinning_friction,
+                              rollingFriction=0.0, jointDamping=0.0, physicsClientId=c)
+            if cfg.contact_stiffness > 0:
+                pb.changeDynamics(g, j, contactStiffness=cfg.contact_stiffness, contactDamping=cfg.contact_damping,
+                                  physicsClientId=c)
+        # closing: velocity motors (close_speed, at most close_force); the object floats, so the two
+        # fingers meet it as a coupled hand would
+        pb.setJointMotorControlArray(g, [0, 1], pb.VELOCITY_CONTROL, targetVelocities=[-cfg.close_speed] * 2,
+                                     forces=[cfg.close_force] * 2, physicsClientId=c)
+        cid = pb.createConstraint(g, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos,
+                                  childFrameOrientation=quat, physicsClientId=c)
+        pb.changeConstraint(cid, maxForce=cfg.hold_force, physicsClientId=c)
+        inertial_from_obj = np.linalg.inv(self.obj_from_inertial)
 
-        def grasp_from_obj() -> list[np.ndarray]:
-            out = []
-            for o, g in zip(objs, grippers, strict=True):
-                wo = _pose_mat(*pb.getBasePositionAndOrientation(o, physicsClientId=c))
-                wg = _pose_mat(*pb.getBasePositionAndOrientation(g, physicsClientId=c))
-                out.append(np.linalg.inv(wg) @ wo)
-            return out
+        def grasp_from_obj() -> np.ndarray:
+            m = _matrices(np.array([pb.getBasePositionAndOrientation(b, physicsClientId=c)[0] for b in (o, g)]),
+                          np.array([pb.getBasePositionAndOrientation(b, physicsClientId=c)[1] for b in (o, g)]))
+            return np.linalg.inv(m[1]) @ m[0] @ inertial_from_obj
+
+        def run(seconds: float, squeeze: bool, targets: np.ndarray | None = None) -> None:
+            steps = int(round(seconds / cfg.timestep)) if targets is None else len(targets)
+            if targets is not None:
+                tpos, tquat = targets[:, :3, 3].tolist(), _quats(targets[:, :3, :3]).tolist()
+            for t in range(steps):
+                if squeeze:  # a joint force lasts one step
+                    pb.setJointMotorControlArray(g, [0, 1], pb.TORQUE_CONTROL, forces=[-cfg.close_force] * 2,
+                                                 physicsClientId=c)
+                if targets is not None:
+                    pb.changeConstraint(cid, tpos[t], tquat[t], maxForce=cfg.hold_force, physicsClientId=c)
+                pb.stepSimulation(physicsClientId=c)
 
         start = grasp_from_obj()
-        for _ in range(int(cfg.close_seconds / cfg.timestep)):
-            pb.stepSimulation(physicsClientId=c)
+        run(cfg.close_seconds, squeeze=False)
         closed = grasp_from_obj()
+        # Closed: from now on the fingers press with the closing force and are coupled as the Panda's
+        # (URDF mimic) by a gear constraint. Next to velocity motors a gear barely converges in
+        # Bullet's sequential-impulse solver (a blocked finger lets the other one close fully), so
+        # the motors give way to a joint force first.
+        pb.setJointMotorControlArray(g, [0, 1], pb.VELOCITY_CONTROL, forces=[0, 0], physicsClientId=c)
+        gear = pb.createConstraint(g, 0, g, 1, pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        pb.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=cfg.gear_force, physicsClientId=c)
         pb.setGravity(0, 0, -cfg.gravity, physicsClientId=c)
-        for _ in range(int(cfg.settle_seconds / cfg.timestep)):
-            pb.stepSimulation(physicsClientId=c)
-        steps = int(cfg.shake_seconds / cfg.timestep)
-        from scipy.spatial.transform import Rotation
-
-        for s in range(steps):
-            phase = np.sin(2 * np.pi * cfg.shake_hz * s * cfg.timestep)
-            local = np.eye(4)
-            local[:3, :3] = Rotation.from_rotvec([0, cfg.shake_tilt * phase, cfg.shake_rotation * phase]).as_matrix()
-            local[2, 3] = cfg.shake_translation * phase
-            for cid, w in zip(cons, world_from_grasp, strict=True):
-                t = w @ local
-                pb.changeConstraint(cid, t[:3, 3].tolist(), _quat_from_matrix(t[:3, :3]), maxForce=cfg.hold_force,
-                                    physicsClientId=c)
-            pb.stepSimulation(physicsClientId=c)
+        run(cfg.settle_seconds, squeeze=True)
+        run(0, squeeze=True, targets=pose[None] @ self._shake)
+        pb.changeConstraint(cid, pos, quat, maxForce=cfg.hold_force, physicsClientId=c)
+        run(cfg.settle_seconds, squeeze=True)  # back at rest, a last settle before the check
         end = grasp_from_obj()
-        res = {key: np.zeros(k) for key in ("closing_linear", "closing_angular", "shaking_linear", "shaking_angular")}
-        success = np.zeros(k, dtype=np.int64)
-        failure = np.full(k, "", dtype=object)
-        for i in range(k):
-            res["closing_linear"][i], res["closing_angular"][i] = _relative_motion(start[i], closed[i])
-            res["shaking_linear"][i], res["shaking_angular"][i] = _relative_motion(closed[i], end[i])
-            if not np.all(np.isfinite(end[i])):
-                failure[i] = "exploded"
-                continue
-            if np.linalg.norm(end[i][:3, 3]) > cfg.fling_distance:
-                continue  # dropped or flung: a failure, not a discarded simulation
-            touch = [len(pb.getContactPoints(objs[i], grippers[i], -1, j, physicsClientId=c)) > 0 for j in (0, 1)]
-            success[i] = int(all(touch))
-        return PhysicsResult(success, res["closing_linear"], res["closing_angular"], res["shaking_linear"],
-                             res["shaking_angular"], failure.astype(str))
+        cl, ca = _relative_motion(start[None], closed[None])
+        sl, sa = _relative_motion(closed[None], end[None])
+        out = {"closing_linear": cl[0], "closing_angular": ca[0], "shaking_linear": sl[0], "shaking_angular": sa[0],
+               "fingers": [s[0] for s in pb.getJointStates(g, [0, 1], physicsClientId=c)]}
+        if not np.all(np.isfinite(end)):
+            self._clear(o, g, (cid, gear))
+            return {**out, "success": 0, "failure": "exploded"}
+        held = all(len(pb.getContactPoints(o, g, -1, j, physicsClientId=c)) > 0 for j in (0, 1))
+        self._clear(o, g, (cid, gear))
+        return {**out, "success": int(held), "failure": ""}
+
+    def _clear(self, o: int, g: int, constraints: tuple[int, ...]) -> None:
+        """Remove a grasp's bodies and constraints: the world is empty again (its shapes are kept)."""
+        pb, c = self.pb, self.client
+        for k in constraints:
+            pb.removeConstraint(k, physicsClientId=c)
+        pb.removeBody(g, physicsClientId=c)
+        pb.removeBody(o, physicsClientId=c)

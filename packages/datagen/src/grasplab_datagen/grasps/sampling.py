@@ -1,10 +1,14 @@
 """Antipodal grasp candidates for the Franka Panda, the ACRONYM way (thesis §3.3).
 
-For a random surface point ``p`` with outward normal ``n`` a ray is cast from just inside
-``p`` along ``-n``; its exit point ``q`` closes the chord. The Panda is centred on the chord
-(closing axis ``b = (q - p) / |q - p|``), rolled about ``b`` by a random angle (the approach
-``a`` is any unit vector orthogonal to ``b``), and pushed a random depth along ``a``. A
-candidate is kept when
+For a random surface point ``p`` with outward normal ``n``, the chord is the whole extent of the
+object on the line through ``p`` along ``-n``: ``q`` is the *farthest* surface point on that line
+behind ``p`` (ACRONYM's sampler; GraspDataGen's re-implementation of it casts the ray from far
+behind the object back towards ``p``). On a mug, a point on the outer wall therefore gives a grasp
+across the whole mug, not a pinch of the wall; pinches come from points on the rim and the inside.
+The Panda is centred on the chord (closing axis ``b = (q - p) / |q - p|``) with the chord on the
+line at depth :attr:`SamplingConfig.depth` of the hand frame (ACRONYM's files: 0.100 m), rolled
+about ``b`` by a uniform random angle (the approach ``a`` is any unit vector orthogonal to ``b``).
+A candidate is kept when
 
 1. the chord fits the opening (``|q - p| < MAX_OPENING``),
 2. the real Panda collision mesh (fingers open at 0.08 m) does not collide with the object
@@ -28,14 +32,19 @@ class SamplingConfig:
 
     Attributes:
         max_width: widest chord accepted (the Panda opening).
-        depth_jitter: pads centred on the chord, then shifted along the approach by U[-j, j].
+        depth: hand base to the chord along the approach, m. 0.100 m is where ACRONYM's FleX-labelled
+            grasps put the sampled chord: on the mug and the table of ACRONYM's examples the line at
+            this depth halves the object's extent for 74-79 % of the grasps, more than at any other
+            depth (0.1034 m, the pad centre line: 51 %), and always meets the object.
+        depth_jitter: the chord then shifted along the approach by U[-j, j] (ACRONYM: 0).
         min_inside_points: object surface points that must lie in the closing volume.
         batch: candidates drawn per round.
         max_rounds: bound on rounds before giving up (reported).
     """
 
     max_width: float = G.MAX_OPENING
-    depth_jitter: float = 0.01
+    depth: float = 0.1
+    depth_jitter: float = 0.0
     min_inside_points: int = 5
     batch: int = 1024
     max_rounds: int = 40
@@ -89,17 +98,17 @@ def _perpendicular(b: np.ndarray, angle: np.ndarray) -> np.ndarray:
     return np.cos(angle)[:, None] * u + np.sin(angle)[:, None] * v
 
 
-def poses_from_chords(p: np.ndarray, q: np.ndarray, roll: np.ndarray, depth_offset: np.ndarray) -> np.ndarray:
+def poses_from_chords(p: np.ndarray, q: np.ndarray, roll: np.ndarray, depth: np.ndarray | float) -> np.ndarray:
     """Panda poses centred on chords ``p -> q``.
 
     Args:
         p, q: (n, 3) chord ends, object frame.
         roll: (n,) rotation of the approach about the closing axis, rad.
-        depth_offset: (n,) shift of the pad line along the approach, m (positive = deeper).
+        depth: (n,) or scalar hand base to chord midpoint along the approach, m.
 
     Returns:
-        (n, 4, 4) ``obj_from_grasp``: x along ``q - p``, pads' midpoint at the chord midpoint
-        shifted by ``depth_offset`` towards the palm.
+        (n, 4, 4) ``obj_from_grasp``: x along ``q - p``, the chord midpoint at ``(0, 0, depth)``
+        of the hand frame.
     """
     b = q - p
     b /= np.linalg.norm(b, axis=1, keepdims=True)
@@ -109,7 +118,7 @@ def poses_from_chords(p: np.ndarray, q: np.ndarray, roll: np.ndarray, depth_offs
     out[:, :3, 0] = b
     out[:, :3, 1] = np.cross(a, b)
     out[:, :3, 2] = a
-    out[:, :3, 3] = mid - (G.PAD_DEPTH - depth_offset)[:, None] * a
+    out[:, :3, 3] = mid - np.broadcast_to(np.asarray(depth, np.float64), (len(p),))[:, None] * a
     out[:, 3, 3] = 1.0
     return out
 
@@ -161,6 +170,7 @@ def sample_antipodal(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int 
     scene.add_triangles(o3d.core.Tensor(v.astype(np.float32)), o3d.core.Tensor(f.astype(np.uint32)))
     collider = GripperCollider(v, f)
     surf, _ = sample_triangles(tri, 4000, rng)
+    reach = 2.0 * float(np.linalg.norm(np.ptp(v, axis=0))) + 1.0
     region = G.closing_region(G.MAX_OPENING)
     kept_pose, kept_w, kept_c = [], [], []
     rejected = {"no_chord": 0, "too_wide": 0, "collision": 0, "empty": 0}
@@ -172,21 +182,24 @@ def sample_antipodal(vertices: np.ndarray, faces: np.ndarray, n: int, seed: int 
         tries += m
         p, fi = sample_triangles(tri, m, rng)
         nrm = normals[fi]
-        origin = p - 1e-5 * nrm
-        rays = np.concatenate([origin, -nrm], axis=1).astype(np.float32)
+        # from far behind p back along +n: the first hit is the farthest surface behind p
+        origin = p - reach * nrm
+        rays = np.concatenate([origin, nrm], axis=1).astype(np.float32)
         hit = scene.cast_rays(o3d.core.Tensor(rays))["t_hit"].numpy().astype(np.float64)
-        ok = np.isfinite(hit)
+        width = reach - hit
+        ok = np.isfinite(hit) & (width > 1e-4)
         rejected["no_chord"] += int((~ok).sum())
-        q = origin - np.where(ok, hit, 0)[:, None] * nrm
-        width = np.linalg.norm(q - p, axis=1)
+        q = p - np.where(ok, width, 0)[:, None] * nrm
         wide = ok & (width >= cfg.max_width)
         rejected["too_wide"] += int(wide.sum())
-        ok &= ~wide & (width > 1e-4)
+        ok &= ~wide
         if not ok.any():
             continue
         p, q, width = p[ok], q[ok], width[ok]
         k = len(p)
-        poses = poses_from_chords(p, q, rng.uniform(0, 2 * np.pi, k), rng.uniform(-cfg.depth_jitter, cfg.depth_jitter, k))
+        roll = rng.uniform(0, 2 * np.pi, k)
+        depth = cfg.depth + (rng.uniform(-cfg.depth_jitter, cfg.depth_jitter, k) if cfg.depth_jitter else 0.0)
+        poses = poses_from_chords(p, q, roll, depth)
         inside = _count_inside(poses, surf, region)
         empty = inside < cfg.min_inside_points
         rejected["empty"] += int(empty.sum())

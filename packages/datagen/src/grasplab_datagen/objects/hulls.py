@@ -49,3 +49,36 @@ def read_hull_obj(path: str | Path) -> list[np.ndarray]:
                 hulls.append(current)
             current.append([float(x) for x in line.split()[1:4]])
     return [np.asarray(h) for h in hulls if len(h) >= 4]
+
+
+def shrink_hull(vertices: np.ndarray, distance: float) -> np.ndarray:
+    """The convex hull of ``vertices`` with every face moved inwards by ``distance``.
+
+    Bullet rounds a convex hull by its collision margin (the shape it collides is the hull grown by
+    a sphere of that radius); a hull shrunk by the margin first collides as the original hull with
+    edges rounded by the margin. A hull thinner than ``2 * distance`` along some direction keeps
+    its faces that far in as far as it can: it becomes a small hull around its interior point.
+
+    Args:
+        vertices: (V, 3) points, m.
+        distance: inward offset, m (>= 0).
+
+    Returns:
+        (W, 3) vertices of the shrunk hull.
+    """
+    from scipy.optimize import linprog
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    v = np.asarray(vertices, np.float64)
+    if distance <= 0:
+        return v
+    eq = ConvexHull(v).equations  # (F, 4): n . x + c <= 0 inside, |n| = 1
+    # Chebyshev centre: the deepest interior point and its depth
+    res = linprog(np.r_[np.zeros(3), -1.0], A_ub=np.c_[eq[:, :3], np.ones(len(eq))], b_ub=-eq[:, 3],
+                  bounds=[(None, None)] * 3 + [(0, None)], method="highs")
+    centre, depth = res.x[:3], res.x[3]
+    d = min(distance, 0.9 * depth)
+    shrunk = eq.copy()
+    shrunk[:, 3] += d
+    pts = HalfspaceIntersection(shrunk, centre).intersections
+    return pts[ConvexHull(pts).vertices]

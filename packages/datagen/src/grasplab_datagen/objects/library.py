@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasplab_core import gripper as G
 from grasplab_core.errors import InputError, StoreError
 from grasplab_core.store import StoreWriter, open_store
 
@@ -57,7 +58,7 @@ def resolve_sources(cfg: LibraryConfig) -> list[SourceObject]:
             raise InputError("--source acronym needs --root ACRONYM_ROOT (the folder with grasps/ and meshes/)")
         srcs = acronym_sources(cfg.root)
     else:
-        srcs = folder_sources(cfg.source, cfg.units_scale)
+        srcs = folder_sources(cfg.source, cfg.units_scale, cfg.keep_scale)
     names = [s.name for s in srcs]
     if len(set(names)) != len(names):
         dup = sorted({n for n in names if names.count(n) > 1})[:5]
@@ -65,7 +66,7 @@ def resolve_sources(cfg: LibraryConfig) -> list[SourceObject]:
     out = []
     for s in srcs:
         split = s.split or hash_split(s.name, cfg.similar_fraction, cfg.seed)
-        out.append(SourceObject(s.name, s.path, s.source, s.scale, split, s.normalize_size))
+        out.append(SourceObject(s.name, s.path, s.source, s.scale, split, s.normalize_size, s.mass, s.com))
     if cfg.limit is not None:
         kept: dict[str, int] = {}
         limited = []
@@ -181,8 +182,9 @@ def _build(src: SourceObject, cfg: LibraryConfig, out_dir: Path) -> dict[str, An
     mesh, report = repair_mesh(loaded, dilation=cfg.dilation)
     factor = size_factor(mesh.extents, cfg) if src.normalize_size else 1.0
     mesh.apply_scale(factor)
-    if float(mesh.extents.min()) > 0.08:
-        raise RepairError(f"too wide for the Panda: smallest extent {mesh.extents.min():.3f} m > 0.08 m")
+    if cfg.graspable_only and float(mesh.extents.min()) > G.MAX_OPENING:
+        raise RepairError(f"too wide for the Panda (--graspable-only): smallest extent {mesh.extents.min():.3f} m "
+                          f"> {G.MAX_OPENING} m")
     t_sp, p_sp = stable_poses(mesh, cfg)
     mesh_rel = f"meshes/{src.name}.obj"
     _atomic_export(mesh, out_dir / mesh_rel)
@@ -195,17 +197,28 @@ def _build(src: SourceObject, cfg: LibraryConfig, out_dir: Path) -> dict[str, An
         write_hull_obj(out_dir / hull_rel, [h.vertices for h in hulls])
     props = mesh.copy()
     props.density = cfg.density
+    mass, com, inertia, density = float(props.mass), np.asarray(props.center_mass), np.asarray(props.moment_inertia), \
+        cfg.density
+    if src.mass is not None:  # the source's own mass (ACRONYM): the density follows, the inertia scales with it
+        density = src.mass / float(mesh.volume)
+        inertia = inertia * (src.mass / mass)
+        mass = src.mass
+    if src.com is not None:  # the source's centre of mass (ACRONYM), the inertia moved there (parallel axes)
+        c = np.asarray(src.com, np.float64)
+        d = com - c
+        inertia = inertia + mass * ((d @ d) * np.eye(3) - np.outer(d, d))
+        com = c
     return {
         "mesh_path": mesh_rel,
         "hull_path": hull_rel,
         "n_hulls": n_hulls,
         "scale": src.scale * factor,
-        "density": cfg.density,
+        "density": density,
         "friction": cfg.friction,
-        "mass": float(props.mass),
+        "mass": mass,
         "volume": float(mesh.volume),
-        "com": np.asarray(props.center_mass).tolist(),
-        "inertia": np.asarray(props.moment_inertia).tolist(),
+        "com": com.tolist(),
+        "inertia": inertia.tolist(),
         "extents": np.asarray(mesh.extents).tolist(),
         "n_vertices": len(mesh.vertices),
         "repair": asdict(report),

@@ -46,6 +46,8 @@ class SourceObject:
         scale: mesh units -> metres before size normalisation.
         split: 'seen', 'similar' or 'novel'; None = decided by the hash rule.
         normalize_size: whether to rescale into the graspable size range.
+        mass: kg, given by the source (ACRONYM's ``object/mass``); None = density x volume.
+        com: (3,) centre of mass in the mesh frame, m, given by the source; None = the mesh's.
     """
 
     name: str
@@ -54,6 +56,8 @@ class SourceObject:
     scale: float = 1.0
     split: str | None = None
     normalize_size: bool = True
+    mass: float | None = None
+    com: tuple[float, float, float] | None = None
 
 
 def pybullet_data_dir() -> Path:
@@ -82,8 +86,10 @@ def _safe_name(rel: Path) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", str(rel.with_suffix("")).replace("/", "__"))
 
 
-def folder_sources(folder: str | Path, units_scale: float = 1.0) -> list[SourceObject]:
+def folder_sources(folder: str | Path, units_scale: float = 1.0, keep_scale: bool = False) -> list[SourceObject]:
     """Every mesh file under ``folder`` (recursively), in metres after ``units_scale``.
+
+    With ``keep_scale`` the meshes keep exactly that size (no rescaling into the graspable range).
 
     Raises:
         InputError: when the folder is missing or holds no mesh file.
@@ -96,13 +102,15 @@ def folder_sources(folder: str | Path, units_scale: float = 1.0) -> list[SourceO
         seen = sorted({p.suffix or p.name for p in folder.rglob("*") if p.is_file()})[:8]
         raise InputError(f"--source {folder}: no mesh files ({', '.join(MESH_SUFFIXES)}) found"
                          + (f"; it holds {', '.join(seen)}" if seen else " (the folder is empty)"))
-    return [SourceObject(_safe_name(p.relative_to(folder)), p, str(p), units_scale) for p in files]
+    return [SourceObject(_safe_name(p.relative_to(folder)), p, str(p), units_scale, normalize_size=not keep_scale)
+            for p in files]
 
 
 def acronym_sources(root: str | Path) -> list[SourceObject]:
     """ACRONYM: ``ROOT/grasps/*.h5`` whose ``object/file`` is relative to ``ROOT`` (ShapeNetSem meshes).
 
-    The object keeps ACRONYM's scale and is not size-normalised, so its grasps stay valid.
+    The object keeps ACRONYM's scale, mass and centre of mass and is not size-normalised, so its
+    grasps (in the mesh frame) and its FleX labels stay valid.
 
     Raises:
         InputError: when ``ROOT/grasps`` holds no .h5 file.
@@ -119,10 +127,12 @@ def acronym_sources(root: str | Path) -> list[SourceObject]:
             with h5py.File(f, "r") as h:
                 mesh = h["object/file"][()]
                 scale = float(h["object/scale"][()])
-        except (OSError, KeyError) as e:
+                mass = float(h["object/mass"][()]) if "object/mass" in h else None
+                com = tuple(float(x) for x in h["object/com"][:]) if "object/com" in h else None
+        except (OSError, KeyError, ValueError) as e:
             raise InputError(f"{f}: not an ACRONYM grasp file ({e}); expected keys object/file, object/scale") from None
         mesh = mesh.decode() if isinstance(mesh, bytes) else str(mesh)
-        out.append(SourceObject(f.stem, root / mesh, f"acronym:{f.name}", scale, None, False))
+        out.append(SourceObject(f.stem, root / mesh, f"acronym:{f.name}", scale, None, False, mass, com))
     return out
 
 

@@ -1,0 +1,210 @@
+"""Benchmark: do our pybullet labels agree with ACRONYM's FleX labels on ACRONYM's own grasps?
+
+Writes ``reports/physics_fidelity.json`` (through ``_report.write_report``) and a PNG next to it.
+
+The reference is the public sample of ACRONYM (a mug and a table, 2000 FleX-labelled grasps each,
+``../shared/acronym_examples`` or ``--root``). The library is built from it with ``datagen
+objects --source acronym`` (ACRONYM's scale, mass and centre of mass); every grasp is labelled
+with ``datagen label``'s code at the default :class:`PhysicsConfig`. Reported per object:
+
+* success rates, confusion matrix, agreement, Cohen's kappa with a bootstrap 95 % interval, and
+  the same per band of width between the pads and per approach direction;
+* placement invariance: the same poses labelled again in reverse order and in chunks of 7
+  (each grasp is simulated in a world of its own, so the labels must be identical);
+* labels per CPU-second per core (CPU time of the labelling processes, not wall time);
+* the sampler: our antipodal sampler on the same mesh against ACRONYM's grasps (widths between
+  the pads, approach directions);
+* ablations (``--ablation-grasps``): kappa on a fixed subset of the mug (the calibration object)
+  when one constant at a time is set back, to show what each change does.
+
+The mug is the calibration object; the table is held out (reported, never tuned to).
+
+Usage: bench_physics_fidelity.py [OUT] [--root ROOT] [--workers N] [--ablation-grasps N] [--limit N]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _report import write_report  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_ROOT = REPO.parent / "shared" / "acronym_examples"
+CALIBRATION, HELD_OUT = "Mug", "Table"
+
+ABLATIONS = {  # one constant set back at a time, on the calibration subset
+    "ACRONYM's nominal friction (finger friction 1.0)": {"finger_friction": 1.0},
+    "closing force 20 N": {"close_force": 20.0},
+    "no torsional (spinning) friction": {"spinning_friction": 0.0},
+    "Bullet margin 0.2 mm": {"margin": 0.0002},
+}
+
+
+def _library(root: Path, out: Path, **cfg) -> Path:
+    from grasplab_datagen.config import LibraryConfig
+    from grasplab_datagen.objects.library import build_library
+
+    build_library(LibraryConfig(source="acronym", root=str(root), **cfg), out, progress=False)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("out", nargs="?", default=str(REPO / "reports" / "physics_fidelity.json"))
+    ap.add_argument("--root", default=str(DEFAULT_ROOT), help="ACRONYM root (grasps/ + meshes/)")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--limit", type=int, default=None, help="only the first N grasps per object")
+    ap.add_argument("--ablation-grasps", type=int, default=400, help="mug grasps per ablation (0: none)")
+    ap.add_argument("--cache", default=str(REPO / "data" / "bench" / "physics-fidelity"))
+    a = ap.parse_args()
+    root = Path(a.root)
+    if not (root / "grasps").is_dir():
+        sys.exit(f"error: --root {root}: no ACRONYM grasps/ folder there; give the ACRONYM sample's folder")
+
+    import h5py
+    import trimesh
+    from grasplab_datagen.grasps.fidelity import compare, pad_line_widths
+    from grasplab_datagen.grasps.label import library_rows
+    from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
+    from grasplab_datagen.grasps.relabel import LabelConfig, grasp_files, match_objects, relabel
+    from grasplab_datagen.grasps.sampling import sample_antipodal
+    from grasplab_datagen.objects.hulls import read_hull_obj
+
+    cache = Path(a.cache)
+    lib = _library(root, cache / "library")
+    out_dir = cache / f"labels-{int(time.time())}"
+    t0 = time.perf_counter()
+    summaries = relabel(LabelConfig(library=str(lib), grasps=str(root / "grasps"), limit=a.limit), out_dir,
+                        workers=a.workers, progress=True)
+    wall = time.perf_counter() - t0
+    _, rows = library_rows(lib)
+    files = grasp_files(root / "grasps")
+    matched = match_objects(files, rows)
+    objects, plots = {}, {}
+    for f in files:
+        kind = f.name.split("_")[0]
+        row = matched[f]
+        mesh = trimesh.load(lib / row["mesh_path"], force="mesh", process=False)
+        with h5py.File(out_dir / f.name, "r") as h:
+            poses = np.asarray(h["grasps/transforms"][:])
+            flex = np.asarray(h["grasps/qualities/flex/object_in_gripper"][:])
+            ours = np.asarray(h["grasps/qualities/pybullet/object_in_gripper"][:])
+        widths = pad_line_widths(mesh.vertices, mesh.faces, poses)
+        summary = next(s for s in summaries if s["name"] == f.stem)
+        res = compare(flex, ours, widths, poses[:, 2, 2])
+        res["role"] = "calibration" if kind == CALIBRATION else "held out (never tuned to)"
+        res["labels_per_cpu_second_per_core"] = summary["labels_per_cpu_second"]
+        # the sampler on the same mesh against ACRONYM's grasps
+        s = sample_antipodal(mesh.vertices, mesh.faces, len(poses), seed=np.random.default_rng(0))
+        ws = pad_line_widths(mesh.vertices, mesh.faces, s.obj_from_grasp)
+        res["sampler"] = {"acronym": _histograms(widths, poses[:, 2, 2]),
+                          "ours": _histograms(ws, s.obj_from_grasp[:, 2, 2]), "ours_rejected": s.rejected}
+        objects[kind] = res
+        plots[kind] = (res, widths, ws, poses[:, 2, 2], s.obj_from_grasp[:, 2, 2])
+        if kind == CALIBRATION:
+            cal_row, cal_poses, cal_flex = row, poses, flex
+    # placement invariance on the calibration object: other order, other chunking
+    hulls = read_hull_obj(lib / cal_row["hull_path"])
+    sub = cal_poses[: min(500, len(cal_poses))]
+    args = (hulls, cal_row["mass"], np.asarray(cal_row["com"]), cal_row["friction"])
+    with ShakeSimulator(*args, PhysicsConfig(), inertia=np.asarray(cal_row["inertia"])) as sim:
+        ref = sim.label(sub).success
+        rev = sim.label(sub[::-1]).success[::-1]
+        chunks = np.concatenate([sim.label(sub[i:i + 7]).success for i in range(0, len(sub), 7)])
+    invariance = {"poses": int(len(sub)), "identical_reverse_order": float((rev == ref).mean()),
+                  "identical_chunks_of_7": float((chunks == ref).mean()),
+                  "design": "each grasp is simulated in a world of its own, the object at the origin"}
+    # ablations: one constant set back at a time
+    ablations = {}
+    if a.ablation_grasps:
+        idx = np.random.default_rng(0).permutation(len(cal_poses))[: a.ablation_grasps]
+        base = PhysicsConfig()
+        variants = {"calibrated (default)": base, **{k: replace(base, **v) for k, v in ABLATIONS.items()}}
+        for name, cfg in variants.items():
+            t = time.process_time()
+            with ShakeSimulator(*args, cfg, inertia=np.asarray(cal_row["inertia"])) as sim:
+                lab = sim.label(cal_poses[idx]).success
+            r = compare(cal_flex[idx], lab, bootstrap=0)
+            ablations[name] = {"kappa": r["kappa"], "agreement": r["agreement"], "our_success": r["our_success"],
+                               "reference_success": r["reference_success"],
+                               "labels_per_cpu_second": len(idx) / (time.process_time() - t)}
+        coarse = _library(root, cache / "library-coarse-hulls", coacd_threshold=0.08, coacd_max_hulls=16)
+        crow = next(r for r in library_rows(coarse)[1] if r["name"] == cal_row["name"])
+        with ShakeSimulator(read_hull_obj(coarse / crow["hull_path"]), *args[1:], base,
+                            inertia=np.asarray(cal_row["inertia"])) as sim:
+            lab = sim.label(cal_poses[idx]).success
+        r = compare(cal_flex[idx], lab, bootstrap=0)
+        ablations["coarse hulls (coacd threshold 0.08, at most 16)"] = {
+            "kappa": r["kappa"], "agreement": r["agreement"], "our_success": r["our_success"],
+            "reference_success": r["reference_success"]}
+    png = Path(a.out).with_suffix(".png")
+    _plot(plots, png)
+    write_report(a.out, {
+        "what": "our pybullet labels against ACRONYM's FleX labels on ACRONYM's own grasps",
+        "reference": str(root), "physics": asdict(PhysicsConfig()), "objects": objects,
+        "placement_invariance": invariance, "ablations_on_calibration_subset": ablations,
+        "labelling_wall_seconds": wall, "workers": a.workers, "figure": png.name,
+    })
+    for kind, r in objects.items():
+        ci = r["kappa_95ci"]
+        print(f"{kind:6s} ({r['role']}): FleX {r['reference_success']:.3f} ours {r['our_success']:.3f} "
+              f"agreement {r['agreement']:.3f} kappa {r['kappa']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}] "
+              f"{r['labels_per_cpu_second_per_core']:.1f} labels/CPU-s")
+    print(f"invariance: {invariance['identical_reverse_order']:.4f} / {invariance['identical_chunks_of_7']:.4f}")
+    for k, v in ablations.items():
+        print(f"  {k:50s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
+
+
+def _histograms(widths: np.ndarray, approach_z: np.ndarray) -> dict:
+    from grasplab_datagen.grasps.fidelity import APPROACH_BANDS, WIDTH_BANDS
+
+    n = max(len(widths), 1)
+    return {"width_between_pads_m": {f"{lo:g}-{min(hi, 0.08):g}": float(((widths >= lo) & (widths < hi)).sum() / n)
+                                     for lo, hi in WIDTH_BANDS},
+            "approach": {k: float(((approach_z >= lo) & (approach_z <= hi if hi == 1 else approach_z < hi)).sum() / n)
+                         for k, (lo, hi) in APPROACH_BANDS.items()}}
+
+
+def _plot(plots: dict, png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(plots), figsize=(6 * len(plots), 8), squeeze=False)
+    for col, (kind, (res, w, ws, _az, _azs)) in enumerate(plots.items()):
+        ax = axes[0, col]
+        bands = list(res["by_width_between_pads_m"]) + list(res["by_approach"])
+        vals = [*res["by_width_between_pads_m"].values(), *res["by_approach"].values()]
+        x = np.arange(len(bands))
+        ax.bar(x - 0.2, [v["reference_success"] or 0 for v in vals], 0.4, label="FleX (ACRONYM)")
+        ax.bar(x + 0.2, [v["our_success"] or 0 for v in vals], 0.4, label="ours (pybullet)")
+        for xi, v in zip(x, vals, strict=True):
+            ax.text(xi, 1.02, f"n={v['n']}", ha="center", fontsize=7)
+        ax.set_xticks(x, [b.replace("-", "–") + (" m" if b[0].isdigit() else "") for b in bands], rotation=40,
+                      ha="right", fontsize=8)
+        ax.set_ylim(0, 1.1)
+        ax.set_title(f"{kind} ({res['role']}): kappa {res['kappa']:.2f}, agreement {res['agreement']:.2f}")
+        ax.set_ylabel("success rate")
+        ax.legend(fontsize=8)
+        ax = axes[1, col]
+        bins = np.linspace(0, 0.08, 33)
+        ax.hist([w, ws], bins=bins, label=["ACRONYM's grasps", "our sampler"], density=True)
+        ax.set_xlabel("width of object between the pads (m)")
+        ax.set_ylabel("density")
+        ax.set_title(f"{kind}: sampler, same mesh")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
