@@ -315,7 +315,9 @@ def _describe(key: Any) -> str:
     if isinstance(k, int | np.integer):
         return f"row {int(k)}"
     if isinstance(k, slice):
-        return f"rows {'' if k.start is None else k.start}:{'' if k.stop is None else k.stop}"
+        if k.start is None and k.stop is None:
+            return "its rows"
+        return f"rows {0 if k.start is None else k.start}:{'end' if k.stop is None else k.stop}"
     return "the rows read"
 
 
