@@ -22,7 +22,7 @@ STAGES = (("sources", "_graspnet_model", "model loading (ply, voxels, sdf parse)
           ("ap", "grasp_nms", "NMS"),
           ("ap", "nearest_points", "object assignment"),
           ("ap", "collision_and_empty", "collision / empty check"),
-          ("sdf", "contact_alphas", "force closure (SDF contacts, normals)"))
+          ("bank", "contact_alphas", "force closure (SDF contacts, normals)"))
 
 
 def main(name: str, data: str = "data/parity") -> None:
@@ -30,11 +30,11 @@ def main(name: str, data: str = "data/parity") -> None:
     import scipy.spatial  # noqa: F401
     import threadpoolctl  # noqa: F401
     from grasplab_evaluation import ap, run, sources
-    from grasplab_evaluation.geometry import SdfForceClosure
+    from grasplab_evaluation.geometry import SdfBank
     from grasplab_evaluation.protocol import Protocol
 
     spent: dict[str, float] = collections.defaultdict(float)
-    owners = {"sources": sources, "table": sources._Table, "ap": ap, "sdf": SdfForceClosure}
+    owners = {"sources": sources, "table": sources._Table, "ap": ap, "bank": SdfBank}
 
     def timed(f: Callable, label: str) -> Callable:
         def w(*a: Any, **k: Any) -> Any:

@@ -12,7 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from grasplab_evaluation.geometry import ForceClosure, SdfForceClosure, collision_and_empty, grasp_nms, min_friction
+from grasplab_evaluation.geometry import (
+    ForceClosure,
+    SdfBank,
+    SdfForceClosure,
+    collision_and_empty,
+    grasp_nms,
+    min_friction,
+)
 from grasplab_evaluation.protocol import Protocol
 
 
@@ -150,7 +157,7 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         t = frame.table
         t = t[(t[:, 0] > lo_all[0]) & (t[:, 0] < hi_all[0]) & (t[:, 1] > lo_all[1]) & (t[:, 1] < hi_all[1])
               & (t[:, 2] > lo_all[2]) & (t[:, 2] < hi_all[2])]
-    evaluated = []
+    evaluated, checks = [], []
     for k, sel in enumerate(per_obj):
         sel = sel[rows[sel, 0] >= min_score]
         if not len(sel):
@@ -163,20 +170,43 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         crop = near[np.flatnonzero((near[:, 0] > lo[0]) & (near[:, 0] < hi[0]))]
         crop = crop[(crop[:, 1] > lo[1]) & (crop[:, 1] < hi[1]) & (crop[:, 2] > lo[2]) & (crop[:, 2] < hi[2])]
         coll, empty = collision_and_empty(r, crop, proto)
-        score = np.full(len(r), -1.0)
-        good = np.flatnonzero(~(coll | empty))
-        if len(good):
-            o = frame.objects[k]
-            score[good] = min_friction(*o.closure.contact_alphas(r[good], o.cam_from_object), proto.frictions)
         det["stage"][sel] = 3
-        det["collision"][sel], det["empty"][sel], det["min_mu"][sel] = coll, empty, score
+        det["collision"][sel], det["empty"][sel], det["min_mu"][sel] = coll, empty, -1.0
         evaluated.append(sel)
+        if (~(coll | empty)).any():
+            checks.append((k, sel[~(coll | empty)]))
+    # force closure of the grasps that neither collide nor are empty: all objects' at once on their SDFs
+    if checks:
+        objs = [frame.objects[k] for k, _ in checks]
+        if all(isinstance(o.closure, SdfForceClosure) for o in objs):
+            bank, index = _bank([o.closure for o in frame.objects])
+            alphas = bank.contact_alphas([rows[g] for _, g in checks], [o.cam_from_object for o in objs],
+                                         [index[k] for k, _ in checks])
+            det["min_mu"][np.concatenate([g for _, g in checks])] = min_friction(*alphas, proto.frictions)
+        else:
+            for o, (_, g) in zip(objs, checks, strict=True):
+                det["min_mu"][g] = min_friction(*o.closure.contact_alphas(rows[g], o.cam_from_object), proto.frictions)
     ev = np.concatenate(evaluated)
     ev = ev[np.argsort(-rows[ev, 0])]  # eval_scene's argsort of the per-object lists, concatenated
     det["rank"][ev] = np.arange(len(ev))
     s = det["min_mu"][ev]
     return FrameResult(precision_at_k(s, proto), s, det["collision"][ev] | det["empty"][ev],
                        {"predicted": len(rows), "after_nms": n_nms, "evaluated": len(ev)}, details=det)
+
+
+_BANKS: dict[tuple[int, ...], tuple[SdfBank, list[int]]] = {}
+
+
+def _bank(closures: list[SdfForceClosure]) -> tuple[SdfBank, list[int]]:
+    """The :class:`SdfBank` of a frame's models (made once per set of models) and each object's index in it."""
+    key = tuple(id(c) for c in closures)
+    if key not in _BANKS:
+        unique = list({id(c): c for c in closures}.values())
+        pos = {id(c): i for i, c in enumerate(unique)}
+        if len(_BANKS) >= 2:  # scenes come one after the other; a bank holds its grids (~8 MB per model)
+            _BANKS.pop(next(iter(_BANKS)))
+        _BANKS[key] = (SdfBank(unique), [pos[id(c)] for c in closures])
+    return _BANKS[key]
 
 
 def nearest_points(queries: np.ndarray, points: np.ndarray) -> np.ndarray:

@@ -268,7 +268,7 @@ class SdfForceClosure:
         self._corner_offsets = (_CORNERS[:, 0] * self._pad_dims[1] + _CORNERS[:, 1]) * self._pad_dims[2] + _CORNERS[:, 2]
         self.scale = 1.0 / self.res  # autolab_core's inverse similarity: x * (1 / res) + (-(1 / res) * origin)
         self.shift = -self.scale * self.origin
-        self.sphere = _sphere_offsets()
+        self._bank: SdfBank | None = None
 
     @classmethod
     def from_file(cls, path: str) -> SdfForceClosure:
@@ -285,38 +285,16 @@ class SdfForceClosure:
             raise InputError(f"{path}: {len(vals)} values, the header promises {nx} x {ny} x {nz}")
         return cls(vals[: nx * ny * nz].reshape(nz, ny, nx).transpose(2, 1, 0), origin, res)
 
-    def to_grid(self, p: np.ndarray) -> np.ndarray:
-        """Object -> grid coordinates as dexnet's ``transform_pt_obj_to_grid`` (through float32)."""
-        return self.scale * p.astype(np.float32).astype(np.float64) + self.shift
-
-    def to_object(self, g: np.ndarray) -> np.ndarray:
-        """Grid -> object coordinates as dexnet's ``transform_pt_grid_to_obj`` (through float32)."""
-        return self.res * g.astype(np.float32).astype(np.float64) + self.origin
+    @property
+    def bank(self) -> SdfBank:
+        """This model alone as a :class:`SdfBank` (made once)."""
+        if self._bank is None:
+            self._bank = SdfBank([self])
+        return self._bank
 
     def sdf(self, g: np.ndarray) -> np.ndarray:
-        """Trilinear signed distance at grid coordinates (..., 3), dexnet's corner order and sums.
-
-        Corners past the last cell read 0 (a zero layer padded on the upper sides), as dexnet
-        reads 0 for an out-of-bounds corner; each weight is ``-|corner - c| + 1`` per axis,
-        multiplied x, y, z.
-        """
-        shape = g.shape[:-1]
-        g = g.reshape(-1, 3)
-        oob = np.any(g < 0, axis=1) | np.any(g >= self.dims, axis=1)
-        c = np.clip(g, 0, self.dims - 1)
-        lo = np.floor(c)
-        w_lo = -np.abs(lo - c) + 1  # (n, 3): the weight of the lower corner along each axis
-        w_hi = -np.abs(lo + 1 - c) + 1
-        li = lo.astype(np.int64)
-        base = (li[:, 0] * self._pad_dims[1] + li[:, 1]) * self._pad_dims[2] + li[:, 2]
-        val = np.zeros(len(g))
-        for corner, off in zip(_CORNERS, self._corner_offsets, strict=True):
-            wx = w_hi[:, 0] if corner[0] else w_lo[:, 0]
-            wy = w_hi[:, 1] if corner[1] else w_lo[:, 1]
-            wz = w_hi[:, 2] if corner[2] else w_lo[:, 2]
-            val = val + (wx * wy) * wz * self._padded[base + off]
-        far = 10 * self.thr + self.res * np.sqrt(((g - c) ** 2).sum(axis=1))
-        return np.where(oob, far, val).reshape(shape)
+        """Trilinear signed distance at grid coordinates (..., 3), as dexnet (see :meth:`SdfBank.sdf`)."""
+        return self.bank.sdf(g.reshape(-1, 3), np.zeros(int(np.prod(g.shape[:-1])), np.int64)).reshape(g.shape[:-1])
 
     @staticmethod
     def _zero_crossing(x1, y1, x2, y2, x3, y3) -> tuple[np.ndarray, np.ndarray]:  # noqa: ANN001
@@ -363,23 +341,91 @@ class SdfForceClosure:
         valid = ok & ~(np.abs(w[:, 0]) < 1e-10) & (t >= -1) & (t <= 1)
         return x1 + np.where(valid, t, 0.0)[:, None] * v, valid
 
-    def _contacts(self, start: np.ndarray, axis: np.ndarray, width: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def contact_alphas(self, rows: np.ndarray, cam_from_object: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Angles (rad) between each contact normal and the line joining the contacts, (n,) each, and
+        whether both contacts exist (n,), for camera-frame rows of an object posed ``cam_from_object``."""
+        return self.bank.contact_alphas([rows], [cam_from_object], [0])
+
+
+class SdfBank:
+    """Several :class:`SdfForceClosure` models queried together: one set of numpy calls for all the
+    grasps of a frame, whatever object each is on (every grid constant is gathered per point, so
+    the arithmetic of each value is the one-model arithmetic, bit for bit).
+
+    Args:
+        models: the models; their padded grids are concatenated once.
+    """
+
+    def __init__(self, models: list[SdfForceClosure]) -> None:
+        self.models = models
+        sizes = np.array([len(m._padded) for m in models])
+        self.base = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        self.padded = np.concatenate([m._padded for m in models])
+        self.scale = np.array([m.scale for m in models])
+        self.shift = np.stack([m.shift for m in models])
+        self.res = np.array([m.res for m in models])
+        self.origin = np.stack([m.origin for m in models])
+        self.thr = np.array([m.thr for m in models])
+        self.dims = np.stack([m.dims for m in models])
+        self.pad_dims = self.dims + 1
+        self.corner_offsets = np.stack([m._corner_offsets for m in models])
+        self.sphere = _sphere_offsets()
+
+    def to_grid(self, p: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """Object -> grid coordinates (m, 3) of points of models ``o``, as dexnet's ``transform_pt_obj_to_grid``
+        (through float32, then ``x * (1 / res) + (-(1 / res) * origin)``)."""
+        return self.scale[o][:, None] * p.astype(np.float32).astype(np.float64) + self.shift[o]
+
+    def to_object(self, g: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """Grid -> object coordinates as dexnet's ``transform_pt_grid_to_obj`` (through float32)."""
+        return self.res[o][:, None] * g.astype(np.float32).astype(np.float64) + self.origin[o]
+
+    def sdf(self, g: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """Trilinear signed distance at grid coordinates (m, 3) of models ``o``, dexnet's corner order and sums.
+
+        Corners past the last cell read 0 (a zero layer padded on the upper sides), as dexnet
+        reads 0 for an out-of-bounds corner; each weight is ``-|corner - c| + 1`` per axis,
+        multiplied x, y, z.
+        """
+        dims = self.dims[o]
+        oob = np.any(g < 0, axis=1) | np.any(g >= dims, axis=1)
+        c = np.clip(g, 0, dims - 1)
+        lo = np.floor(c)
+        w_lo = -np.abs(lo - c) + 1  # (m, 3): the weight of the lower corner along each axis
+        w_hi = -np.abs(lo + 1 - c) + 1
+        li = lo.astype(np.int64)
+        pd = self.pad_dims[o]
+        base = self.base[o] + (li[:, 0] * pd[:, 1] + li[:, 1]) * pd[:, 2] + li[:, 2]
+        off = self.corner_offsets[o]
+        val = np.zeros(len(g))
+        for k, corner in enumerate(_CORNERS):
+            wx = w_hi[:, 0] if corner[0] else w_lo[:, 0]
+            wy = w_hi[:, 1] if corner[1] else w_lo[:, 1]
+            wz = w_hi[:, 2] if corner[2] else w_lo[:, 2]
+            val = val + (wx * wy) * wz * self.padded[base + off[:, k]]
+        far = 10 * self.thr[o] + self.res[o] * np.sqrt(((g - c) ** 2).sum(axis=1))
+        return np.where(oob, far, val)
+
+    def _contacts(self, start: np.ndarray, axis: np.ndarray, width: np.ndarray, o: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
         """First contacts (m, 3 grid coords) of jaws marching from ``start`` along ``axis`` for ``width / 2``."""
         m = len(start)
-        n = np.maximum((self.scale * width).astype(np.int64), 3)
+        n = np.maximum((self.scale[o] * width).astype(np.int64), 3)
         nmax = int(n.max())
         rows = np.arange(m)
         step = (width / 2) / (n - 1)  # np.linspace(0, width / 2, n)
         t = np.arange(nmax)[None, :] * step[:, None]
         t[rows, n - 1] = width / 2
-        g = self.to_grid(start[:, None] + t[..., None] * axis[:, None])
-        sd = self.sdf(g)
+        oo = np.repeat(o, nmax)
+        g = self.to_grid((start[:, None] + t[..., None] * axis[:, None]).reshape(-1, 3), oo).reshape(m, nmax, 3)
+        sd = self.sdf(g.reshape(-1, 3), oo).reshape(m, nmax)
         inside = np.arange(nmax)[None, :] < n[:, None]
-        cand_r, cand_i = np.nonzero(inside & (np.abs(sd) < self.thr))
+        cand_r, cand_i = np.nonzero(inside & (np.abs(sd) < self.thr[o][:, None]))
         last = n[cand_r] - 1
         a = np.where(cand_i == 0, 0, np.where(cand_i == last, cand_i - 2, cand_i - 1))
-        zc, ok = self._zero_crossing(g[cand_r, a], sd[cand_r, a], g[cand_r, a + 1], sd[cand_r, a + 1],
-                                     g[cand_r, a + 2], sd[cand_r, a + 2])
+        zc, ok = SdfForceClosure._zero_crossing(g[cand_r, a], sd[cand_r, a], g[cand_r, a + 1], sd[cand_r, a + 1],
+                                                g[cand_r, a + 2], sd[cand_r, a + 2])
         nxt = np.minimum(cand_i + 1, nmax - 1)
         closer_next = (cand_i != last) & (np.abs(sd[cand_r, nxt]) < np.abs(sd[cand_r, cand_i]))
         take = np.flatnonzero(ok & ~closer_next)
@@ -391,13 +437,13 @@ class SdfForceClosure:
         found[cand_r[first]] = True
         return contact, found
 
-    def _normals(self, g: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _normals(self, g: np.ndarray, o: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """dexnet's plane-fit normals (m, 3, float32-rounded) at grid points, and whether each is on the surface."""
         m = len(g)
-        on = np.abs(self.sdf(g)) < self.thr
+        on = np.abs(self.sdf(g, o)) < self.thr[o]
         nb = g[:, None] + self.sphere[None]  # (m, 27, 3)
-        val = self.sdf(nb)
-        keep = np.abs(val) < self.thr
+        val = self.sdf(nb.reshape(-1, 3), np.repeat(o, 27)).reshape(m, 27)
+        keep = np.abs(val) < self.thr[o][:, None]
         nrm = np.zeros((m, 3))
         k_of = keep.sum(1)
         order = np.argsort(np.where(keep, val, np.inf), axis=1, kind="stable")  # kept probes sorted by distance
@@ -409,16 +455,29 @@ class SdfForceClosure:
             nrm[sel] = u[:, :, 2]
         return nrm.astype(np.float32).astype(np.float64), on
 
-    def contact_alphas(self, rows: np.ndarray, cam_from_object: np.ndarray
+    def contact_alphas(self, rows: list[np.ndarray], cam_from_object: list[np.ndarray], models: list[int]
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Angles (rad) between each contact normal and the line joining the contacts, (n,) each, and
-        whether both contacts exist (n,), for camera-frame rows of an object posed ``cam_from_object``."""
-        n = len(rows)
-        centre, b = dexnet_grasps(rows, cam_from_object)
-        w = rows[:, 1]
+        """:meth:`SdfForceClosure.contact_alphas` of several objects' rows at once.
+
+        Args:
+            rows: per object, its (n_i, 17) camera-frame rows.
+            cam_from_object: per object, its pose.
+            models: per object, the index of its model in this bank.
+
+        Returns:
+            the two contact angles and whether both contacts exist, (sum n_i,) each, in the order
+            of ``rows``.
+        """
+        parts = [dexnet_grasps(r, p) for r, p in zip(rows, cam_from_object, strict=True)]
+        centre = np.concatenate([c for c, _ in parts])
+        b = np.concatenate([a for _, a in parts])
+        w = np.concatenate([r[:, 1] for r in rows])
+        o = np.concatenate([np.full(len(r), k, np.int64) for r, k in zip(rows, models, strict=True)])
+        n = len(w)
         g1, g2 = centre - (w / 2.0)[:, None] * b, centre + (w / 2.0)[:, None] * b
-        c, found = self._contacts(np.concatenate([g1, g2]), np.concatenate([b, -b]), np.concatenate([w, w]))
-        p = self.to_object(c)  # Contact3D.point
-        nrm, on = self._normals(self.to_grid(p))
+        oo = np.concatenate([o, o])
+        c, found = self._contacts(np.concatenate([g1, g2]), np.concatenate([b, -b]), np.concatenate([w, w]), oo)
+        p = self.to_object(c, oo)  # Contact3D.point
+        nrm, on = self._normals(self.to_grid(p, oo), oo)
         ok = found & on
         return _alphas(p[:n], p[n:], nrm[:n], nrm[n:], ok[:n] & ok[n:])
