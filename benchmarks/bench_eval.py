@@ -35,7 +35,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 REF_PY = os.environ.get("GRASPNETAPI_PYTHON", ".venv-graspnetapi/bin/python")
 DATA = Path(os.environ.get("BENCH_EVAL_DATA", "data/parity"))
-PLAIN_TIMED = ("obj6_p50",)  # sets also timed with graspnetAPI untouched (the rest: in the record run)
+MU = (0.2, 0.4, 0.6, 0.8, 1.0, 1.2)
+PLAIN_TIMED = ("obj6_p50", "obj1_p10", "edge_obj4_p100", "obj12_p150", "obj12_p1000")  # timed untouched too
 
 
 def run_ours(root: Path, scenes: list[int]) -> tuple[list[dict], float]:
@@ -138,7 +139,13 @@ def compare(name: str, frames: list[dict], ref_rec: dict, ref_res: np.ndarray, s
                                                                        strict=True)),
                               "graspnetAPI": None if er is None else dict(zip(("object", "collision", "empty",
                                                                                "min_mu"), er, strict=True))})
+        outcomes = {"collision": 0, "empty": 0, "no_force_closure": 0, **{f"min_mu_{m}": 0 for m in MU}}
+        for k in keys:
+            for _, coll, empty, mu in ref.get(k, {"evaluated": {}})["evaluated"].values():
+                key = "collision" if coll else "empty" if empty else "no_force_closure" if mu == -1 else f"min_mu_{mu}"
+                outcomes[key] += 1
         per_scene.append({"scene": s, "frames": len(keys), "AP_graspnetAPI": 100 * float(p_ref.mean()),
+                          "graspnetAPI_outcomes": outcomes,
                           "AP_ours": 100 * float(p_ours.mean()),
                           "AP_difference": 100 * float(p_ours.mean() - p_ref.mean()),
                           "frames_identical": int((np.abs(p_ours - p_ref).max(axis=(1, 2)) < 1e-12).sum()),
@@ -299,7 +306,8 @@ def readme_figure(rep: dict) -> str:
             f"gives ours). {speed[0]:.0f}x to {speed[-1]:.0f}x less CPU time than graspnetAPI, model loading "
             f"included (5-6 objects, 50 predictions per frame: {mid['ours_cpu_seconds']:.1f} s vs "
             f"{mid['graspnetAPI_cpu_seconds']:.0f} s for {mid['frames']} frames); `reports/bench_eval.json`, "
-            f"`docs/eval_profile.md`.")
+            f"`docs/eval_profile.md`. `evaluation ap --details` writes the per-grasp record compared here "
+            f"(`details.csv`: NMS, object, cuts, collision, empty, min mu, rank of every predicted row).")
 
 
 def write_readme(report: str = "reports/bench_eval.json", readme: str = "README.md") -> None:
