@@ -244,6 +244,15 @@ def main(out: str = "reports/bench_eval.json", *names: str) -> None:
     rep: dict = {"reference": "graspnetAPI 1.2.11 (scripts/setup_graspnetapi.sh), single process",
                  "timing": "CPU seconds (time.process_time) of each evaluator's evaluation, model loading included, "
                            "interpreter start and imports excluded; one process each",
+                 "earlier_bias": (
+                     "The evaluator issue 21 measured (+0.43 / +0.84 AP) rounded the SDF grid coordinates of every jaw "
+                     "sample to float32 after the object-to-grid transform; dexnet rounds only the object-frame point "
+                     "and computes the grid coordinates in float64. On flat faces the signed distance along a jaw is "
+                     "linear, dexnet's quadratic fit through three samples then has |w0| of about 1e-11, below its "
+                     "1e-10 cut, and it finds no contact (the grasp fails); the float32 noise lifted w0 to about 1e-7 "
+                     "and the contact was accepted. Put back alone into today's evaluator (sets.obj6_p50.ablations) "
+                     "it turns about twice as many failures into passes as the reverse. The float64 object poses "
+                     "(graspnetAPI: Euler degrees and back, float32) moved about as many grasps each way."),
                  "sets": {}}
     for name in names or SETS:
         ps = SETS[name]
