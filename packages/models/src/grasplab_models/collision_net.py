@@ -89,6 +89,12 @@ def _set(cfg: CollisionNetConfig, name: str, npoints: tuple[int, int] | None = N
     return replace(cfg, name=name, layers=tuple(layers), **kw)
 
 
+CGN_LARGER_SA1_RADII = (0.01, 0.02, 0.04)
+"""cgn-larger's first-layer radii. Table 5.6 prints [0.01, 0.02, 0.4]; the thesis' own discussion
+(§5.3.1.3: "the lowest radius set to 0.01 m ... and the biggest one to 0.16") and the table's other
+triples ([0.02, 0.04, 0.08], [0.04, 0.08, 0.16]: each radius doubles, each layer doubles) make 0.4 a
+typo for 0.04 (a 0.4 m ball would hold the whole scene). This project uses 0.04."""
+
 _B = CollisionNetConfig()
 _PR = _set(_B, "cgn-pts-up-rad-down", (1024, 256), ((0.05, 0.1, 0.2), (0.1, 0.2, 0.4)))
 _PRR = _set(_B, "cgn-pts-up-rad-downdown", (1024, 256), ((0.025, 0.05, 0.1), (0.05, 0.1, 0.2)))
@@ -103,7 +109,7 @@ PRESETS: dict[str, CollisionNetConfig] = {c.name: c for c in [
     replace(_PRR, name="cgn-lr-up-decay-up", lr=0.002, decay=0.9),
     replace(_PRR, name="cgn-lr-cosine", lr=0.002, cosine=True, cosine_min=0.05),
     replace(_B, name="cgn-larger", lr=0.002, layers=(
-        SALayer(1024, (0.01, 0.02, 0.4), (8, 16, 128), ((16, 16, 32), (32, 32, 64), (32, 48, 64))),
+        SALayer(1024, CGN_LARGER_SA1_RADII, (8, 16, 128), ((16, 16, 32), (32, 32, 64), (32, 48, 64))),
         SALayer(512, (0.02, 0.04, 0.08), (16, 32, 128), _MLP1),
         SALayer(128, (0.04, 0.08, 0.16), (32, 64, 128), _MLP2),
     )),

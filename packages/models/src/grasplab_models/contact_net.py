@@ -1,15 +1,24 @@
 """Contact-GraspNet (thesis §4.1.2) in pure PyTorch: per-point grasps from a partial point cloud.
 
 A PointNet++ U-Net (3 MSG set-abstraction layers, a global layer, feature propagation back to
-the first layer's centres) predicts for each of its ``M`` centres: a contact-success logit, the
-approach ``a`` and baseline ``b`` directions (made orthonormal by Gram-Schmidt, eq. 4.8-4.9) and
-10 width bins up to the Panda opening. The grasp at a centre ``c`` is ``t = c + w/2 b - d a``
-(eq. 4.7, the gripper module's ``pose_from_contact``).
+the first layer's ``M`` centres; layer sizes of the reference config, anchors note cgn_acronym
+§1.3) feeds four heads of two 1D convolutions each (conv-BN-ReLU, dropout, conv; thesis §4.1.2.2):
+the baseline ``b`` (3, dropout keep 0.7), the approach ``a`` (3, keep 0.7; made orthogonal to
+``b`` by Gram-Schmidt, eq. 4.8-4.9), 10 width bins (no dropout) and the contact success logit
+(1, keep 0.5). The grasp at a centre ``c`` is ``t = c + w/2 b - d a`` (eq. 4.7, the gripper
+module's ``pose_from_contact``), ``w`` the value of the most confident width bin.
 
-Losses (eq. 4.10-4.15, weights 1 / 10 / 1): BCE of the success logits on the ``topk`` hardest
-centres; ADD-S between the 5 control points of the predicted grasp and of the ground-truth grasp
-the centre inherits (the better of the grasp and its 180-degree twin), weighted by the predicted
-confidence, on positive centres; multi-label BCE of the width bins on positive centres.
+Losses (eq. 4.10-4.15, weights 1 / 10 / 1):
+
+* BCE of the success logits on the ``topk`` hardest centres;
+* ADD-S (eq. 4.14): for every positive centre ``i``, the smallest norm of the (5, 3) difference
+  between its predicted control points and those of *any* ground-truth grasp of the view (the
+  labels of every positive centre placed at that centre, and their finger-swapped twins), weighted
+  by the predicted confidence ``s_i``, summed and divided by the number of positive centres
+  ``n+``; both grasps use their bin values as widths, so a perfect prediction costs 0;
+* the weighted multi-label BCE of the width bins on positive centres: per-bin BCE against the
+  one-hot bin of the label width, times the reference's bin weights, averaged over the bins, summed
+  over positive centres and divided by ``n+``.
 """
 
 from __future__ import annotations
@@ -25,7 +34,18 @@ from grasplab_models.pointnet2 import FeaturePropagation, SetAbstractionMSG, far
 
 @dataclass(frozen=True)
 class ContactNetConfig:
-    """Architecture and training constants (original config / thesis §4.1.2; 'cpu-small' for this CPU)."""
+    """Architecture and training constants (original config / thesis §4.1.2; 'cpu-small' for this CPU).
+
+    Attributes:
+        mlps: per SA layer, per scale, the MLP widths (the reference config: SA2 and SA3 both
+            (64, 64, 128), (128, 128, 256), (128, 128, 256)).
+        head_channels: hidden width of each head's first 1D convolution.
+        head_dropout: dropout *probabilities* of the (baseline, approach, width, confidence)
+            heads, i.e. 1 - the reference's keep probabilities 0.7 / 0.7 / none / 0.5.
+        width_bins: 10 bins with the reference's edges and loss weights (:data:`WIDTH_BIN_EDGES`,
+            :data:`WIDTH_BIN_WEIGHTS`); another count gets equal bins up to the Panda opening and
+            weight 1.
+    """
 
     name: str = "thesis"
     points: int = 20000
@@ -34,9 +54,11 @@ class ContactNetConfig:
     nsamples: tuple[tuple[int, ...], ...] = ((32, 64, 128), (64, 64, 128), (64, 64, 128))
     mlps: tuple = (((32, 32, 64), (64, 64, 128), (64, 96, 128)),
                    ((64, 64, 128), (128, 128, 256), (128, 128, 256)),
-                   ((128, 128, 256), (256, 256, 512), (256, 256, 512)))
+                   ((64, 64, 128), (128, 128, 256), (128, 128, 256)))
     global_mlp: tuple[int, ...] = (256, 512, 1024)
     fp: tuple[tuple[int, ...], ...] = ((256, 256), (256, 128), (128, 128, 128))
+    head_channels: int = 128
+    head_dropout: tuple[float, float, float, float] = (0.3, 0.3, 0.0, 0.5)
     width_bins: int = 10
     topk: int = 512
     features: int = 0
@@ -66,8 +88,8 @@ PRESETS: dict[str, ContactNetConfig] = {
         mlps=(((16, 16, 32), (16, 32, 32), (32, 32, 64)),
               ((32, 32, 64), (32, 64, 64), (64, 64, 96)),
               ((64, 64, 96), (64, 96, 128), (64, 96, 128))),
-        global_mlp=(128, 256), fp=((128, 128), (128, 64), (64, 64)), topk=128, batch=4, lr=2e-3, decay=0.9,
-        decay_samples=20000),
+        global_mlp=(128, 256), fp=((128, 128), (128, 64), (64, 64)), head_channels=64, topk=128, batch=4, lr=2e-3,
+        decay=0.9, decay_samples=20000),
 }
 
 
@@ -78,10 +100,86 @@ def gram_schmidt_torch(approach: torch.Tensor, baseline: torch.Tensor) -> tuple[
     return nn.functional.normalize(a, dim=-1), b
 
 
+WIDTH_BIN_EDGES = (0.0, 0.00794435329, 0.0158887021, 0.0238330509, 0.0317773996, 0.0397217484, 0.0476660972,
+                   0.055610446, 0.0635547948, 0.0714991435, 0.08)
+"""The reference's 10 width bins (``DATA.labels.offset_bins``), m: nine equal bins up to 0.0715, then to 0.08."""
+WIDTH_BIN_WEIGHTS = (0.16652107, 0.21488856, 0.37031708, 0.55618503, 0.75124664, 0.93943357, 1.07824539,
+                     1.19423112, 1.55731375, 3.17161779)
+"""The reference's per-bin weights of the width BCE (``DATA.labels.bin_weights``)."""
+EXTRA_OPENING = 0.005
+"""The reference opens the gripper this much wider than the predicted contact width (``TEST.extra_opening``), m."""
+
+
 def width_bin_edges(bins: int) -> np.ndarray:
+    """(bins + 1,) bin edges, m: the reference's for 10 bins, else equal bins up to the Panda opening."""
     from grasplab_core.gripper import MAX_OPENING
 
-    return np.linspace(0.0, MAX_OPENING, bins + 1)
+    return np.asarray(WIDTH_BIN_EDGES) if bins == len(WIDTH_BIN_EDGES) - 1 else np.linspace(0.0, MAX_OPENING, bins + 1)
+
+
+def width_bin_weights(bins: int) -> np.ndarray:
+    """(bins,) loss weights of the width bins (the reference's for 10 bins, else 1)."""
+    return np.asarray(WIDTH_BIN_WEIGHTS) if bins == len(WIDTH_BIN_WEIGHTS) else np.ones(bins)
+
+
+def width_bin_values(bins: int) -> np.ndarray:
+    """(bins,) the width each bin stands for, m (the reference's ``bin_vals: max``): bin centres, the
+    last bin the full Panda opening, all capped at the opening less :data:`EXTRA_OPENING`."""
+    from grasplab_core.gripper import MAX_OPENING
+
+    e = width_bin_edges(bins)
+    v = 0.5 * (e[1:] + e[:-1])
+    v[-1] = MAX_OPENING
+    return np.minimum(v, MAX_OPENING - EXTRA_OPENING)
+
+
+def gripper_opening(width: np.ndarray) -> np.ndarray:
+    """The reference's output opening for predicted contact widths: ``min(w + 0.005, 0.08)``, m."""
+    from grasplab_core.gripper import MAX_OPENING
+
+    return np.minimum(np.asarray(width, np.float64) + EXTRA_OPENING, MAX_OPENING)
+
+
+def apply_opening(grasps: dict[str, np.ndarray], opening: float | str | None) -> dict[str, np.ndarray]:
+    """Choose the ``width`` a prediction writes (what the evaluation and the collision checks see).
+
+    The predicted contact width is kept as ``contact_width``. ``opening``: a number (m; the Panda
+    approaches fully open, 0.08, and closes on the object), ``'predicted'`` (the reference's
+    opening for the prediction, ``min(w + 0.005, 0.08)``) or ``'contact'`` / None (the predicted
+    contact width itself).
+
+    Raises:
+        ValueError: another string.
+    """
+    out = dict(grasps)
+    out["contact_width"] = np.asarray(grasps["width"], np.float64)
+    if opening is None or opening == "contact":
+        return out
+    if opening == "predicted":
+        out["width"] = gripper_opening(out["contact_width"])
+    elif isinstance(opening, str):
+        raise ValueError(f"opening {opening!r}: a width in m, 'predicted' or 'contact'")
+    else:
+        out["width"] = np.full(len(out["contact_width"]), float(opening))
+    return out
+
+
+def width_bin_index(width: torch.Tensor, bins: int) -> torch.Tensor:
+    """Bin of each width (the reference's ``multi_bin_labels``: ``lo <= w < hi``; at or above the
+    last edge, the last bin; below 0, the first)."""
+    edges = torch.from_numpy(width_bin_edges(bins)).to(width)
+    return torch.bucketize(width.contiguous(), edges[1:-1], right=True)
+
+
+class Head(nn.Sequential):
+    """One output head: Conv1d(c, h) - BN - ReLU - Dropout(p) - Conv1d(h, out) over (B, C, M) features."""
+
+    def __init__(self, c: int, hidden: int, out: int, dropout: float) -> None:
+        layers: list[nn.Module] = [nn.Conv1d(c, hidden, 1), nn.BatchNorm1d(hidden), nn.ReLU(inplace=True)]
+        if dropout > 0:
+            layers.append(nn.Dropout(dropout))
+        layers.append(nn.Conv1d(hidden, out, 1))
+        super().__init__(*layers)
 
 
 class ContactGraspNet(nn.Module):
@@ -106,8 +204,11 @@ class ContactGraspNet(nn.Module):
             fpm = FeaturePropagation(f + skip, list(mlp))
             self.fps.append(fpm)
             f = fpm.out_channels
-        self.head = nn.Conv1d(f, 1 + 3 + 3 + cfg.width_bins, 1)
-        self.pre = nn.Sequential(nn.Conv1d(f, f, 1), nn.BatchNorm1d(f), nn.ReLU(inplace=True), nn.Dropout(0.3))
+        h, (p_b, p_a, p_w, p_s) = cfg.head_channels, cfg.head_dropout
+        self.baseline_head = Head(f, h, 3, p_b)
+        self.approach_head = Head(f, h, 3, p_a)
+        self.width_head = Head(f, h, cfg.width_bins, p_w)
+        self.confidence_head = Head(f, h, 1, p_s)
 
     def forward(self, xyz: torch.Tensor, feats: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
         levels = [(xyz, feats)]
@@ -119,10 +220,11 @@ class ContactGraspNet(nn.Module):
             fine_xyz, fine_f = levels[len(self.sas) - i]
             f = fpm(fine_xyz, coarse_xyz, fine_f, f)
             coarse_xyz = fine_xyz
-        out = self.head(self.pre(f.transpose(1, 2))).transpose(1, 2)  # (B, M, 17)
-        a, b = gram_schmidt_torch(out[..., 1:4], out[..., 4:7])
-        return {"centres": levels[1][0], "centre_idx": self.sas[0].last_index, "logit": out[..., 0],
-                "approach": a, "baseline": b, "width_logits": out[..., 7:]}
+        x = f.transpose(1, 2)  # (B, C, M)
+        a, b = gram_schmidt_torch(self.approach_head(x).transpose(1, 2), self.baseline_head(x).transpose(1, 2))
+        return {"centres": levels[1][0], "centre_idx": self.sas[0].last_index,
+                "logit": self.confidence_head(x)[:, 0], "approach": a, "baseline": b,
+                "width_logits": self.width_head(x).transpose(1, 2)}
 
 
 def control_points(centres: torch.Tensor, a: torch.Tensor, b: torch.Tensor, w: torch.Tensor,
@@ -137,29 +239,48 @@ def control_points(centres: torch.Tensor, a: torch.Tensor, b: torch.Tensor, w: t
     return cp @ r.transpose(-1, -2) + t[..., None, :]
 
 
+def adds_distances(pred_cp: torch.Tensor, gt_cp: torch.Tensor, gt_cp_sym: torch.Tensor) -> torch.Tensor:
+    """(P,) ADD-S of each predicted grasp against a set of ground-truth grasps (eq. 4.14's ``min_u``).
+
+    Args:
+        pred_cp: (P, 5, 3) control points of the predicted grasps.
+        gt_cp, gt_cp_sym: (G, 5, 3) control points of the ground-truth grasps and of their
+            finger-swapped twins.
+
+    Returns:
+        ``min_u ||pred_i - gt_u||`` with the Frobenius norm of the (5, 3) difference (the square
+        root of the summed squared point distances), over the ``2 G`` grasps.
+    """
+    g = torch.cat([gt_cp, gt_cp_sym]).reshape(-1, 15)
+    return torch.cdist(pred_cp.reshape(-1, 15), g).min(dim=1).values
+
+
 def losses(pred: dict[str, torch.Tensor], label: dict[str, torch.Tensor], cfg: ContactNetConfig) -> dict[str, torch.Tensor]:
-    """The three losses of eq. 4.15 and their weighted sum."""
+    """The three losses of eq. 4.15 and their weighted sum (see the module docstring)."""
     y = label["positive"].float()  # (B, M)
     bce = nn.functional.binary_cross_entropy_with_logits(pred["logit"], y, reduction="none")
     k = min(cfg.topk, bce.shape[1])
     l_bce = torch.topk(bce, k, dim=1).values.mean()
     pos = label["positive"]
-    edges = torch.from_numpy(width_bin_edges(cfg.width_bins)).to(pred["logit"])
-    centres_w = 0.5 * (edges[1:] + edges[:-1])
-    if pos.any():
-        conf = torch.sigmoid(pred["logit"])[pos]
-        w_pred = (torch.sigmoid(pred["width_logits"][pos]) * centres_w).sum(-1) / \
-            torch.sigmoid(pred["width_logits"][pos]).sum(-1).clamp_min(1e-6)
-        c = pred["centres"][pos]
-        p_cp = control_points(c, pred["approach"][pos], pred["baseline"][pos], w_pred)
-        g1 = control_points(c, label["approach"][pos], label["baseline"][pos], label["width"][pos])
-        g2 = control_points(c, label["approach"][pos], label["baseline"][pos], label["width"][pos], symmetric=True)
-        d = torch.minimum((p_cp - g1).norm(dim=-1).mean(-1), (p_cp - g2).norm(dim=-1).mean(-1))
-        l_adds = (conf * d).sum() / conf.sum().clamp_min(1e-6)
-        target = torch.zeros_like(pred["width_logits"][pos])
-        idx = torch.bucketize(label["width"][pos].clamp(0, float(edges[-1]) - 1e-6), edges[1:-1])
-        target[torch.arange(len(idx)), idx] = 1.0
-        l_w = nn.functional.binary_cross_entropy_with_logits(pred["width_logits"][pos], target)
+    n_pos = int(pos.sum())
+    if n_pos:
+        values = torch.from_numpy(width_bin_values(cfg.width_bins)).to(pred["logit"])
+        gt_bin = width_bin_index(label["width"].to(pred["logit"]), cfg.width_bins)  # (B, M)
+        w_pred = values[pred["width_logits"].argmax(-1)]  # the most confident bin's value, as at inference
+        conf = torch.sigmoid(pred["logit"])
+        p_cp = control_points(pred["centres"], pred["approach"], pred["baseline"], w_pred)  # (B, M, 5, 3)
+        g_cp = control_points(pred["centres"], label["approach"], label["baseline"], values[gt_bin])
+        g_sym = control_points(pred["centres"], label["approach"], label["baseline"], values[gt_bin], symmetric=True)
+        total = pred["logit"].new_zeros(())
+        for b in range(pos.shape[0]):  # the ground truth of a centre's own view
+            m = pos[b]
+            if m.any():
+                total = total + (conf[b][m] * adds_distances(p_cp[b][m], g_cp[b][m], g_sym[b][m])).sum()
+        l_adds = total / n_pos
+        target = nn.functional.one_hot(gt_bin, cfg.width_bins).to(pred["logit"])
+        wbce = nn.functional.binary_cross_entropy_with_logits(pred["width_logits"], target, reduction="none")
+        weights = torch.from_numpy(width_bin_weights(cfg.width_bins)).to(pred["logit"])
+        l_w = (wbce * weights).mean(-1)[pos].sum() / n_pos
     else:
         l_adds = l_w = pred["logit"].sum() * 0.0
     total = cfg.w_bce * l_bce + cfg.w_adds * l_adds + cfg.w_width * l_w
@@ -191,12 +312,21 @@ def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: d
 
 
 @torch.no_grad()
-def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 200, s_high: float = 0.23,
+def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 2048, s_high: float = 0.23,
                  s_low: float = 0.19, seed: int = 0, features: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Grasps of one view's points (N, 3), camera frame: the inference rule of §4.1.2.3.
 
-    The cloud is centred at its mean; centres with s > ``s_high`` are farthest-point sampled for
-    coverage, topped up from s > ``s_low`` by score, up to ``n_grasps``.
+    The cloud is resampled to the model's ``points`` and centred at its mean; centres with
+    s > ``s_high`` are farthest-point sampled for coverage, and when fewer than ``n_grasps``
+    (the thesis: 2048) pass, the set is topped up by score from s > ``s_low``.
+
+    Args:
+        features: (N, C) per-point feature channels for a model trained with them (CRV).
+
+    Returns:
+        ``cam_from_grasp`` (G, 4, 4), ``width`` (G,) the predicted contact width (its bin value,
+        m), ``opening`` (G,) the reference's gripper opening for it (``min(w + 0.005, 0.08)``),
+        ``score`` (G,), ``contact`` (G, 3).
     """
     from grasplab_core.grasps import pose_from_contact
 
@@ -215,9 +345,7 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 200
     s = torch.sigmoid(out["logit"][0]).numpy()
     c = out["centres"][0].numpy() + mean
     a, b = out["approach"][0].numpy(), out["baseline"][0].numpy()
-    edges = width_bin_edges(cfg.width_bins)
-    wb = torch.sigmoid(out["width_logits"][0]).numpy()
-    w = edges[:-1][wb.argmax(1)] + np.diff(edges)[0] / 2
+    w = width_bin_values(cfg.width_bins)[out["width_logits"][0].argmax(1).numpy()]
     hi = np.flatnonzero(s > s_high)
     pick = hi
     if len(hi) > n_grasps:
@@ -225,8 +353,8 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 200
         pick = hi[sub]
     elif len(pick) < n_grasps:
         lo = np.setdiff1d(np.flatnonzero(s > s_low), pick)
-        lo = lo[np.argsort(-s[lo])][: n_grasps - len(pick)]
+        lo = lo[np.argsort(-s[lo], kind="stable")][: n_grasps - len(pick)]
         pick = np.concatenate([pick, lo])
     pose = pose_from_contact(c[pick], a[pick], b[pick], w[pick]) if len(pick) else np.zeros((0, 4, 4))
-    return {"cam_from_grasp": pose, "width": w[pick], "score": s[pick], "contact": c[pick]}
-
+    return {"cam_from_grasp": pose, "width": w[pick], "opening": gripper_opening(w[pick]), "score": s[pick],
+            "contact": c[pick]}
