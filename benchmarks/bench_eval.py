@@ -244,6 +244,7 @@ def main(out: str = "reports/bench_eval.json", *names: str) -> None:
     rep: dict = {"reference": "graspnetAPI 1.2.11 (scripts/setup_graspnetapi.sh), single process",
                  "timing": "CPU seconds (time.process_time) of each evaluator's evaluation, model loading included, "
                            "interpreter start and imports excluded; one process each",
+                 "reference_outputs_reused": bool(os.environ.get("BENCH_EVAL_REUSE")),
                  "earlier_bias": (
                      "The evaluator issue 21 measured (+0.43 / +0.84 AP) rounded the SDF grid coordinates of every jaw "
                      "sample to float32 after the object-to-grid transform; dexnet rounds only the object-frame point "
