@@ -44,3 +44,10 @@ def lib_and_grasps(tmp_path_factory):
     return lib, grasps
 
 
+@pytest.fixture(scope="session")
+def graspnet_layout(tmp_path_factory):
+    """A GraspNet-1Billion root (scene 100, 2 frames) with depth, label, meta, crv, models and
+    annotations (tests/graspnet_layout.py, from the committed parity fixture)."""
+    from graspnet_layout import make_graspnet_layout
+
+    return make_graspnet_layout(tmp_path_factory.mktemp("graspnet") / "root", frames=2)

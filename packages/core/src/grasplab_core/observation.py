@@ -56,6 +56,16 @@ class Observation:
         Returns:
             ``points`` (M, 3) float32 and ``labels`` (M,) int64 (0 without a segmentation).
         """
+        valid = self.sample_pixels(n, seed, max_depth)
+        pts = backproject(self.depth, self.K, valid)
+        labels = (self.segmentation.reshape(-1)[valid].astype(np.int64) if self.segmentation is not None
+                  else np.zeros(len(valid), np.int64))
+        return pts.astype(np.float32), labels
+
+    def sample_pixels(self, n: int | None = None, seed: int | np.random.Generator = 0,
+                      max_depth: float = 3.0) -> np.ndarray:
+        """(M,) sorted flat indices of the valid pixels :meth:`points` back-projects (same arguments,
+        same draw): per-pixel images aligned with the depth (curvature colours) are read at them."""
         flat = self.depth.reshape(-1)
         valid = np.flatnonzero((flat > 0) & (flat < max_depth))
         if len(valid) == 0:
@@ -64,10 +74,7 @@ class Observation:
         if n is not None:
             rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
             valid = np.sort(valid[rng.choice(len(valid), n, replace=len(valid) < n)])
-        pts = backproject(self.depth, self.K, valid)
-        labels = (self.segmentation.reshape(-1)[valid].astype(np.int64) if self.segmentation is not None
-                  else np.zeros(len(valid), np.int64))
-        return pts.astype(np.float32), labels
+        return valid
 
 
 def backproject(depth: np.ndarray, K: np.ndarray, pixels: np.ndarray | None = None) -> np.ndarray:

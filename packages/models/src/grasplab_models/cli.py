@@ -196,63 +196,94 @@ def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real
                         help="A depth image (.npy metres or 16-bit .png millimetres) instead of --data.")(f)
 
 
+def _opening(value: str) -> float | str:
+    """--opening: a width in m, 'predicted' or 'contact'."""
+    if value in ("predicted", "contact"):
+        return value
+    try:
+        w = float(value)
+    except ValueError:
+        raise click.BadParameter(f"{value!r}: a width in m, 'predicted' or 'contact'", param_hint="'--opening'") from None
+    if not 0 < w <= 0.1:
+        raise click.BadParameter(f"{w}: an opening in (0, 0.1] m", param_hint="'--opening'")
+    return w
+
+
 @cli.command()
-@click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Contact-GraspNet run folder.")
+@click.option("--checkpoint", required=True, type=click.Path(exists=True),
+              help="Contact-GraspNet (plain or CRV) or GraspNet run folder.")
 @click.option("--data", type=click.Path(exists=True), help="Views store to predict on (every view).")
+@click.option("--graspnet-root", type=click.Path(exists=True, file_okay=False),
+              help="Or a GraspNet-1Billion root: every frame of --split, dumped as DUMP/scene_%04d/<camera>/%04d.npy.")
+@click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True,
+              help="With --graspnet-root: which camera's frames.")
+@click.option("--scene", "scenes", type=int, multiple=True, help="With --graspnet-root: only these scenes (repeatable).")
+@click.option("--restart", is_flag=True, help="With --graspnet-root: replace an earlier run's dump instead of resuming.")
 @_depth_options
+@click.option("--crv", type=click.Path(exists=True, dir_okay=False),
+              help="With --depth and a CRV checkpoint: the curvature image (RGB .png) aligned with the depth.")
 @click.option("--local-regions", is_flag=True, help="Depth image: predict per segment in a cube around it (needs --segmap).")
 @click.option("--out", required=True, type=click.Path(),
-              help="--data: prediction folder (%06d.npz per view); --depth: one grasps .npz.")
-@click.option("--grasps", "n_grasps", default=200, show_default=True, type=click.IntRange(min=1), help="Grasps per view (per segment with regions).")
+              help="--data: prediction folder (%06d.npz per view); --graspnet-root: the dump folder; --depth: one grasps .npz.")
+@click.option("--grasps", "n_grasps", default=2048, show_default=True, type=click.IntRange(min=1),
+              help="Contact-GraspNet: fill up to this many grasps per view (per segment with regions; thesis: 2048).")
 @click.option("--s-high", default=0.23, show_default=True, type=click.FloatRange(0, 1), help="Score threshold for FPS coverage (thesis best: 0.18).")
 @click.option("--s-low", default=0.19, show_default=True, type=click.FloatRange(0, 1), help="Score threshold for the top-up (thesis best: 0.15).")
 @click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
-@click.option("--split", type=click.Choice(["seen", "similar", "novel"]),
-              help="With --data: refuse a store rendered from scenes of another split.")
+@click.option("--split", help="--data: refuse a store rendered from scenes of another split (seen | similar | novel); "
+              "--graspnet-root: the split to predict (seen | similar | novel | test | train).")
 @click.option("--opening", default="0.08", show_default=True,
-              help="Contact-GraspNet: the opening written as width (the Panda approaches open); 'contact' writes the "
-                   "predicted contact distance instead.")
+              help="Contact-GraspNet: the width written: an opening in m (the Panda approaches open), 'predicted' "
+                   "(the reference's min(w + 0.005, 0.08) of the predicted width) or 'contact' (the predicted width).")
+@click.option("--points", default=20000, show_default=True, type=click.IntRange(min=1),
+              help="--depth / --graspnet-root: points sampled from each depth image.")
 @click.option("--seed", default=0, show_default=True)
-def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None, segmap: str | None,
-            depth_scale: float | None, local_regions: bool, out: str, n_grasps: int, s_high: float, s_low: float,
-            collision: str | None, split: str | None, opening: str, seed: int) -> None:
-    """Contact-GraspNet grasps for every view of a store (what `evaluation ap` reads) or for one depth image.
+def predict(checkpoint: str, data: str | None, graspnet_root: str | None, camera: str, scenes: tuple[int, ...],
+            restart: bool, depth: str | None, K: str | None, segmap: str | None, depth_scale: float | None,
+            crv: str | None, local_regions: bool, out: str, n_grasps: int, s_high: float, s_low: float,
+            collision: str | None, split: str | None, opening: str, points: int, seed: int) -> None:
+    """Grasps for every view of a store or every frame of a GraspNet-1Billion split (what `evaluation ap`
+    reads), or for one depth image.
 
     \b
     models predict --checkpoint runs/contact --data data/novel-views.zarr --out preds/contact
+    models predict --checkpoint runs/contact-crv --graspnet-root /data/graspnet --camera kinect --split test --out dump/
     models predict --checkpoint runs/contact --depth depth.npy --K K.txt --segmap seg.png --local-regions --out g.npz
     """
-    if (data is None) == (depth is None):
-        raise click.UsageError("give either --data (a views store) or --depth with --K (a depth image)")
-    if depth is not None:
-        import time
-
-        from grasplab_core.observation import load_observation
-
+    opening_w = _opening(opening)
+    if sum(x is not None for x in (data, depth, graspnet_root)) != 1:
+        raise click.UsageError("give either --data (a views store), --graspnet-root (with --split) or --depth with --K "
+                               "(a depth image)")
+    if (scenes or restart) and graspnet_root is None:
+        raise click.UsageError("--scene and --restart go with --graspnet-root")
+    if crv is not None and depth is None:
+        raise click.UsageError("--crv goes with --depth (a views store carries its curvature channels, a GraspNet "
+                               "root its crv/ images)")
+    if collision not in (None, "mfcm"):
         from grasplab_models.checkpoints import read_checkpoint
-        from grasplab_models.contact_train import load_contact
-        from grasplab_models.observe import predict_observation, save_grasps
 
-        if K is None:
-            raise click.UsageError("--depth needs --K (the camera intrinsics)")
-        read_checkpoint(checkpoint, "contact-graspnet", "`models predict --depth`")
-        obs = load_observation(depth, K, segmap, depth_scale)
-        t = time.perf_counter()
-        g = predict_observation(load_contact(checkpoint), obs, n_grasps=n_grasps, local_regions=local_regions,
-                                s_high=s_high, s_low=s_low, collision=collision, seed=seed)
-        secs = time.perf_counter() - t
-        save_grasps(out, g)
-        click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, width, score, contact, "
-                   f"segment); picture: models show --grasps {out} --depth {depth} --K {K} --out grasps.png")
-        return
+        read_checkpoint(collision, "collision-graspnet", "`models predict --collision`")
+    if depth is not None:
+        return _predict_depth(checkpoint, depth, K, segmap, depth_scale, crv, local_regions, out, n_grasps, s_high,
+                              s_low, collision, opening_w, points, seed)
+    if graspnet_root is not None:
+        from grasplab_models.graspnet_root import SPLITS
+
+        if split not in SPLITS:
+            raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(SPLITS)}",
+                                     param_hint="'--split'")
+        return _predict_root(checkpoint, graspnet_root, camera, split, list(scenes) or None, restart, out, n_grasps,
+                             s_high, s_low, collision, opening_w, local_regions, points, seed)
     if split is not None:
+        if split not in ("seen", "similar", "novel"):
+            raise click.BadParameter(f"{split!r}: with --data give one of seen, similar, novel", param_hint="'--split'")
         from grasplab_core.errors import StoreError
         from grasplab_core.store import read_header
 
         found = None
         try:
-            scenes = read_header(data).get("scenes_store")
-            found = (read_header(scenes).get("config") or {}).get("split") if scenes else None
+            scenes_store = read_header(data).get("scenes_store")
+            found = (read_header(scenes_store).get("config") or {}).get("split") if scenes_store else None
         except StoreError:
             pass  # the scenes store moved: nothing to check against
         if found is not None and found != split:
@@ -262,14 +293,58 @@ def predict(checkpoint: str, data: str | None, depth: str | None, K: str | None,
     from grasplab_models.checkpoints import read_checkpoint
 
     kind = read_checkpoint(checkpoint, ("contact-graspnet", "graspnet"), "`models predict --data`")["model_type"]
-    if collision not in (None, "mfcm"):
-        read_checkpoint(collision, "collision-graspnet", "`models predict --collision`")
     with output_lock(out):  # one writer per prediction folder
-        _predict_views(kind, checkpoint, data, out, n_grasps, s_high, s_low, collision, opening)
+        _predict_views(kind, checkpoint, data, out, n_grasps, s_high, s_low, collision, opening_w)
+
+
+def _predict_depth(checkpoint: str, depth: str, K: str | None, segmap: str | None, depth_scale: float | None,
+                   crv: str | None, local_regions: bool, out: str, n_grasps: int, s_high: float, s_low: float,
+                   collision: str | None, opening: float | str, points: int, seed: int) -> None:
+    import time
+
+    from grasplab_core.observation import load_observation
+
+    from grasplab_models.checkpoints import read_checkpoint
+    from grasplab_models.contact_train import load_contact
+    from grasplab_models.observe import predict_observation, read_feature_image, save_grasps
+
+    if K is None:
+        raise click.UsageError("--depth needs --K (the camera intrinsics)")
+    read_checkpoint(checkpoint, "contact-graspnet", "`models predict --depth`")
+    obs = load_observation(depth, K, segmap, depth_scale)
+    feats = read_feature_image(crv, obs.depth.shape) if crv is not None else None
+    t = time.perf_counter()
+    g = predict_observation(load_contact(checkpoint), obs, n_grasps=n_grasps, local_regions=local_regions,
+                            s_high=s_high, s_low=s_low, collision=collision, seed=seed, points=points,
+                            opening=opening, features=feats)
+    secs = time.perf_counter() - t
+    save_grasps(out, g)
+    click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, width, score, contact, "
+               f"segment); picture: models show --grasps {out} --depth {depth} --K {K} --out grasps.png")
+
+
+def _predict_root(checkpoint: str, root: str, camera: str, split: str, scenes: list[int] | None, restart: bool,
+                  out: str, n_grasps: int, s_high: float, s_low: float, collision: str | None, opening: float | str,
+                  local_regions: bool, points: int, seed: int) -> None:
+    from grasplab_core.cli import writable_folder
+    from grasplab_core.lock import output_lock
+
+    from grasplab_models.graspnet_predict import predict_graspnet_root
+
+    writable_folder(out, "--out")
+    with output_lock(out):  # one writer per dump
+        s = predict_graspnet_root(checkpoint, root, camera, split, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low,
+                                  collision=collision, opening=opening, local_regions=local_regions, points=points,
+                                  seed=seed, scenes=scenes, restart=restart)
+    click.echo(f"{s['model']} on GraspNet-1Billion {split} ({camera}): {s['n_frames']} frames ({s['predicted_now']} "
+               f"predicted now, {s['resumed']} already there; {s['grasps_now']} grasps, {s['seconds_per_frame']:.2f} s "
+               f"per frame) -> {out}/scene_XXXX/{camera}/NNNN.npy")
+    click.echo(f"  score it: evaluation ap --graspnet-root {root} --camera {camera} --split {split} --predictions {out} "
+               "--out REPORT")
 
 
 def _predict_views(kind: str, checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, s_low: float,
-                   collision: str | None, opening: str) -> None:
+                   collision: str | None, opening: float | str) -> None:
     if kind == "graspnet":
         from grasplab_models.graspnet_train import predict_views_graspnet
 
@@ -280,12 +355,8 @@ def _predict_views(kind: str, checkpoint: str, data: str, out: str, n_grasps: in
         return
     from grasplab_models.contact_train import predict_views
 
-    try:
-        open_w = None if opening == "contact" else float(opening)
-    except ValueError:
-        raise click.UsageError(f"--opening {opening}: a width in m or 'contact'") from None
     s = predict_views(checkpoint, data, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low, collision=collision,
-                      opening=open_w)
+                      opening=opening)
     click.echo(f"{s['grasps']} grasps on {s['views']} views ({s['seconds_per_view']:.2f} s per view) -> {out}")
     if collision:
         click.echo(f"  {collision} dropped {s['dropped_as_colliding']} as colliding "

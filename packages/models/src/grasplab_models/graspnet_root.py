@@ -19,6 +19,12 @@ download in the release; without them the tolerance loss is left out (NaN target
 
 Label files are large (the release loads them all: its users report out-of-memory errors); here
 each object's file is loaded once per process and only the seeds' rows are gathered.
+
+Prediction (:class:`GraspNetFrames`): the frames of a split (``SPLITS``: graspnetAPI's scene
+ranges) that have ``depth/`` and ``meta/`` files, read as an :class:`Observation`, with the
+GraspNet-CRV curvature image (``crv/%04d.png``, ``datagen curvature --graspnet``) for CRV models;
+predictions go where graspnet-baseline dumps them and ``evaluation ap --graspnet-root`` reads
+them: ``DUMP/scene_%04d/<camera>/%04d.npy``, (n, 17) float32 GraspNet rows.
 """
 
 from __future__ import annotations
@@ -35,6 +41,107 @@ from grasplab_models.graspnet_net import GraspNetConfig, grasp_views, view_angle
 
 THRESH_BAD = 0.1
 """Seeds whose best score label is at most this carry no operation label (graspnet-baseline)."""
+
+
+SPLITS: dict[str, range] = {"seen": range(100, 130), "similar": range(130, 160), "novel": range(160, 190),
+                            "test": range(100, 190), "train": range(0, 100)}
+"""Scene ids of GraspNet-1Billion's splits (graspnetAPI; the same table as the evaluation package's)."""
+CAMERAS = ("realsense", "kinect")
+
+
+def read_frame(frame_dir: Path, ann: int) -> tuple[Observation, dict[str, np.ndarray]]:
+    """One frame of ``scenes/scene_XXXX/<camera>``: its depth (m), intrinsics and segmentation, and the meta.
+
+    Raises:
+        InputError: naming the frame when a file is missing or unreadable.
+    """
+    import scipy.io
+    from PIL import Image
+
+    try:
+        meta = scipy.io.loadmat(frame_dir / "meta" / f"{ann:04d}.mat")
+        with Image.open(frame_dir / "depth" / f"{ann:04d}.png") as im:
+            depth = np.asarray(im).astype(np.float32) / float(np.asarray(meta["factor_depth"]).reshape(-1)[0])
+        seg = None
+        lab = frame_dir / "label" / f"{ann:04d}.png"
+        if lab.exists():
+            with Image.open(lab) as im:
+                seg = np.asarray(im).astype(np.int64)
+        K = np.asarray(meta["intrinsic_matrix"], float).reshape(3, 3)
+    except (OSError, KeyError, ValueError) as e:
+        raise InputError(f"{frame_dir}: frame {ann:04d} is unreadable ({e}); expected depth/, meta/ (and label/) "
+                         "files") from None
+    if seg is not None and seg.shape != depth.shape:
+        raise InputError(f"{frame_dir / 'label' / f'{ann:04d}.png'}: shape {seg.shape}, the depth is {depth.shape}")
+    return Observation(depth, K, seg), meta
+
+
+class GraspNetFrames:
+    """The frames of a GraspNet-1Billion split to predict on: every ``(scene, frame)`` with a depth
+    image and a meta file, in scene then frame order (keys ``"%04d/%04d"``, as the evaluation's).
+
+    Args:
+        root: the dataset root.
+        camera: 'realsense' or 'kinect'.
+        split: seen | similar | novel | test | train (:data:`SPLITS`).
+        scenes: only these scene ids of the split (None: all found on disk).
+
+    Raises:
+        InputError: unknown split or camera, or no frame of the split on disk.
+    """
+
+    def __init__(self, root: str | Path, camera: str, split: str, scenes: list[int] | None = None) -> None:
+        if split not in SPLITS:
+            raise InputError(f"--split {split}: GraspNet-1Billion splits are {', '.join(SPLITS)}")
+        if camera not in CAMERAS:
+            raise InputError(f"--camera {camera}: GraspNet-1Billion cameras are {', '.join(CAMERAS)}")
+        self.root, self.camera, self.split = Path(root), camera, split
+        ids = [s for s in SPLITS[split] if scenes is None or s in scenes]
+        self.frames: list[tuple[int, int]] = []
+        for s in ids:
+            d = self.frame_dir(s)
+            metas = {int(p.stem) for p in d.glob("meta/*.mat")}
+            depths = {int(p.stem) for p in d.glob("depth/*.png")}
+            self.frames.extend((s, a) for a in sorted(metas & depths))
+        if not self.frames:
+            raise InputError(f"--graspnet-root {root}: no frame of the {split} split (scenes "
+                             f"{SPLITS[split].start}-{SPLITS[split].stop - 1}) has scenes/scene_XXXX/{camera}/"
+                             "depth/NNNN.png and meta/NNNN.mat; expected the published GraspNet-1Billion layout")
+
+    def frame_dir(self, scene: int) -> Path:
+        return self.root / "scenes" / f"scene_{scene:04d}" / self.camera
+
+    def keys(self) -> list[str]:
+        return [f"{s:04d}/{a:04d}" for s, a in self.frames]
+
+    def observation(self, key: str) -> Observation:
+        s, a = (int(x) for x in key.split("/"))
+        return read_frame(self.frame_dir(s), a)[0]
+
+    def curvature(self, key: str) -> np.ndarray:
+        """(H, W, 3) float32 GraspNet-CRV colours in [0, 1] (the views stores' ``point_features`` scale).
+
+        Raises:
+            InputError: the image is missing (naming the command that writes it) or unreadable.
+        """
+        from PIL import Image
+
+        s, a = (int(x) for x in key.split("/"))
+        p = self.frame_dir(s) / "crv" / f"{a:04d}.png"
+        if not p.exists():
+            raise InputError(f"{p}: missing; a CRV model reads GraspNet-CRV images: write them with "
+                             f"`datagen curvature {self.root} --graspnet --scene {s} --camera {self.camera}`")
+        try:
+            with Image.open(p) as im:
+                img = np.asarray(im.convert("RGB"), np.float32) / 255.0
+        except OSError as e:
+            raise InputError(f"{p}: unreadable ({e}); rerun `datagen curvature --graspnet`") from None
+        return img
+
+    def dump_path(self, dump: str | Path, key: str) -> Path:
+        """``DUMP/scene_%04d/<camera>/%04d.npy``: where graspnet-baseline dumps a frame's grasps."""
+        s, a = key.split("/")
+        return Path(dump) / f"scene_{s}" / self.camera / f"{a}.npy"
 
 
 class GraspNetRoot:
@@ -71,20 +178,11 @@ class GraspNetRoot:
     def item(self, i: int, rng: np.random.Generator) -> dict[str, Any]:
         """``points`` (P, 3) f32 camera frame, ``point_instance`` (P,) (obj_id + 1, 0 background),
         ``objects`` [(obj_id, cam_from_obj (4, 4))], ``scene``."""
-        import scipy.io
-        from PIL import Image
-
         s, a = self.frames[i]
         d = self._dir(s)
-        try:
-            meta = scipy.io.loadmat(d / "meta" / f"{a:04d}.mat")
-            with Image.open(d / "depth" / f"{a:04d}.png") as im:
-                depth = np.asarray(im).astype(np.float32) / float(np.asarray(meta["factor_depth"]).reshape(-1)[0])
-            with Image.open(d / "label" / f"{a:04d}.png") as im:
-                seg = np.asarray(im).astype(np.int64)
-        except (OSError, KeyError, ValueError) as e:
-            raise InputError(f"{d}: frame {a:04d} is unreadable ({e}); expected depth/, label/ and meta/ files") from None
-        obs = Observation(depth, np.asarray(meta["intrinsic_matrix"], float), seg)
+        obs, meta = read_frame(d, a)
+        if obs.segmentation is None:
+            raise InputError(f"{d / 'label' / f'{a:04d}.png'}: missing; training needs the segmentation")
         pts, inst = obs.points(self.points, seed=rng)
         poses = np.asarray(meta["poses"], float).reshape(3, 4, -1)
         ids = np.asarray(meta["cls_indexes"]).reshape(-1).astype(int) - 1

@@ -31,34 +31,49 @@ def region_boxes(points: np.ndarray, labels: np.ndarray) -> dict[int, tuple[np.n
     return out
 
 
-def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local_regions: bool = False,
-                        s_high: float = 0.23, s_low: float = 0.19, collision: str | None = None,
-                        seed: int = 0, points: int = 20000, opening: float | None = 0.08) -> dict[str, np.ndarray]:
+def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, local_regions: bool = False,
+                        s_high: float = 0.23, s_low: float = 0.19, collision: str | Any | None = None,
+                        seed: int = 0, points: int = 20000, opening: float | str | None = 0.08,
+                        features: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Grasps for one depth image, camera frame.
 
     Args:
-        model: a loaded Contact-GraspNet (without feature channels).
+        model: a loaded Contact-GraspNet.
         obs: the observation; ``local_regions`` needs its segmentation.
-        n_grasps: per scene, or per segment with local regions.
-        collision: optional post-filter ('mfcm' or a Collision-GraspNet run), as ``predict``.
+        n_grasps: per scene, or per segment with local regions (the thesis fills up to 2048).
+        collision: optional post-filter: 'mfcm', a Collision-GraspNet run, or a function from
+            :func:`~grasplab_models.contact_train.collision_post_filter`.
         points: cloud size sampled from the depth image (the thesis' 20000).
-        opening: the opening written as ``width`` (the Panda approaches open); the predicted
-            contact distance is kept as ``contact_width``. None writes the contact distance.
+        opening: the ``width`` written (:func:`~grasplab_models.contact_net.apply_opening`): a
+            fixed opening (the Panda approaches open, 0.08), 'predicted' or 'contact'; the
+            predicted contact width is kept as ``contact_width``.
+        features: (H, W, C) per-pixel feature channels aligned with the depth (the GraspNet-CRV
+            curvature colours, in [0, 1]) for a model trained with them (CRV); read at the
+            sampled pixels.
 
     Returns:
-        ``cam_from_grasp`` (G, 4, 4), ``width`` (G,), ``score`` (G,), ``contact`` (G, 3),
-        ``segment`` (G,) int64, ``rows`` (G, 17) GraspNet-1Billion rows, and ``points`` (N, 3) /
-        ``point_labels`` (N,) the cloud used.
+        ``cam_from_grasp`` (G, 4, 4), ``width`` (G,), ``contact_width`` (G,), ``score`` (G,),
+        ``contact`` (G, 3), ``segment`` (G,) int64, ``rows`` (G, 17) GraspNet-1Billion rows, and
+        ``points`` (N, 3) / ``point_labels`` (N,) the cloud used.
     """
     from scipy.spatial import cKDTree
 
-    from grasplab_models.contact_net import predict_view
+    from grasplab_models.contact_net import apply_opening, predict_view
     from grasplab_models.contact_train import collision_post_filter
 
-    if model.cfg.features:
-        raise InputError("this checkpoint takes point feature channels (CRV); predict on a views store "
-                         "rendered with --features curvature instead of a depth image")
+    pix = obs.sample_pixels(points, seed=seed)
     pts, labels = obs.points(points, seed=seed)
+    feats = None
+    if model.cfg.features:
+        if features is None:
+            raise InputError(f"this checkpoint takes {model.cfg.features} point feature channels (CRV); give the "
+                             "curvature image of the depth (--crv, GraspNet-CRV) or predict on a views store "
+                             "rendered with --features curvature")
+        f = np.asarray(features)
+        if f.shape[:2] != obs.depth.shape or f.reshape(*f.shape[:2], -1).shape[2] != model.cfg.features:
+            raise InputError(f"the feature image has shape {f.shape}; this model needs ({obs.depth.shape[0]}, "
+                             f"{obs.depth.shape[1]}, {model.cfg.features}) aligned with the depth")
+        feats = f.reshape(-1, model.cfg.features)[pix].astype(np.float32)
     parts = []
     if local_regions:
         if obs.segmentation is None:
@@ -69,27 +84,47 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 200, local
         tree = cKDTree(pts)
         for k, (seg, (c, edge)) in enumerate(sorted(boxes.items())):
             crop = np.all(np.abs(pts - c) <= edge / 2, axis=1)
-            g = predict_view(model, pts[crop], n_grasps, s_high=s_high, s_low=s_low, seed=seed + k)
+            g = predict_view(model, pts[crop], n_grasps, s_high=s_high, s_low=s_low, seed=seed + k,
+                             features=None if feats is None else feats[crop])
             _, near = tree.query(g["contact"])
             keep = labels[near] == seg
             parts.append({**{key: v[keep] for key, v in g.items()}, "segment": np.full(int(keep.sum()), seg)})
     else:
-        g = predict_view(model, pts, n_grasps, s_high=s_high, s_low=s_low, seed=seed)
+        g = predict_view(model, pts, n_grasps, s_high=s_high, s_low=s_low, seed=seed, features=feats)
         parts.append({**g, "segment": np.zeros(len(g["score"]), np.int64)})
     out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     out["cam_from_grasp"] = out["cam_from_grasp"].reshape(-1, 4, 4)
     out["contact"] = out["contact"].reshape(-1, 3)
-    out["contact_width"] = out["width"]
-    if opening is not None:
-        out["width"] = np.full(len(out["width"]), float(opening))
-    if collision:
-        col = collision_post_filter(collision)(pts, out["cam_from_grasp"], out["width"])
+    out = apply_opening(out, opening)
+    out.pop("opening")
+    if collision is not None:
+        check = collision_post_filter(collision) if isinstance(collision, str) else collision
+        col = check(pts, out["cam_from_grasp"], out["width"])
         out = {k: v[~col] for k, v in out.items()}
     from grasplab_core.grasps import pose_to_graspnet
 
     out["rows"] = pose_to_graspnet(out["cam_from_grasp"], out["width"], out["score"])  # GraspNet-1Billion (G, 17)
     out["points"], out["point_labels"] = pts, labels
     return out
+
+
+def read_feature_image(path: str | Path, shape: tuple[int, ...]) -> np.ndarray:
+    """(H, W, 3) float32 curvature colours in [0, 1] from an RGB image aligned with a depth image of ``shape``.
+
+    Raises:
+        InputError: unreadable, or not of the depth's size.
+    """
+    from PIL import Image
+
+    try:
+        with Image.open(path) as im:
+            img = np.asarray(im.convert("RGB"), np.float32) / 255.0
+    except OSError as e:
+        raise InputError(f"--crv {path}: cannot read it ({e}); expected an RGB .png (GraspNet-CRV)") from None
+    if img.shape[:2] != tuple(shape[:2]):
+        raise InputError(f"--crv {path}: {img.shape[1]}x{img.shape[0]} pixels, the depth is {shape[1]}x{shape[0]}; "
+                         "give the curvature image of this depth image")
+    return img
 
 
 def save_grasps(path: str | Path, grasps: dict[str, np.ndarray]) -> Path:
