@@ -184,8 +184,9 @@ def explain(root: Path, diffs: list[dict], out: Path) -> None:
                                 "ulp of atan(mu)")
 
 
-def _old_grid(self, p: np.ndarray) -> np.ndarray:  # the earlier evaluator: (p - origin) / res, rounded to float32
-    return ((p.astype(np.float32).astype(np.float64) - self.origin) / self.res).astype(np.float32).astype(np.float64)
+def _old_grid(self, p: np.ndarray, o: np.ndarray) -> np.ndarray:  # the earlier evaluator: (p - origin) / res, float32
+    g = (p.astype(np.float32).astype(np.float64) - self.origin[o]) / self.res[o][:, None]
+    return g.astype(np.float32).astype(np.float64)
 
 
 def _float64_pose(position: list[float], quaternion: list[float]) -> np.ndarray:  # the earlier evaluator's poses
@@ -199,7 +200,7 @@ def _float64_pose(position: list[float], quaternion: list[float]) -> np.ndarray:
 
 ABLATIONS = {
     "grid coordinates rounded to float32 (dexnet rounds only the object-frame point, then computes in float64)":
-        ("geometry", "SdfForceClosure", "to_grid", _old_grid),
+        ("geometry", "SdfBank", "to_grid", _old_grid),
     "object poses in float64 from the quaternion (graspnetAPI: Euler degrees and back, float32)":
         ("sources", None, "graspnet_pose", _float64_pose),
 }
