@@ -227,19 +227,89 @@ def refine(results: str, out: str) -> None:
                    f"rescued ({t['rates']['rescued_of_truly_colliding']:.1%})")
 
 
+def _frames_source(data: str | None, graspnet_root: str | None, camera: str, split: str | None):  # noqa: ANN202
+    """The frames a command works on: our views store (--data) or a GraspNet-1Billion split (--graspnet-root)."""
+    from grasplab_evaluation.sources import GRASPNET_SPLITS, EmbeddedSource, GraspNetSource
+
+    if (data is None) == (graspnet_root is None):
+        raise click.UsageError("give exactly one of --data (our views store) or --graspnet-root (with --split)")
+    if data is not None:
+        return EmbeddedSource(data)
+    if split not in GRASPNET_SPLITS:
+        raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(GRASPNET_SPLITS)}",
+                                 param_hint="'--split'")
+    return GraspNetSource(graspnet_root, camera, split)
+
+
+def _source_options(f):  # noqa: ANN001, ANN202 - the --data / --graspnet-root options
+    f = click.option("--split", help="With --graspnet-root: seen | similar | novel | test | train.")(f)
+    f = click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True,
+                     help="With --graspnet-root.")(f)
+    f = click.option("--graspnet-root", type=click.Path(exists=True, file_okay=False),
+                     help="Or a GraspNet-1Billion root (its models/ and annotations).")(f)
+    return click.option("--data", type=click.Path(exists=True), help="Our views store the predictions were made on.")(f)
+
+
+@cli.command("label-predictions")
+@_source_options
+@click.option("--predictions", required=True, type=click.Path(exists=True, file_okay=False),
+              help="Prediction folder (`models predict`: %06d.npz per view, or DUMP/scene_%04d/<camera>/%04d.npy).")
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Labels .npz to write.")
+@click.option("--opening", default=0.08, show_default=True, type=click.FloatRange(0, 0.08, min_open=True),
+              help="Opening of the Panda collision mesh, m (it approaches fully open).")
+@click.option("--min-points", default=5, show_default=True, type=click.IntRange(min=1),
+              help="Object surface samples between the pads for 'grasping'.")
+@click.option("--workers", default=1, show_default=True, type=click.IntRange(min=1), help="Processes (Dask) over scenes.")
+@click.option("--allow-missing", is_flag=True, help="Frames without a prediction file have no rows instead of refusing.")
+def label_predictions_cmd(data: str | None, graspnet_root: str | None, camera: str, split: str | None, predictions: str,
+                          out: str, opening: float, min_points: int, workers: int, allow_missing: bool) -> None:
+    """Ground truth for every predicted grasp against the full scene meshes: colliding (the Panda mesh),
+    grasping (object between the pads) and the AP protocol's grasp test (force closure).
+
+    \b
+    evaluation label-predictions --data data/test-views.zarr --predictions preds/contact --out labels.npz
+    evaluation label-predictions --graspnet-root /data/graspnet --camera kinect --split test --predictions dump/ --out labels.npz
+    """
+    from grasplab_evaluation.label_predictions import label_predictions
+
+    src = _frames_source(data, graspnet_root, camera, split)
+    s = label_predictions(src, predictions, out, opening=opening, min_points=min_points, workers=workers,
+                          allow_missing=allow_missing)
+    n = max(s["predictions"], 1)
+    click.echo(f"{s['predictions']} predictions on {s['frames']} frames: {s['colliding']} colliding "
+               f"({s['colliding'] / n:.1%}), {s['grasping']} grasping, {s['success']} pass the protocol's grasp test "
+               f"-> {out}")
+    if s["warning_count"]:
+        click.echo(f"  {s['warning_count']} warnings (first: {s['warnings'][0]})")
+
+
 @cli.command()
-@click.option("--data", required=True, type=click.Path(exists=True), help="The views store the proposals belong to.")
+@_source_options
 @click.option("--refined", required=True, type=click.Path(exists=True), help="`models refine` output.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Results .npz for `evaluation refine`.")
-def recheck(data: str, refined: str, out: str) -> None:
+def recheck(data: str | None, graspnet_root: str | None, camera: str, split: str | None, refined: str, out: str) -> None:
     """Re-check refined proposals on the full scene meshes (not by the model that refined them).
 
     \b
     evaluation recheck --data data/col-views.zarr --refined runs/refined.npz --out runs/refined-checked.npz
+    evaluation recheck --graspnet-root /data/graspnet --split test --refined refined.npz --out checked.npz
     """
+    import numpy as np
+
+    from grasplab_evaluation.label_predictions import recheck_frames
     from grasplab_evaluation.meshcheck import recheck as run
 
-    s = run(data, refined, out)
+    try:
+        with np.load(refined) as z:
+            per_frame = "frame" in z.files
+    except (OSError, ValueError) as e:
+        raise click.UsageError(f"--refined {refined}: not a `models refine` file ({e})") from None
+    if per_frame:  # refined predictions (models refine --labels): frames of a views store or a GraspNet root
+        s = recheck_frames(_frames_source(data, graspnet_root, camera, split), refined, out)
+    else:  # refined held-out COL samples: views of a views store
+        if data is None:
+            raise click.UsageError(f"--refined {refined} holds views of a COL store: give that store with --data")
+        s = run(data, refined, out)
     click.echo(f"re-checked {s['proposals']} proposals ({s['attempted']} refined, {s['attempted_truly_colliding']} "
                f"of them truly colliding before) -> {out}")
 

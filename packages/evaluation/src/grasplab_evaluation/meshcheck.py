@@ -1,9 +1,16 @@
 """Ground truth for arbitrary grasp poses: the real Panda collision mesh against the full scene meshes.
 
-Used to re-check refined proposals independently of the model that refined them (thesis §5.3.3):
-*collision-free* = python-fcl finds no contact between the Panda hand + fingers (open at 0.08 m,
-BVH built once) and the support box or any object mesh (BVHs built once per scene); *grasping* =
-at least ``min_points`` surface samples of some object lie in the closing region between the pads.
+Used to label predictions (``evaluation label-predictions``) and to re-check refined proposals
+independently of the model that refined them (thesis §5.3.2-5.3.3):
+
+* *colliding* = python-fcl finds a contact between the Panda hand + fingers (open at 0.08 m,
+  BVH built once) and the support box or any object mesh (BVHs built once per scene). A
+  vectorised broad phase decides most pairs exactly first: the gripper's vertices moved by all
+  poses at once give each pose's axis-aligned box, which is compared with every object's box
+  (no overlap: no contact) and tested against the support box (a gripper vertex inside it: a
+  contact; a gripper box clear of it: none); fcl sees only the undecided (pose, object) pairs;
+* *grasping* = at least ``min_points`` surface samples of the objects (3000 per mesh, seeded)
+  lie in the box the finger pads sweep while closing (:func:`grasplab_core.gripper.closing_region`).
 """
 
 from __future__ import annotations
@@ -15,6 +22,10 @@ import numpy as np
 from grasplab_core import gripper as G
 from grasplab_core.grasps import invert_transform, transform_points
 from grasplab_core.store import open_store
+
+SURFACE_SAMPLES = 3000
+"""Surface samples per object mesh for the *grasping* test."""
+_EPS = 1e-6  # m: guard band of the broad phase (anything it cannot decide goes to fcl)
 
 
 def _bvh(v: np.ndarray, f: np.ndarray):  # noqa: ANN202 - fcl type
@@ -29,57 +40,151 @@ def _bvh(v: np.ndarray, f: np.ndarray):  # noqa: ANN202 - fcl type
 
 @lru_cache(maxsize=1024)
 def _mesh(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Vertices, faces and :data:`SURFACE_SAMPLES` seeded surface samples of a mesh file (object frame)."""
     import trimesh
 
     m = trimesh.load(path, force="mesh", process=False)
-    pts = np.asarray(trimesh.sample.sample_surface(m, 3000, seed=0)[0])
+    pts = np.asarray(trimesh.sample.sample_surface(m, SURFACE_SAMPLES, seed=0)[0])
     return np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64), pts
 
 
-class SceneMeshChecker:
-    """Full-mesh checks for the grasps of one scene of a scenes store (world frame)."""
+@lru_cache(maxsize=1024)
+def _mesh_bvh(path: str):  # noqa: ANN202 - fcl type
+    v, f, _ = _mesh(path)
+    return _bvh(v, f)
 
-    def __init__(self, scenes_store: str | Path, scene: int) -> None:
+
+@lru_cache(maxsize=4)
+def _gripper(opening: float):  # noqa: ANN202 - (vertices, fcl BVH)
+    grip = G.collision_mesh(opening)
+    return np.asarray(grip.vertices, np.float64), _bvh(grip.vertices, grip.faces)
+
+
+class MeshScene:
+    """Full-mesh checks of Panda poses against one scene, all in one frame (world or camera).
+
+    Args:
+        meshes: per object ``(mesh path, frame_from_object (4, 4))``.
+        box: the support / table ``(extents (3,), frame_from_box (4, 4) at its centre)``, or None.
+        opening: the Panda opening of the collision mesh, m (it approaches fully open).
+    """
+
+    def __init__(self, meshes: list[tuple[str, np.ndarray]], box: tuple[np.ndarray, np.ndarray] | None = None,
+                 opening: float = G.MAX_OPENING) -> None:
         import fcl
 
-        st = open_store(scenes_store, kind="scenes")
-        lib = Path(st.header["library"])
-        libst = open_store(lib / "library.zarr", kind="library")
-        mesh_of = dict(zip(libst["objects"].strings("name"), libst["objects"].strings("mesh_path"), strict=True))
-        os_ = st.child_slice("scenes", "object_ends", scene)
-        names = st["scene_objects"].strings("object_name")[os_]
-        poses = np.asarray(st["scene_objects"]["world_from_object"][os_])
         self._fcl = fcl
-        grip = G.collision_mesh(G.MAX_OPENING)
-        self._grip = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform())
-        ext = np.asarray(st["scenes"]["support_extents"][scene])
-        wfs = np.asarray(st["scenes"]["world_from_support"][scene])
-        self.objects = [fcl.CollisionObject(fcl.Box(*ext), fcl.Transform(wfs[:3, :3], wfs[:3, 3]))]
-        surf = []
-        for name, pose in zip(names, poses, strict=True):
-            v, f, pts = _mesh(str(lib / mesh_of[name]))
-            self.objects.append(fcl.CollisionObject(_bvh(v, f), fcl.Transform(pose[:3, :3], pose[:3, 3])))
+        gv, gbvh = _gripper(float(opening))
+        self.grip_vertices = gv
+        self._grip = fcl.CollisionObject(gbvh, fcl.Transform())
+        self.objects, boxes, surf = [], [], []
+        for path, pose in meshes:
+            pose = np.asarray(pose, np.float64)
+            v, _, pts = _mesh(str(path))
+            self.objects.append(fcl.CollisionObject(_mesh_bvh(str(path)), fcl.Transform(pose[:3, :3], pose[:3, 3])))
+            w = transform_points(pose, v)
+            boxes.append(np.stack([w.min(0) - _EPS, w.max(0) + _EPS]))
             surf.append(transform_points(pose, pts))
+        self.object_boxes = np.array(boxes).reshape(-1, 2, 3)
         self.surface = np.concatenate(surf) if surf else np.zeros((0, 3))
+        self.box = None
+        if box is not None:
+            ext, pose = np.asarray(box[0], np.float64), np.asarray(box[1], np.float64)
+            self.box = (ext / 2, invert_transform(pose),
+                        fcl.CollisionObject(fcl.Box(*ext), fcl.Transform(pose[:3, :3], pose[:3, 3])))
 
-    def collides(self, world_from_grasp: np.ndarray) -> np.ndarray:
-        """(n,) bool: the Panda mesh at each pose touches the support or an object."""
+    def _collide(self, other: object, pose: np.ndarray) -> bool:
         fcl = self._fcl
-        out = np.zeros(len(world_from_grasp), bool)
-        for i, t in enumerate(world_from_grasp):
-            self._grip.setTransform(fcl.Transform(t[:3, :3], t[:3, 3]))
-            out[i] = any(fcl.collide(self._grip, o, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
-                         for o in self.objects)
+        self._grip.setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
+        return fcl.collide(self._grip, other, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+
+    def collides(self, poses: np.ndarray, chunk: int = 1024) -> np.ndarray:
+        """(n,) bool: the Panda mesh at each pose (n, 4, 4) touches the support or an object."""
+        poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+        out = np.zeros(len(poses), bool)
+        gvt = self.grip_vertices.T  # (3, V)
+        for s in range(0, len(poses), chunk):
+            p = poses[s:s + chunk]
+            hit = np.zeros(len(p), bool)
+            if self.box is not None:
+                half, box_from_frame, obj = self.box
+                q = box_from_frame @ p
+                local = q[:, :3, :3] @ gvt + q[:, :3, 3:4]  # (m, 3, V), support-box frame
+                lo, hi = local.min(axis=2), local.max(axis=2)
+                near = np.flatnonzero(np.all((lo <= half + _EPS) & (hi >= -half - _EPS), axis=1))
+                if len(near):
+                    a = np.abs(local[near]) - half[:, None]
+                    inside = np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]).min(axis=1) < -_EPS
+                    hit[near[inside]] = True  # a gripper vertex inside the solid box
+                    for i in near[~inside]:
+                        hit[i] = self._collide(obj, p[i])
+            if len(self.objects):
+                w = p[:, :3, :3] @ gvt + p[:, :3, 3:4]
+                lo, hi = w.min(axis=2), w.max(axis=2)
+                ob = self.object_boxes
+                pair = np.all((lo[:, None] <= ob[None, :, 1]) & (hi[:, None] >= ob[None, :, 0]), axis=2)
+                pair[hit] = False
+                for i in np.flatnonzero(pair.any(axis=1)):
+                    for k in np.flatnonzero(pair[i]):
+                        if self._collide(self.objects[k], p[i]):
+                            hit[i] = True
+                            break
+            out[s:s + chunk] = hit
         return out
 
-    def grasping(self, world_from_grasp: np.ndarray, min_points: int = 5) -> np.ndarray:
-        """(n,) bool: object surface samples in the closing region of each pose."""
-        region = G.closing_region(G.MAX_OPENING)
-        out = np.zeros(len(world_from_grasp), bool)
-        for s in range(0, len(world_from_grasp), 256):
-            local = transform_points(invert_transform(world_from_grasp[s:s + 256]), self.surface)
-            out[s:s + 256] = np.all((local >= region[0]) & (local <= region[1]), axis=2).sum(1) >= min_points
+    def grasping(self, poses: np.ndarray, min_points: int = 5, opening: float = G.MAX_OPENING) -> np.ndarray:
+        """(n,) bool: at least ``min_points`` object surface samples in each pose's closing region."""
+        return points_in_closing_region(self.surface, poses, opening) >= min_points
+
+
+def points_in_closing_region(points: np.ndarray, poses: np.ndarray, opening: float = G.MAX_OPENING) -> np.ndarray:
+    """(n,) how many of ``points`` (m, 3) lie in the closing region of each pose (n, 4, 4) (same frame).
+
+    Candidates come from one KD-tree ball query around the region centres (radius: the region's
+    half diagonal), then the exact box test in the hand frame, all vectorised.
+    """
+    from scipy.spatial import cKDTree
+
+    poses = np.asarray(poses, np.float64).reshape(-1, 4, 4)
+    out = np.zeros(len(poses), np.int64)
+    if not len(poses) or not len(points):
         return out
+    region = G.closing_region(opening)
+    mid = region.mean(0)
+    centre = transform_points(poses, mid[None])[:, 0]
+    radius = float(np.linalg.norm(region[1] - region[0]) / 2) + _EPS
+    lists = cKDTree(points).query_ball_point(centre, radius)
+    counts = np.fromiter((len(x) for x in lists), np.int64, len(lists))
+    if not counts.sum():
+        return out
+    pose_of = np.repeat(np.arange(len(poses)), counts)
+    idx = np.concatenate([np.asarray(x, np.int64) for x in lists if len(x)])
+    p = poses[pose_of]
+    local = np.einsum("nj,nji->ni", points[idx] - p[:, :3, 3], p[:, :3, :3])  # R^T (x - t)
+    inside = np.all((local >= region[0]) & (local <= region[1]), axis=1)
+    return np.bincount(pose_of[inside], minlength=len(poses))
+
+
+def scene_meshes(scenes_store: str | Path, scene: int) -> tuple[list[tuple[str, np.ndarray]], tuple[np.ndarray, np.ndarray]]:
+    """The object meshes (path, world_from_object) and the support box (extents, world_from_support)
+    of one scene of a scenes store."""
+    st = open_store(scenes_store, kind="scenes")
+    lib = Path(st.header["library"])
+    libst = open_store(lib / "library.zarr", kind="library")
+    mesh_of = dict(zip(libst["objects"].strings("name"), libst["objects"].strings("mesh_path"), strict=True))
+    os_ = st.child_slice("scenes", "object_ends", scene)
+    names = st["scene_objects"].strings("object_name")[os_]
+    poses = np.asarray(st["scene_objects"]["world_from_object"][os_])
+    meshes = [(str(lib / mesh_of[name]), pose) for name, pose in zip(names, poses, strict=True)]
+    return meshes, (np.asarray(st["scenes"]["support_extents"][scene]), np.asarray(st["scenes"]["world_from_support"][scene]))
+
+
+class SceneMeshChecker(MeshScene):
+    """Full-mesh checks for the grasps of one scene of a scenes store (world frame)."""
+
+    def __init__(self, scenes_store: str | Path, scene: int, opening: float = G.MAX_OPENING) -> None:
+        meshes, box = scene_meshes(scenes_store, scene)
+        super().__init__(meshes, box, opening)
 
 
 REFINE_SETTINGS = ("search", "accept", "max_tries", "checkpoint", "preset", "steps")
