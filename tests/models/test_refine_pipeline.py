@@ -129,4 +129,4 @@ def test_refine_loop_then_recheck_on_the_full_meshes_then_the_table_counts(col_v
     assert rep["attempted"] == int(c["attempted"].sum()) and rep["successful"] == int(ok.sum())
     assert rep["fully_valid"] == int((ok & c["collision_free"] & c["grasping"]).sum())
     assert rep["settings"] == {"search": "random", "accept": 0.5, "max_tries": 40, "checkpoint": str(run.resolve()),
-                               "preset": "tiny", "steps": 2}
+                               "preset": "tiny", "steps": 2, "threshold": 0.5, "pivot": "centre", "min_points": 5}

@@ -105,8 +105,11 @@ def oracle(data: str, out: str, seed: int) -> None:
               help="NAME=FILE.npz with per-sample 'label' (1 colliding), 'score' (higher = colliding), 'scene'.")
 @click.option("--out", required=True, type=click.Path(file_okay=False), help="Report folder.")
 @click.option("--threshold", default=0.5, show_default=True, help="Decision threshold on the scores.")
-def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
-    """Collision-classifier metrics of one or more methods on the same samples, with PR curves.
+@click.option("--also-threshold", "also", type=float, multiple=True,
+              help="Also report the learned models at this threshold (the thesis: 0.046; repeatable).")
+def collision(results: tuple[str, ...], out: str, threshold: float, also: tuple[float, ...]) -> None:
+    """Collision-classifier metrics of one or more methods on the same samples, with PR curves of both
+    classes (Fig. 5.5: colliding, Fig. 5.6: valid; the analytic checks also as their decision's point).
 
     \b
     evaluation collision --results cgn=runs/cgn/test.npz --results mfcm=runs/mfcm.npz --out report/
@@ -119,7 +122,8 @@ def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
 
     outp = Path(out)
     outp.mkdir(parents=True, exist_ok=True)
-    rep, curves = {}, {}
+    rep, curves, curves_col, points, points_col = {}, {}, {}, {}, {}
+    samples = None
     for item in results:
         name, _, path = item.partition("=")
         if not path:
@@ -128,18 +132,34 @@ def collision(results: tuple[str, ...], out: str, threshold: float) -> None:
             z = np.load(path)
             label, score = z["label"], z["score"]
             scene = z["scene"] if "scene" in z.files else None
+            analytic = "method" in z.files and str(z["method"]) in ("mfcm", "occlusion-aware")
         except (OSError, KeyError, ValueError) as e:
             raise click.UsageError(f"{path}: expected an .npz with 'label' and 'score' ({e})") from None
-        rep[name] = collision_metrics(label, score, scene, threshold=threshold)
+        key = (len(label), int(np.sum(label)))
+        if samples is not None and key != samples:
+            raise click.UsageError(f"{path}: {key[0]} samples ({key[1]} colliding), the first results file has "
+                                   f"{samples[0]} ({samples[1]}); compare methods on the same samples")
+        samples = key
+        analytic = analytic or name in ("mfcm", "occlusion-aware")
+        rep[name] = collision_metrics(label, score, scene, threshold=threshold, also=() if analytic else also)
         rep[name]["source"] = run_info(path)  # the results file and the run (preset, steps) that made it
-        p, r, _ = pr_curve(label.astype(np.int64), -np.asarray(score, float))
-        curves[f"{name} (valid AP {rep[name]['valid']['average_precision']:.3f})"] = (p, r)
+        rep[name]["analytic"] = analytic
         m = rep[name]
+        p, r, _ = pr_curve((label == 0).astype(np.int64), -np.asarray(score, float))  # valid: low scores first
+        pc, rc, _ = pr_curve((label == 1).astype(np.int64), np.asarray(score, float))
+        if analytic:  # a decision, not a ranking: its point (the thesis draws MFCM so)
+            points[f"{name} (decision)"] = (m["valid"]["precision"], m["valid"]["recall"])
+            points_col[f"{name} (decision)"] = (m["colliding"]["precision"], m["colliding"]["recall"])
+        curves[f"{name} (valid AP {m['valid']['average_precision']:.3f})"] = (p, r)
+        curves_col[f"{name} (colliding AP {m['colliding']['average_precision']:.3f})"] = (pc, rc)
         click.echo(f"{name}: accuracy {m['accuracy']:.3f}  valid P/R {m['valid']['precision']:.3f}/{m['valid']['recall']:.3f}"
-                   f"  colliding P/R {m['colliding']['precision']:.3f}/{m['colliding']['recall']:.3f}  AUROC {m['auroc']:.3f}")
+                   f"  colliding P/R {m['colliding']['precision']:.3f}/{m['colliding']['recall']:.3f}  weighted acc/F1 "
+                   f"{m['weighted_accuracy']:.3f}/{m['weighted_f1']:.3f}  AUROC {m['auroc']:.3f}")
     _atomic(outp / "collision.json", json.dumps(rep, indent=2))
-    plot_pr(curves, str(outp / "collision_pr.png"), "valid-class PR (positives = valid grasps)")
-    click.echo(f"  report: {outp / 'collision.json'}, {outp / 'collision_pr.png'}")
+    plot_pr(curves, str(outp / "collision_pr.png"), "Fig. 5.6 layout: valid-class PR (positives = valid grasps)", points)
+    plot_pr(curves_col, str(outp / "collision_pr_colliding.png"),
+            "Fig. 5.5 layout: colliding-class PR (positives = colliding grasps)", points_col)
+    click.echo(f"  report: {outp / 'collision.json'}, {outp / 'collision_pr_colliding.png'}, {outp / 'collision_pr.png'}")
 
 
 @cli.group()
@@ -148,22 +168,30 @@ def table() -> None:
 
 
 @table.command("collision")
-@click.option("--collision", "collision_report", required=True, type=click.Path(exists=True),
-              help="`evaluation collision` report folder (collision.json).")
+@click.option("--collision", "collision_report", type=click.Path(exists=True),
+              help="`evaluation collision` report folder (collision.json) on the held-out COL samples: Table 5.7.")
 @click.option("--refine", "refine_report", type=click.Path(exists=True), help="`evaluation refine` report folder.")
 @click.option("--data", type=click.Path(exists=True), help="The views store the samples come from (recorded in the table).")
+@click.option("--predictions", "predictions_report", type=click.Path(exists=True),
+              help="`evaluation collision` report on labelled predictions: Table 5.8 and Fig. 5.5 (stage 2).")
+@click.option("--labels", type=click.Path(exists=True, dir_okay=False),
+              help="The `evaluation label-predictions` file of those predictions (what they are, in the table).")
 @click.option("--profile", help="The recipe profile that made the reports (recorded in the table).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Table path without suffix (writes .md, .json).")
-def table_collision(collision_report: str, refine_report: str | None, data: str | None, profile: str | None,
-                    out: str) -> None:
-    """Tables 5.7-5.9 and Fig. 5.5 (Collision-GraspNet vs MFCM, refinement).
+def table_collision(collision_report: str | None, refine_report: str | None, data: str | None, predictions_report: str | None,
+                    labels: str | None, profile: str | None, out: str) -> None:
+    """Tables 5.7-5.9 and Fig. 5.5 (Collision-GraspNet vs MFCM on COL samples and on predictions, refinement).
 
     \b
-    evaluation table collision --collision reports/collision --refine reports/refine --out reports/table_collision
+    evaluation table collision --collision reports/collision --predictions reports/predictions --labels labels.npz \
+        --refine reports/refine --out reports/table_collision
     """
     from grasplab_evaluation.tables import collision_tables, write_table
 
-    md, table = collision_tables(collision_report, refine_report, data=data, profile=profile)
+    if collision_report is None and predictions_report is None:
+        raise click.UsageError("give --collision (held-out COL samples) and/or --predictions (labelled predictions)")
+    md, table = collision_tables(collision_report, refine_report, data=data, profile=profile,
+                                 predictions=predictions_report, labels=labels)
     path = write_table(md, table, out)
     click.echo(md)
     click.echo(f"wrote {path} and {Path(path).with_suffix('.json')}")
@@ -218,6 +246,13 @@ def refine(results: str, out: str) -> None:
     except KeyError as e:
         raise click.UsageError(f"{results}: missing {e}; needs attempted, accepted, collision_free, grasping") from None
     t["settings"] = {k: z[k].item() for k in REFINE_SETTINGS if k in z.files}  # how `models refine` searched
+    if "label" in z.files:  # the classifier on the refinement subset: attempted = classified colliding
+        lab, att = z["label"] == 1, z["attempted"].astype(bool)
+        t["classification"] = {"precision": float((lab & att).sum() / max(att.sum(), 1)),
+                               "recall": float((lab & att).sum() / max(lab.sum(), 1)), "support": int(lab.sum()),
+                               "proposals": int(len(lab))}
+    if "frame" in z.files:
+        t["proposals_from"] = "predictions"
     Path(out).mkdir(parents=True, exist_ok=True)
     _atomic(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
     click.echo(" | ".join(f"{k} {t[k]}" for k in ("attempted", "successful", "non_colliding", "still_grasping",

@@ -59,15 +59,36 @@ def recall_at_precision(label: np.ndarray, score: np.ndarray, precision: float) 
     return float(r[ok].max()) if ok.any() else 0.0
 
 
-def _point_metrics(label: np.ndarray, score: np.ndarray, threshold: float) -> dict[str, Any]:
-    pred = score >= threshold
-    y = label.astype(bool)
+def decision_metrics(label: np.ndarray, score: np.ndarray, threshold: float) -> dict[str, Any]:
+    """The numbers of one decision threshold (Table 5.8's row and the thesis' weighted figures).
+
+    ``weighted_accuracy`` is the mean of the two classes' recalls (balanced accuracy) and
+    ``weighted_f1`` the support-weighted mean of their F1 scores: with these definitions the
+    thesis' CGN-larger figures (0.708 / 0.694 at 0.046, 0.703 / 0.741 at 0.5, §5.3.2.3) follow
+    from its precision, recall and Table 5.8's supports.
+    """
+    pred = np.asarray(score) >= threshold
+    y = np.asarray(label).astype(bool)
     tp, fp = int((pred & y).sum()), int((pred & ~y).sum())
     fn, tn = int((~pred & y).sum()), int((~pred & ~y).sum())
     out: dict[str, Any] = {"confusion": {"tp_colliding": tp, "fp_colliding": fp, "fn_colliding": fn, "tn_colliding": tn},
-                           "accuracy": (tp + tn) / max(len(y), 1)}
-    out["colliding"] = {"precision": tp / max(tp + fp, 1), "recall": tp / max(tp + fn, 1)}
-    out["valid"] = {"precision": tn / max(tn + fn, 1), "recall": tn / max(tn + fp, 1)}
+                           "accuracy": (tp + tn) / max(len(y), 1), "threshold": threshold}
+    out["colliding"] = {"precision": tp / max(tp + fp, 1), "recall": tp / max(tp + fn, 1), "support": tp + fn}
+    out["valid"] = {"precision": tn / max(tn + fn, 1), "recall": tn / max(tn + fp, 1), "support": tn + fp}
+    f1 = {}
+    for cls in ("colliding", "valid"):
+        c = out[cls]
+        f1[cls] = c["f1"] = 2 * c["precision"] * c["recall"] / (c["precision"] + c["recall"]) \
+            if c["precision"] + c["recall"] else 0.0
+    out["weighted_accuracy"] = 0.5 * (out["colliding"]["recall"] + out["valid"]["recall"])
+    out["weighted_f1"] = (f1["colliding"] * (tp + fn) + f1["valid"] * (tn + fp)) / max(len(y), 1)
+    return out
+
+
+def _point_metrics(label: np.ndarray, score: np.ndarray, threshold: float) -> dict[str, Any]:
+    out = decision_metrics(label, score, threshold)
+    out.pop("threshold")
+    y = np.asarray(label).astype(bool)
     for cls, (lab, sc) in {"colliding": (y, score), "valid": (~y, -score)}.items():
         out[cls].update({
             "average_precision": average_precision(lab, sc),
@@ -90,7 +111,8 @@ def _flatten(d: dict[str, Any], prefix: str = "") -> dict[str, float]:
 
 
 def collision_metrics(label: np.ndarray, score: np.ndarray, scene: np.ndarray | None = None,
-                      threshold: float = 0.5, bootstrap: int = 200, seed: int = 0) -> dict[str, Any]:
+                      threshold: float = 0.5, bootstrap: int = 200, seed: int = 0,
+                      also: tuple[float, ...] = ()) -> dict[str, Any]:
     """Every number of the collision experiment, with 95 % per-scene bootstrap intervals.
 
     Args:
@@ -99,12 +121,16 @@ def collision_metrics(label: np.ndarray, score: np.ndarray, scene: np.ndarray | 
         scene: (n,) scene id of each sample (the bootstrap resamples scenes); None = one scene.
         threshold: decision threshold for the confusion matrix.
         bootstrap: resamples.
+        also: further thresholds, reported under ``at_threshold`` (:func:`decision_metrics` each).
     """
     label = np.asarray(label).astype(np.int64)
     score = np.asarray(score, np.float64)
     scene = np.zeros(len(label), np.int64) if scene is None else np.asarray(scene)
     out = _point_metrics(label, score, threshold)
     out.update(samples=len(label), colliding_share=float(label.mean()) if len(label) else 0.0, threshold=threshold)
+    out["colliding"]["recall_at_precision_0.527"] = recall_at_precision(label, score, 0.527)  # Fig. 5.5: MFCM's precision
+    if also:
+        out["at_threshold"] = {f"{t:g}": decision_metrics(label, score, t) for t in also}
     scenes = np.unique(scene)
     if bootstrap and len(scenes) > 1:
         rng = np.random.default_rng(seed)
@@ -149,8 +175,10 @@ def refinement_table(attempted: np.ndarray, accepted: np.ndarray, collision_free
     return out
 
 
-def plot_pr(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str, title: str) -> None:
-    """PR curves (precision, recall) of several methods into one PNG."""
+def plot_pr(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str, title: str,
+            points: dict[str, tuple[float, float]] | None = None) -> None:
+    """PR curves (precision, recall) of several methods into one PNG, and operating points
+    ``name -> (precision, recall)`` (a method's decision, as the thesis draws MFCM)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -159,6 +187,8 @@ def plot_pr(curves: dict[str, tuple[np.ndarray, np.ndarray]], path: str, title: 
     fig, ax = plt.subplots(figsize=(5.5, 4.5))
     for name, (p, r) in curves.items():
         ax.plot(r, p, label=name)
+    for name, (p, r) in (points or {}).items():
+        ax.plot([r], [p], marker="o", linestyle="none", label=name)
     ax.set_xlabel("recall")
     ax.set_ylabel("precision")
     ax.set_xlim(0, 1)

@@ -213,7 +213,7 @@ def recheck_frames(source: Any, refined: str | Path, out: str | Path, opening: f
         orig_coll[m] = scene.collides(scene_from_cam @ orig[m])
     res = {"attempted": z["attempted"], "accepted": z["accepted"], "collision_free": free, "grasping": grasp,
            "original_colliding": orig_coll, "label": z["label"], "frame": frames,
-           **{k: z[k] for k in (*REFINE_SETTINGS, "threshold", "classifier_score") if k in z}}
+           **{k: z[k] for k in (*REFINE_SETTINGS, "classifier_score", "scene", "row") if k in z}}
     np.savez(out, **res)
     return {"proposals": n, "attempted": int(z["attempted"].sum()),
             "attempted_truly_colliding": int((z["attempted"] & orig_coll).sum())}

@@ -187,7 +187,7 @@ class SceneMeshChecker(MeshScene):
         super().__init__(meshes, box, opening)
 
 
-REFINE_SETTINGS = ("search", "accept", "max_tries", "checkpoint", "preset", "steps")
+REFINE_SETTINGS = ("search", "accept", "max_tries", "checkpoint", "preset", "steps", "threshold", "pivot", "min_points")
 """The 0-d entries of a ``models refine`` file that say how it searched (kept by :func:`recheck`)."""
 
 

@@ -40,12 +40,28 @@ def _json(path: Path) -> dict[str, Any] | None:
         return None
 
 
+def _npz_text(path: Path, key: str) -> str | None:
+    """A 0-d string entry of an ``.npz`` (None when the file or the entry is not there)."""
+    if path.suffix != ".npz" or not path.is_file():
+        return None
+    import numpy as np
+
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return str(z[key]) if key in z.files and z[key].ndim == 0 else None
+    except (OSError, ValueError):
+        return None
+
+
 def run_info(results: str | Path) -> dict[str, Any]:
     """What made a results file: its path and, when it sits in a ``models train`` run folder, the
     run's preset, steps, batch, training samples and data (from ``metrics.json`` / ``config.json``)."""
     p = Path(results).resolve()
     info: dict[str, Any] = {"results": str(p)}
     run = p if p.is_dir() else p.parent
+    ck = _npz_text(p, "checkpoint")
+    if ck:  # `models classify-predictions` names the run it scored with
+        run = Path(ck) if Path(ck).is_dir() else Path(ck).parent
     metrics, cfg = _json(run / "metrics.json"), _json(run / "config.json")
     if metrics is None or cfg is None:
         return info
@@ -90,21 +106,170 @@ def _settings_line(**kw: Any) -> str:
     return ", ".join(f"{k} {v}" for k, v in kw.items() if v is not None)
 
 
-def collision_tables(collision: str | Path, refine: str | Path | None = None, data: str | Path | None = None,
-                     profile: str | None = None) -> tuple[str, dict[str, Any]]:
-    """Markdown and data of Tables 5.7-5.9 from an ``evaluation collision`` (and ``refine``) report.
+def _labels_data(labels: str | Path | None) -> dict[str, Any] | None:
+    """What labelled predictions are: their source (views store or GraspNet-1Billion root), counts and the
+    generator that made them (``predict.json`` of the prediction folder, the checkpoint's run)."""
+    if labels is None:
+        return None
+    import numpy as np
+
+    try:
+        with np.load(labels, allow_pickle=False) as z:
+            src = json.loads(str(z["source"]))
+            lab, frames, scenes = z["label"], z["frame"], z["scene"]
+    except (OSError, ValueError, KeyError) as e:
+        raise InputError(f"--labels {labels}: not an `evaluation label-predictions` file ({e})") from None
+    out: dict[str, Any] = {"labels": str(Path(labels).resolve()), "predictions": int(len(lab)),
+                           "colliding": int(lab.sum()), "frames": int(len(np.unique(frames))),
+                           "scenes": int(len(np.unique(scenes)))}
+    if "graspnet_root" in src:
+        out["dataset"] = f"GraspNet-1Billion {src.get('split')} ({src.get('camera')})"
+        out["graspnet"] = True
+    else:
+        out["dataset"] = f"embedded views store `{src.get('views')}` ({src.get('variant')}, split {src.get('split')})"
+        out["graspnet"] = False
+    pred = _json(Path(str(src.get("predictions", ""))) / "predict.json") or {}
+    out["generator"] = {k: pred.get(k) for k in ("model", "s_high", "s_low", "n_grasps", "opening") if k in pred}
+    if pred.get("checkpoint"):
+        ck = Path(pred["checkpoint"])
+        info = run_info((ck if ck.is_dir() else ck.parent) / "metrics.json")
+        out["generator"].update({k: info.get(k) for k in ("preset", "steps", "batch") if info.get(k) is not None})
+    return out
+
+
+def _generator_reasons(ld: dict[str, Any] | None) -> list[str]:
+    """Why predictions differ from the thesis' stage-2 proposals (empty: they do not)."""
+    if ld is None:
+        return ["predictions not recorded (pass --labels)"]
+    out = [] if ld["graspnet"] else ["proposals on our embedded scenes (the thesis: GraspNet-1Billion test scenes)"]
+    g, b = ld.get("generator") or {}, thesis.TRAINING_CONTACT_GRASPNET
+    if g.get("model") not in (None, "contact-graspnet"):
+        out.append(f"proposals of {g.get('model')} (the thesis: Contact-GraspNet)")
+    if g.get("steps") is None:
+        out.append("the generator's training not recorded")
+    elif g["steps"] * (g.get("batch") or 1) < 0.9 * b["iterations"] * b["batch"]:
+        out.append(f"the generator trained {g['steps']} steps (the thesis: {b['iterations']} iterations at batch {b['batch']})")
+    return out
+
+
+def _classifier_reasons(name: str, m: dict[str, Any], data_reason: str | None) -> list[str]:
+    src = m.get("source") or {}
+    if m.get("analytic") or name in ("mfcm", "occlusion-aware"):
+        return []
+    t57 = thesis.COLLISION_TRAINING_5_7
+    out = [data_reason] if data_reason else []
+    ep = src.get("epochs")
+    if ep is None:
+        out.append("training length not recorded")
+    elif ep < 0.9 * t57["epochs"]:
+        out.append(f"trained {src.get('steps')} steps = {ep:.2g} epochs (the thesis: about {t57['epochs']})")
+    return out
+
+
+def _run_cell(name: str, m: dict[str, Any]) -> str:
+    src = m.get("source") or {}
+    if src.get("epochs") is not None:
+        return f"{src.get('preset')} / {src.get('steps')} / {src['epochs']:.2g}"
+    if src.get("preset"):
+        return f"{src.get('preset')} / {src.get('steps')} / ?"
+    return "analytic" if m.get("analytic") or name in ("mfcm", "occlusion-aware") else "not recorded"
+
+
+def _comp(has_thesis: bool, reasons: list[str]) -> str:
+    if not has_thesis:
+        return "n/a (not in the thesis)"
+    return "**not comparable**: " + "; ".join(dict.fromkeys(reasons)) if reasons else "yes"
+
+
+def _table_5_8(pred: dict[str, Any], ld: dict[str, Any] | None, data_reason: str | None,
+               data_out: dict[str, Any]) -> list[str]:
+    """Table 5.8 (every method, both classes), the weighted figures and Fig. 5.5 on the predictions."""
+    p32, mf, w = thesis.PREDICTIONS_5_3_2, thesis.MFCM_TABLE_5_8, thesis.WEIGHTED_5_3_2
+    gen = _generator_reasons(ld)
+    what = (f"{ld['predictions']} predictions ({ld['colliding']} colliding on the meshes, "
+            f"{ld['colliding'] / max(ld['predictions'], 1):.1%}) on {ld['frames']} frames of {ld['scenes']} scenes of "
+            f"{ld['dataset']}; generator {_settings_line(**ld['generator']) or 'not recorded'}") if ld else \
+        "predictions not recorded (pass --labels)"
+    lines = ["", "## Table 5.8: collision classification of the predictions (ground truth: the full scene meshes)", "",
+             f"Ours: {what}. Thesis ({thesis.SOURCES['MFCM_TABLE_5_8']}, {thesis.SOURCES['WEIGHTED_5_3_2']}): "
+             f"{p32['predictions']} proposals of {p32['generator']} on {p32['scenes']}, {p32['colliding']} colliding "
+             f"({p32['colliding'] / p32['predictions']:.1%}); the thesis classified them with MFCM and "
+             f"{', '.join(p32['presets'])}.", "",
+             "| method | preset / steps / epochs | threshold | actual | predicted colliding | predicted valid | support | "
+             "precision | recall | weighted acc. | weighted F1 | thesis precision | thesis recall | thesis weighted acc. / F1 | "
+             "comparable with the thesis |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    data_out["table_5_8"] = {}
+    for name, m in pred.items():
+        rows = [(name, m.get("threshold", 0.5), m)]
+        rows += [(f"{name} @ {t}", float(t), mt) for t, mt in (m.get("at_threshold") or {}).items()]
+        for label, thr, mt in rows:
+            th = mf if name == "mfcm" and label == name else None
+            tw = w.get("mfcm") if th else w.get(label if " @ " in label else f"{name} @ {thr:g}")
+            reasons = list(gen) + _classifier_reasons(name, m, data_reason)
+            c, v, cm = mt["colliding"], mt["valid"], mt["confusion"]
+            for cls, key, pc, pv in (("colliding", "colliding", cm["tp_colliding"], cm["fn_colliding"]),
+                                     ("valid", "valid", cm["fp_colliding"], cm["tn_colliding"])):
+                tp_ = th[key] if th else (tw if (tw and key == "colliding") else None)
+                t_prec = _f(tp_.get("precision")) if tp_ else "n/a"
+                t_rec = _f(tp_.get("recall")) if tp_ else "n/a"
+                t_w = f"{tw['weighted_accuracy']:.3f} / {tw['weighted_f1']:.3f}" if tw and cls == "colliding" else ""
+                first = cls == "colliding"
+                lead = [label, _run_cell(name, m)] if first else ["", ""]
+                wa, wf = (f"{mt['weighted_accuracy']:.3f}", f"{mt['weighted_f1']:.3f}") if first else ("", "")
+                comp = _comp(bool(th or tw), reasons) if first else ""
+                lines.append(f"| {lead[0]} | {lead[1]} | {thr:g} | {cls} | {pc} | {pv} | {mt[key]['support']} | "
+                             f"{mt[key]['precision']:.3f} | {mt[key]['recall']:.3f} | {wa} | {wf} | {t_prec} | {t_rec} | "
+                             f"{t_w} | {comp} |")
+            data_out["table_5_8"][label] = {
+                "threshold": thr, "confusion": cm, "colliding": c, "valid": v, "accuracy": mt["accuracy"],
+                "weighted_accuracy": mt["weighted_accuracy"], "weighted_f1": mt["weighted_f1"],
+                "source": m.get("source"), "thesis": th or tw, "not_comparable": reasons if (th or tw) and reasons else []}
+    lines += ["", "Weighted accuracy: the mean of the two classes' recalls; weighted F1: the support-weighted mean of "
+              "their F1 (the definitions that reproduce the thesis' CGN figures from its precision, recall and "
+              "supports; Table 5.8's counts give MFCM 0.678, the thesis quotes 0.668)."]
+    lines += ["", "## Fig. 5.5: colliding-class (class 1) PR on the predictions", "",
+              "Curves of both classes: `collision_pr_colliding.png` (Fig. 5.5) and `collision_pr.png` (Fig. 5.6) in the "
+              "report folder.", "",
+              "| model | precision @ recall 0.75 | recall @ precision 0.527 | colliding AP | AUROC | thesis precision @ 0.75 | "
+              "thesis recall @ 0.527 | comparable with the thesis |", "|---|---|---|---|---|---|---|---|"]
+    data_out["fig_5_5"] = {}
+    for name, m in pred.items():
+        c = m["colliding"]
+        th_p, th_r = thesis.PRECISION_AT_RECALL_0_75.get(name), thesis.RECALL_AT_PRECISION_0_527.get(name)
+        reasons = list(gen) + _classifier_reasons(name, m, data_reason)
+        lines.append(f"| {name} | {_f(c.get('precision_at_recall_0.75'))} | {_f(c.get('recall_at_precision_0.527'))} | "
+                     f"{_f(c.get('average_precision'))} | {_f(m.get('auroc'))} | {_f(th_p)} | {_f(th_r)} | "
+                     f"{_comp(th_p is not None, reasons)} |")
+        data_out["fig_5_5"][name] = {"precision_at_recall_0.75": c.get("precision_at_recall_0.75"),
+                                     "recall_at_precision_0.527": c.get("recall_at_precision_0.527"),
+                                     "precision_at_recall_0.9": c.get("precision_at_recall_0.9"),
+                                     "thesis": th_p, "thesis_recall_at_precision_0.527": th_r,
+                                     "on": "predictions", "not_comparable": reasons if th_p is not None else []}
+    return lines
+
+
+def collision_tables(collision: str | Path | None, refine: str | Path | None = None, data: str | Path | None = None,
+                     profile: str | None = None, predictions: str | Path | None = None,
+                     labels: str | Path | None = None) -> tuple[str, dict[str, Any]]:
+    """Markdown and data of Tables 5.7-5.9 and Fig. 5.5.
 
     Every table says what it is measured on (dataset, profile, each model's preset, steps and
-    epochs) and marks the thesis' columns "not comparable" with the reasons when data or settings
-    differ from the thesis' (:mod:`grasplab_evaluation.thesis`).
+    epochs; for predictions their source, count and generator) and marks the thesis' columns "not
+    comparable" with the reasons when data or settings differ from the thesis'
+    (:mod:`grasplab_evaluation.thesis`).
 
     Args:
-        collision: ``collision.json`` or its folder.
-        refine: ``refine.json`` or its folder, or None.
-        data: the views store the samples come from (its identity is recorded), or None.
+        collision: ``evaluation collision`` report (``collision.json`` or its folder) on the held-out
+            COL samples: Table 5.7 (None: none).
+        refine: ``refine.json`` or its folder, or None: Table 5.9.
+        data: the views store the COL samples come from (its identity is recorded), or None.
         profile: the recipe profile that made the reports (recorded), or None.
+        predictions: ``evaluation collision`` report on labelled predictions (stage 2): Table 5.8
+            and Fig. 5.5; without it Fig. 5.5 is drawn from the COL samples (marked so).
+        labels: the ``evaluation label-predictions`` file of those predictions (what they are).
     """
-    rep = _load(collision, "collision.json")
+    rep = _load(collision, "collision.json") if collision is not None else {}
     ds = _views_data(data)
     t57 = thesis.COLLISION_TRAINING_5_7
     data_reason = None if _is_acronym(ds) else (
@@ -116,19 +281,18 @@ def collision_tables(collision: str | Path, refine: str | Path | None = None, da
             + f". Thesis: {thesis.SOURCES['COLLISION_TABLE_5_7']} on ACRONYM-FORK01-COL, models trained "
             f"about {t57['epochs']} epochs at batch {t57['batch']}; {thesis.SOURCES['MFCM_TABLE_5_8']} and "
             f"{thesis.SOURCES['PRECISION_AT_RECALL_0_75']} on 1.8M Contact-GraspNet proposals on GraspNet-1Billion.", ""]
-    lines = ["## Table 5.7: classification on the held-out scenes", ""] + head + [
-        "| model | preset / steps / epochs | accuracy | precision (col./val.) | recall (col./val.) | thesis accuracy | "
-        "thesis precision | thesis recall | comparable with the thesis |",
-        "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["## Table 5.7: classification on the held-out scenes", ""] + head + (
+        ["No held-out COL report given (`--collision`)."] if collision is None else [
+            "| model | preset / steps / epochs | accuracy | precision (col./val.) | recall (col./val.) | thesis accuracy | "
+            "thesis precision | thesis recall | comparable with the thesis |",
+            "|---|---|---|---|---|---|---|---|---|"])
     data_out: dict[str, Any] = {"dataset": ds, "profile": profile, "table_5_7": {}, "fig_5_5": {}, "table_5_9": None,
                                 "thesis_sources": {k: thesis.SOURCES[k] for k in (
                                     "COLLISION_TABLE_5_7", "MFCM_TABLE_5_8", "PRECISION_AT_RECALL_0_75",
-                                    "REFINEMENT_TABLE_5_9")}}
+                                    "REFINEMENT_TABLE_5_9", "WEIGHTED_5_3_2", "PREDICTIONS_5_3_2")}}
     reasons_of: dict[str, list[str]] = {}
     for name, m in rep.items():
-        src = m.get("source") or {}
         t = thesis.COLLISION_TABLE_5_7.get(name)
-        reasons = [data_reason] if data_reason else []
         if name == "mfcm":
             mf = thesis.MFCM_TABLE_5_8
             t_p = f"{mf['colliding']['precision']:.3f}/{mf['valid']['precision']:.3f} (T5.8)"
@@ -137,11 +301,7 @@ def collision_tables(collision: str | Path, refine: str | Path | None = None, da
             reasons = ["the thesis' MFCM figures are on GraspNet-1Billion proposals (Table 5.8)"]
         elif t:
             t_acc, t_p, t_r = f"{t['accuracy']:.3f}", f"{t['p_col']:.3f}/{t['p_val']:.3f}", f"{t['r_col']:.3f}/{t['r_val']:.3f}"
-            ep = src.get("epochs")
-            if ep is None:
-                reasons.append("training length not recorded")
-            elif ep < 0.9 * t57["epochs"]:
-                reasons.append(f"trained {src['steps']} steps = {ep:.2g} epochs (the thesis: about {t57['epochs']})")
+            reasons = _classifier_reasons(name, m, data_reason)
         else:
             t_acc = t_p = t_r = "n/a"
             reasons = []
@@ -149,60 +309,88 @@ def collision_tables(collision: str | Path, refine: str | Path | None = None, da
         comp = "n/a (not in the thesis)" if t_acc == t_p == "n/a" else (
             "**not comparable**: " + "; ".join(reasons) if reasons else "yes")
         c, v = m["colliding"], m["valid"]
-        run = (f"{src.get('preset')} / {src.get('steps')} / {src['epochs']:.2g}" if src.get("epochs") is not None
-               else (f"{src.get('preset')} / {src.get('steps')} / ?" if src.get("preset") else "analytic"
-                     if name in ("mfcm", "occlusion-aware") else "not recorded"))
-        lines.append(f"| {name} | {run} | {m['accuracy']:.3f} | {c['precision']:.3f}/{v['precision']:.3f} | "
+        lines.append(f"| {name} | {_run_cell(name, m)} | {m['accuracy']:.3f} | {c['precision']:.3f}/{v['precision']:.3f} | "
                      f"{c['recall']:.3f}/{v['recall']:.3f} | {t_acc} | {t_p} | {t_r} | {comp} |")
         data_out["table_5_7"][name] = {"accuracy": m["accuracy"], "precision_colliding": c["precision"],
                                        "precision_valid": v["precision"], "recall_colliding": c["recall"],
-                                       "recall_valid": v["recall"], "samples": m.get("samples"), "source": src,
+                                       "recall_valid": v["recall"], "samples": m.get("samples"), "source": m.get("source"),
                                        "thesis": t if name != "mfcm" else thesis.MFCM_TABLE_5_8,
                                        "not_comparable": reasons if comp.startswith("**not") else []}
-    lines += ["", "## Fig. 5.5: colliding-class (class 1) precision at recall 0.750", "",
-              "| model | precision @ recall 0.75 | @ 0.90 | AUROC | thesis @ 0.75 | comparable with the thesis |",
-              "|---|---|---|---|---|---|"]
-    for name, m in rep.items():
-        c = m["colliding"]
-        th = thesis.PRECISION_AT_RECALL_0_75.get(name)
-        reasons = reasons_of[name] if th is not None else []
-        comp = "n/a" if th is None else ("**not comparable**: " + "; ".join(reasons) if reasons else "yes")
-        lines.append(f"| {name} | {_f(c.get('precision_at_recall_0.75'))} | {_f(c.get('precision_at_recall_0.9'))} | "
-                     f"{_f(m.get('auroc'))} | {_f(th)} | {comp} |")
-        data_out["fig_5_5"][name] = {"precision_at_recall_0.75": c.get("precision_at_recall_0.75"),
-                                     "precision_at_recall_0.9": c.get("precision_at_recall_0.9"), "thesis": th,
-                                     "not_comparable": reasons}
+    ld = _labels_data(labels)
+    data_out["predictions"] = ld
+    if predictions is not None:
+        lines += _table_5_8(_load(predictions, "collision.json"), ld, data_reason, data_out)
+    else:
+        lines += ["", "## Fig. 5.5: colliding-class (class 1) precision at recall 0.750", "",
+                  "On the held-out COL samples (no predictions given: the thesis' Fig. 5.5 is on predictions).", "",
+                  "| model | precision @ recall 0.75 | @ 0.90 | AUROC | thesis @ 0.75 | comparable with the thesis |",
+                  "|---|---|---|---|---|---|"]
+        for name, m in rep.items():
+            c = m["colliding"]
+            th = thesis.PRECISION_AT_RECALL_0_75.get(name)
+            reasons = (reasons_of[name] + ["on held-out COL samples, not on predictions"]) if th is not None else []
+            comp = "n/a" if th is None else ("**not comparable**: " + "; ".join(reasons) if reasons else "yes")
+            lines.append(f"| {name} | {_f(c.get('precision_at_recall_0.75'))} | {_f(c.get('precision_at_recall_0.9'))} | "
+                         f"{_f(m.get('auroc'))} | {_f(th)} | {comp} |")
+            data_out["fig_5_5"][name] = {"precision_at_recall_0.75": c.get("precision_at_recall_0.75"),
+                                         "precision_at_recall_0.9": c.get("precision_at_recall_0.9"), "thesis": th,
+                                         "on": "held-out COL samples", "not_comparable": reasons}
     if refine is not None:
-        r = _load(refine, "refine.json")
-        t9, s9 = thesis.REFINEMENT_TABLE_5_9, thesis.REFINEMENT_SETTINGS_5_9
-        st = r.get("settings") or {}
+        lines += _table_5_9(_load(refine, "refine.json"), ld, data_out)
+    return "\n".join(lines) + "\n", data_out
+
+
+def _table_5_9(r: dict[str, Any], ld: dict[str, Any] | None, data_out: dict[str, Any]) -> list[str]:
+    t9, s9, sub = thesis.REFINEMENT_TABLE_5_9, thesis.REFINEMENT_SETTINGS_5_9, thesis.REFINEMENT_SUBSET_5_9
+    st = r.get("settings") or {}
+    if r.get("proposals_from") == "predictions":
+        reasons = list(_generator_reasons(ld))
+    else:
         reasons = ["proposals: held-out scene grasps of our data (the thesis: CGN-larger on Contact-GraspNet "
                    "predictions for 9 GraspNet-1Billion scenes)"]
-        if not st:
-            reasons.append("search settings not recorded")
-        for key in ("search", "accept", "max_tries"):
-            if st and st.get(key) != s9[key]:
-                reasons.append(f"{key} {st.get(key)} (the thesis: {s9[key]})")
-        lines += ["", "## Table 5.9: refinement of proposals classified colliding (re-checked on the full meshes)", "",
-                  f"Ours: {_settings_line(model=st.get('preset'), steps=st.get('steps'), search=st.get('search'), accept=st.get('accept'), tries=st.get('max_tries')) or 'settings not recorded'}. "
-                  f"Thesis ({thesis.SOURCES['REFINEMENT_TABLE_5_9']}, settings {thesis.SOURCES['REFINEMENT_SETTINGS_5_9']}): "
-                  f"{s9['search']} search, accept below {s9['accept']}, {s9['max_tries']} tries. **Not comparable**: " + "; ".join(reasons) + ".", "",
-                  "The thesis' 54.8 / 96.7 / 51.5 % are shares of the *successful* refinements, not of the attempted "
-                  "ones (and its 93.8 % successful does not match 34896 / 36808 = 94.8 %); both shares are given.", "",
-                  "| | ours | % of attempted | % of successful | thesis | thesis % of attempted | thesis % of successful |",
-                  "|---|---|---|---|---|---|---|"]
-        for key, label in (("attempted", "attempted"), ("successful", "successful: total"),
-                           ("non_colliding", "successful: non-colliding"), ("still_grasping", "successful: grasping"),
-                           ("fully_valid", "valid")):
-            ours = int(r[key])
-            of_succ = "" if key == "attempted" else f"{ours / max(int(r['successful']), 1):.1%}"
-            t_succ = "" if key == "attempted" else f"{t9[key] / t9['successful']:.1%}"
-            lines.append(f"| {label} | {ours} | {ours / max(int(r['attempted']), 1):.1%} | {of_succ} | {t9[key]} | "
-                         f"{t9[key] / t9['attempted']:.1%} | {t_succ} |")
-        data_out["table_5_9"] = {"ours": {k: r[k] for k in ("attempted", "successful", "non_colliding", "still_grasping",
-                                                             "fully_valid")}, "settings": st, "thesis": t9,
-                                 "thesis_settings": s9, "not_comparable": reasons}
-    return "\n".join(lines) + "\n", data_out
+    if not st:
+        reasons.append("search settings not recorded")
+    for key in ("search", "accept", "max_tries"):
+        if st and st.get(key) != s9[key]:
+            reasons.append(f"{key} {st.get(key)} (the thesis: {s9[key]})")
+    if st and st.get("threshold", s9["accept"]) != s9["accept"]:
+        reasons.append(f"classified colliding at {st.get('threshold')} (the thesis: {s9['accept']})")
+    if st.get("preset") not in (None, "cgn-larger"):
+        reasons.append(f"refined by {st.get('preset')} (the thesis: cgn-larger)")
+    pivot = st.get("pivot")
+    lines = ["", "## Table 5.9: refinement of proposals classified colliding (re-checked on the full meshes)", "",
+             f"Ours: {_settings_line(model=st.get('preset'), steps=st.get('steps'), search=st.get('search'), threshold=st.get('threshold'), accept=st.get('accept'), tries=st.get('max_tries'), pivot=pivot, min_points=st.get('min_points')) or 'settings not recorded'}"
+             + (f"; {r['classification']['proposals']} proposals" if r.get("classification") else "") + ". "
+             f"Thesis ({thesis.SOURCES['REFINEMENT_TABLE_5_9']}, settings {thesis.SOURCES['REFINEMENT_SETTINGS_5_9']}): "
+             f"{s9['search']} search, accept below {s9['accept']}, {s9['max_tries']} tries, rotation about the hand frame "
+             f"(R P); {sub['predictions']} predictions of scenes {', '.join(map(str, sub['scenes']))}, {sub['colliding']} "
+             "colliding. " + ("**Not comparable**: " + "; ".join(reasons) + "." if reasons else "Comparable."), ""]
+    if pivot == "centre":
+        lines += ["Our perturbation turns the hand about the point between its pads (the thesis: about the hand base, "
+                  "R P; `models refine --pivot hand`).", ""]
+    cl = r.get("classification")
+    if cl:
+        lines += ["| classification results (class 1, colliding) | ours | thesis |", "|---|---|---|",
+                  f"| precision | {cl['precision']:.3f} | {t9['classifier_precision']:.3f} |",
+                  f"| recall | {cl['recall']:.3f} | {t9['classifier_recall']:.3f} |",
+                  f"| support | {cl['support']} | {sub['colliding']} |", ""]
+    lines += ["The thesis' 54.8 / 96.7 / 51.5 % are shares of the *successful* refinements, not of the attempted "
+              "ones (and its 93.8 % successful does not match 34896 / 36808 = 94.8 %); both shares are given.", "",
+              "| | ours | % of attempted | % of successful | thesis | thesis % of attempted | thesis % of successful |",
+              "|---|---|---|---|---|---|---|"]
+    for key, label in (("attempted", "attempted"), ("successful", "successful: total"),
+                       ("non_colliding", "successful: non-colliding"), ("still_grasping", "successful: grasping"),
+                       ("fully_valid", "valid")):
+        ours = int(r[key])
+        of_succ = "" if key == "attempted" else f"{ours / max(int(r['successful']), 1):.1%}"
+        t_succ = "" if key == "attempted" else f"{t9[key] / t9['successful']:.1%}"
+        lines.append(f"| {label} | {ours} | {ours / max(int(r['attempted']), 1):.1%} | {of_succ} | {t9[key]} | "
+                     f"{t9[key] / t9['attempted']:.1%} | {t_succ} |")
+    data_out["table_5_9"] = {"ours": {k: r[k] for k in ("attempted", "successful", "non_colliding", "still_grasping",
+                                                         "fully_valid")}, "classification": cl, "settings": st,
+                             "proposals_from": r.get("proposals_from", "held-out COL samples"), "thesis": t9,
+                             "thesis_settings": s9, "thesis_subset": sub, "not_comparable": reasons}
+    return lines
 
 
 def _ap_info(report: dict[str, Any]) -> dict[str, Any]:
@@ -218,8 +406,10 @@ def _ap_info(report: dict[str, Any]) -> dict[str, Any]:
               "scenes": len(report.get("per_scene") or {}) or None}
     pred = _json(Path(str(report.get("predictions", ""))) / "predict.json") or {}
     settings = {k: pred.get(k) for k in ("model", "collision", "s_high", "s_low") if pred.get(k) is not None}
-    settings["width"] = f"fixed {pred['opening']} m opening" if pred.get("opening") else (
-        "decoded width" if pred else "not recorded")
+    o = pred.get("opening")
+    settings["width"] = ("not recorded" if not pred else "predicted opening, min(w + 0.005, 0.08)" if o == "predicted"
+                         else f"fixed {o} m opening" if isinstance(o, int | float) and not isinstance(o, bool)
+                         else "decoded width")
     if pred.get("checkpoint"):
         ck = Path(pred["checkpoint"])
         info = run_info((ck if ck.is_dir() else ck.parent) / "metrics.json")

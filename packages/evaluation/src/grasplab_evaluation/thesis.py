@@ -14,7 +14,9 @@ What the thesis' numbers are *on* (so that a table can say when ours are on some
   12.17), not the RealSense row (47.47 / 42.27 / 16.61).
 * Table 5.7: ACRONYM-FORK01-COL (ShapeNetSem objects with ACRONYM's FleX grasps), the last 1000
   scenes x 12 views; models trained for about 30 epochs at batch 12.
-* Table 5.8, Fig. 5.5-5.6: 1.8M Contact-GraspNet proposals on the GraspNet-1Billion test scenes.
+* Table 5.8, Fig. 5.5-5.6: 1.8M Contact-GraspNet proposals on the GraspNet-1Billion test scenes,
+  labelled colliding / valid on the scene meshes, classified by MFCM and by the best preset of each
+  set (CGN-pts-up-rad-down, CGN-pts-up-rad-downdown, CGN-larger) trained on ACRONYM-FORK01-COL.
 * Table 5.9: CGN-larger on a 9-scene subset of those proposals; a colliding proposal is perturbed
   at random within the trust region (0.261799 rad, 0.02 m) up to 100 times and the first try
   classified valid at the confidence threshold 0.5 is kept.
@@ -61,8 +63,35 @@ COLLISION_TRAINING_5_7 = {"epochs": 30, "batch": 12, "test_samples": 12000}
 the last 1000 scenes x 12 views)."""
 
 MFCM_TABLE_5_8 = {"colliding": {"precision": 0.527, "recall": 0.750, "support": 664145},
-                  "valid": {"precision": 0.806, "recall": 0.606, "support": 1136279}}
-"""Table 5.8: GraspNet-MFCM on 1.8M Contact-GraspNet proposals (GraspNet-1Billion scenes)."""
+                  "valid": {"precision": 0.806, "recall": 0.606, "support": 1136279},
+                  "confusion": {"tp_colliding": 497935, "fn_colliding": 166210, "fp_colliding": 447584,
+                                "tn_colliding": 688695}}
+"""Table 5.8: GraspNet-MFCM on 1.8M Contact-GraspNet proposals (GraspNet-1Billion scenes); the
+confusion counts are the table's rows (actual colliding: 497935 predicted colliding, 166210 valid;
+actual valid: 447584 predicted colliding, 688695 valid)."""
+
+PREDICTIONS_5_3_2 = {"predictions": 1800424, "valid": 1136279, "colliding": 664145,
+                     "generator": "the best Contact-GraspNet of Table 5.2", "scenes": "GraspNet-1Billion test scenes",
+                     "presets": ("cgn-pts-up-rad-down", "cgn-pts-up-rad-downdown", "cgn-larger")}
+"""§5.3.2.1: the proposals of stage 2, their labels on the meshes, and the presets classified (the best of
+each set of Table 5.7)."""
+
+WEIGHTED_5_3_2 = {"mfcm": {"weighted_accuracy": 0.668, "weighted_f1": 0.665},
+                  "cgn-larger @ 0.046": {"threshold": 0.046, "precision": 0.555, "recall": 0.782,
+                                         "weighted_accuracy": 0.708, "weighted_f1": 0.694},
+                  "cgn-larger @ 0.5": {"threshold": 0.5, "precision": 0.744, "recall": 0.508,
+                                       "weighted_accuracy": 0.703, "weighted_f1": 0.741}}
+"""§5.3.2.3: colliding-class precision / recall and the weighted accuracy and F1 at two thresholds
+(MFCM: its decision). With Table 5.8's supports, the CGN figures are the balanced accuracy (mean of the
+two recalls) and the support-weighted F1; Table 5.8's own counts give MFCM a balanced accuracy of
+0.678, not the 0.668 quoted (its weighted F1, 0.665, matches)."""
+
+RECALL_AT_PRECISION_0_527 = {"cgn-larger": 0.816}
+"""Fig. 5.5: CGN-larger's colliding-class recall at MFCM's precision 0.527."""
+
+REFINEMENT_SUBSET_5_9 = {"scenes": (100, 114, 129, 130, 144, 159, 160, 174, 189), "predictions": 145934,
+                         "colliding": 50461}
+"""§5.3.3.1: the nine GraspNet-1Billion scenes whose predictions Table 5.9 refines, and their labels."""
 
 PRECISION_AT_RECALL_0_75 = {"cgn-larger": 0.583, "mfcm": 0.527}
 """Fig. 5.5: **colliding**-class (class 1) precision at recall 0.750 (MFCM: its Table 5.8 point)."""
@@ -102,6 +131,10 @@ SOURCES: dict[str, str] = {
     "COLLISION_TABLE_5_7": "Table 5.7 (p. 66)",
     "COLLISION_TRAINING_5_7": "§5.3.1.1 (p. 63-64)",
     "MFCM_TABLE_5_8": "Table 5.8 (p. 68)",
+    "PREDICTIONS_5_3_2": "§5.3.2.1 (p. 67-68)",
+    "WEIGHTED_5_3_2": "§5.3.2.3 (p. 68-70)",
+    "RECALL_AT_PRECISION_0_527": "Fig. 5.5 (p. 69), colliding class",
+    "REFINEMENT_SUBSET_5_9": "§5.3.3.1 (p. 70-72)",
     "PRECISION_AT_RECALL_0_75": "Fig. 5.5 (p. 69), colliding class",
     "REFINEMENT_TABLE_5_9": "Table 5.9 (p. 73)",
     "REFINEMENT_SETTINGS_5_9": "§5.3.3.1 (p. 70-72)",

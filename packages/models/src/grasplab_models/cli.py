@@ -120,38 +120,141 @@ def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, colli
                f"({m['proposals_per_second']:.0f} proposals/s) -> {out}")
 
 
+def _frames(data: str | None, graspnet_root: str | None, camera: str, split: str | None, points: int, seed: int):  # noqa: ANN202
+    """The frames predictions were made on: a views store (--data) or a GraspNet-1Billion split."""
+    from grasplab_models.on_predictions import RootFrames, ViewFrames
+
+    if (data is None) == (graspnet_root is None):
+        raise click.UsageError("give the frames the predictions were made on: --data (a views store) or "
+                               "--graspnet-root with --split")
+    if data is not None:
+        return ViewFrames(data)
+    from grasplab_models.graspnet_root import SPLITS
+
+    if split not in SPLITS:
+        raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(SPLITS)}", param_hint="'--split'")
+    return RootFrames(graspnet_root, camera, split, points=points, seed=seed)
+
+
+def _prediction_options(f):  # noqa: ANN001, ANN202 - the options naming labelled predictions and their frames
+    f = click.option("--points", default=20000, show_default=True, type=click.IntRange(min=1),
+                     help="With --graspnet-root: points sampled from each depth image (as `models predict`).")(f)
+    f = click.option("--split", help="With --graspnet-root: seen | similar | novel | test | train.")(f)
+    f = click.option("--camera", type=click.Choice(["realsense", "kinect"]), default="realsense", show_default=True,
+                     help="With --graspnet-root.")(f)
+    f = click.option("--graspnet-root", type=click.Path(exists=True, file_okay=False),
+                     help="Or the GraspNet-1Billion root the predictions were made on.")(f)
+    f = click.option("--predictions", type=click.Path(exists=True, file_okay=False),
+                     help="The prediction folder (`models predict`) the labels belong to.")(f)
+    return click.option("--labels", type=click.Path(exists=True, dir_okay=False),
+                        help="Predictions labelled on the full meshes (`evaluation label-predictions`).")(f)
+
+
+@cli.command("classify-predictions")
+@click.option("--method", required=True,
+              help="'mfcm', 'occlusion-aware' or a Collision-GraspNet run folder (the thesis: each preset vs MFCM).")
+@click.option("--data", type=click.Path(exists=True), help="The views store the predictions were made on.")
+@_prediction_options
+@click.option("--out", required=True, type=click.Path(dir_okay=False), help="Results .npz (label, score, scene, frame, row).")
+@click.option("--max-samples", type=click.IntRange(min=1), help="Score a seeded subset of this size (the same for every method).")
+@click.option("--collision-thresh", default=0.01, show_default=True, type=click.FloatRange(min=0, min_open=True),
+              help="MFCM / occlusion-aware threshold (graspnet-baseline: 0.01).")
+@click.option("--seed", default=0, show_default=True)
+def classify_predictions_cmd(method: str, data: str | None, labels: str | None, predictions: str | None,
+                             graspnet_root: str | None, camera: str, split: str | None, points: int, out: str,
+                             max_samples: int | None, collision_thresh: float, seed: int) -> None:
+    """Collision verdicts on labelled predictions (thesis §5.3.2, Table 5.8, Fig. 5.5-5.6): what
+    `evaluation collision` compares.
+
+    \b
+    models classify-predictions --method runs/cgn-larger --data data/test-views.zarr --predictions preds/ \
+        --labels labels.npz --out scores/cgn-larger.npz
+    models classify-predictions --method mfcm --graspnet-root /data/graspnet --split test --predictions dump/ \
+        --labels labels.npz --out scores/mfcm.npz
+    """
+    from grasplab_models.on_predictions import classify_predictions
+
+    if labels is None or predictions is None:
+        raise click.UsageError("give --labels (evaluation label-predictions) and --predictions (their folder)")
+    if method not in ("mfcm", "occlusion-aware"):
+        from pathlib import Path
+
+        from grasplab_models.checkpoints import read_checkpoint
+
+        if not Path(method).exists():
+            raise click.BadParameter(f"{method!r}: 'mfcm', 'occlusion-aware' or a Collision-GraspNet run folder",
+                                     param_hint="'--method'")
+        read_checkpoint(method, "collision-graspnet", "`models classify-predictions --method`")
+    frames = _frames(data, graspnet_root, camera, split, points, seed)
+    m = classify_predictions(method, frames, predictions, labels, out, max_samples=max_samples, seed=seed,
+                             collision_thresh=collision_thresh)
+    click.echo(f"{m['preset']}: {m['samples']} predictions ({m['colliding']} colliding on the meshes), accuracy "
+               f"{m['accuracy']:.3f} at its decision ({m['proposals_per_second']:.0f} proposals/s) -> {out}")
+
+
 @cli.command()
 @click.option("--checkpoint", required=True, type=click.Path(exists=True), help="Run folder or checkpoint.pt.")
-@click.option("--data", required=True, type=click.Path(exists=True), help="COL views store.")
+@click.option("--data", type=click.Path(exists=True),
+              help="COL views store (its held-out samples), or with --labels the views store the predictions were made on.")
+@_prediction_options
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Refined proposals .npz.")
 @click.option("--tries", default=100, show_default=True, type=click.IntRange(min=1))
 @click.option("--search", type=click.Choice(["random", "greedy"]), default="random", show_default=True,
               help="random: the thesis' independent tries; greedy: rounds around the best try so far.")
+@click.option("--threshold", default=0.5, show_default=True, type=click.FloatRange(0, 1),
+              help="A proposal is classified colliding (and refined) when its probability is at least this (thesis: 0.5).")
 @click.option("--accept", default=0.5, show_default=True, type=click.FloatRange(0, 1),
               help="A try is accepted when its collision probability is below this (the thesis: 0.5).")
+@click.option("--pivot", type=click.Choice(["centre", "hand"]), default="centre", show_default=True,
+              help="Rotate about the point between the pads (centre) or the hand base (hand: the thesis' R P, t + d).")
+@click.option("--min-points", default=5, show_default=True, type=click.IntRange(min=1),
+              help="Observed points between the Panda pads (0.08 m) a try needs.")
+@click.option("--scene", "scenes", type=int, multiple=True, help="With --labels: refine only these scenes' predictions.")
 @click.option("--seed", default=0, show_default=True)
-@click.option("--max-test", default=4000, show_default=True, type=click.IntRange(min=1))
-def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept: float, seed: int,
-           max_test: int) -> None:
-    """Refine the held-out proposals the model classifies as colliding (all tries batched).
+@click.option("--max-test", default=4000, show_default=True, type=click.IntRange(min=1),
+              help="COL samples: the held-out samples to refine; with --labels: at most this many predictions.")
+def refine(checkpoint: str, data: str | None, labels: str | None, predictions: str | None, graspnet_root: str | None,
+           camera: str, split: str | None, points: int, out: str, tries: int, search: str, threshold: float,
+           accept: float, pivot: str, min_points: int, scenes: tuple[int, ...], seed: int, max_test: int) -> None:
+    """Refine the proposals the model classifies as colliding (all tries batched): the held-out COL
+    samples, or labelled predictions (--labels, thesis §5.3.3).
 
     \b
     models refine --checkpoint runs/cgn-small --data data/col-views.zarr --tries 100 --out runs/refined.npz
+    models refine --checkpoint runs/cgn-larger --data data/test-views.zarr --predictions preds/ --labels labels.npz \
+        --out refined.npz
     """
     import time
 
     import numpy as np
-    from grasplab_core.reader import ViewReader
 
     from grasplab_models.checkpoints import read_checkpoint
+
+    read_checkpoint(checkpoint, "collision-graspnet", "`models refine`")
+    if labels is not None or predictions is not None or graspnet_root is not None:
+        if labels is None or predictions is None:
+            raise click.UsageError("refining predictions needs --labels (evaluation label-predictions) and --predictions")
+        from grasplab_models.on_predictions import refine_predictions
+
+        frames = _frames(data, graspnet_root, camera, split, points, seed)
+        s = refine_predictions(checkpoint, frames, predictions, labels, out, threshold=threshold, tries=tries,
+                               search=search, accept=accept, max_samples=max_test, scenes=list(scenes) or None,
+                               seed=seed, pivot=pivot, min_points=min_points)
+        click.echo(f"refined {s['accepted']} of {s['attempted']} predictions classified colliding (of {s['proposals']}; "
+                   f"{s['seconds']:.1f} s) -> {out}; re-check them with `evaluation recheck`")
+        return
+    if data is None:
+        raise click.UsageError("give --data (a COL views store), or --labels and --predictions")
+    if scenes:
+        raise click.UsageError("--scene goes with --labels")
+    from grasplab_core.reader import ViewReader
+
     from grasplab_models.collision_net import classify
     from grasplab_models.collision_train import col_samples, load_checkpoint, read_rows, test_subset
     from grasplab_models.refine import refine as run_random
     from grasplab_models.refine import refine_greedy
 
     run = refine_greedy if search == "greedy" else run_random
-
-    read_checkpoint(checkpoint, "collision-graspnet", "`models refine`")
     model = load_checkpoint(checkpoint)
     r = ViewReader(data)
     _, test_s = col_samples(r)
@@ -163,9 +266,9 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
         m = np.flatnonzero(sub.view == v)
         pts = np.asarray(r.store["views"]["points"][int(v)])
         poses = read_rows(poses_arr, sub.grasp[m]).astype(np.float64)
-        colliding = classify(model, pts, poses) >= 0.5
-        res = run(model, pts, poses[colliding], tries=tries, threshold=accept, seed=seed + int(v)) \
-            if colliding.any() else None
+        colliding = classify(model, pts, poses) >= threshold
+        res = run(model, pts, poses[colliding], tries=tries, threshold=accept, seed=seed + int(v), pivot=pivot,
+                  min_points=min_points) if colliding.any() else None
         refined = poses.copy()
         acc = np.zeros(len(m), bool)
         ntries = np.zeros(len(m), np.int64)
@@ -180,7 +283,8 @@ def refine(checkpoint: str, data: str, out: str, tries: int, search: str, accept
     run_dir = Path(checkpoint) if Path(checkpoint).is_dir() else Path(checkpoint).parent
     run_cfg = json.loads((run_dir / "config.json").read_text()) if (run_dir / "config.json").exists() else {}
     np.savez(out, **cat, search=search, accept=accept, max_tries=tries, checkpoint=str(Path(checkpoint).resolve()),
-             preset=str(run_cfg.get("preset")), steps=int(run_cfg.get("steps") or -1))  # how this file was made
+             preset=str(run_cfg.get("preset")), steps=int(run_cfg.get("steps") or -1), threshold=threshold,
+             pivot=pivot, min_points=min_points)  # how this file was made
     att = int(cat["attempted"].sum())
     click.echo(f"refined {int(cat['accepted'].sum())} of {att} proposals classified colliding "
                f"({time.perf_counter() - t0:.1f} s) -> {out}; re-check them with `evaluation recheck`")

@@ -1,11 +1,25 @@
 """Refinement of colliding proposals (thesis §4.3.2): perturb until the classifier calls them valid.
 
-Each proposal gets ``tries`` perturbations at once: a rotation about the grasp centre by
-U[0, ``max_angle``] about a uniform random axis and a translation by U[0, ``max_translation``] in a
-uniform random direction, always relative to the *original* pose (the trust region). All tries
-of all proposals are classified as one batch; a proposal takes its first try that the model
-calls valid and that still has observed scene points between the fingers. The model's verdict
-is not the result: ``evaluation recheck`` re-checks the refined poses against the full meshes.
+Each proposal gets ``tries`` perturbations at once, always relative to the *original* pose (the
+trust region): a rotation by U[0, ``max_angle``] about a uniform random axis and a translation by
+U[0, ``max_translation``] in a uniform random direction. The rotation's pivot is a choice
+(``pivot``):
+
+* ``"hand"``: the thesis' rule, ``R_pert = R P`` and ``t_pert = t + d`` (§4.3.2): the hand frame
+  turns about its own origin, the hand base, so a 0.261 rad turn swings the finger pads by up to
+  0.027 m on top of the translation;
+* ``"centre"`` (the default, as the COL perturbation of datagen): the same turn about the point
+  between the finger pads, which stays within ``max_translation`` of where it was; a deviation
+  from the thesis, chosen so that the trust region bounds how far the grasp point moves.
+
+All tries of all proposals are classified as one batch; a proposal takes its first try that the
+model calls valid (probability below ``threshold``) and that has at least ``min_points`` observed
+scene points in the closing region of the Panda pads at ``opening`` (0.08 m: the real hand's,
+which is what closes on the object and what ``evaluation recheck`` tests with the object's surface
+samples; the classifier's input gripper is the thesis' 0.1 m fork, a collision model, not the
+grasp). The thesis asks for "scene points in the gripper finger opening" without a number; 5 keeps
+a stray noise point from counting. The model's verdict is not the result: ``evaluation recheck``
+re-checks the refined poses against the full meshes.
 """
 
 from __future__ import annotations
@@ -14,31 +28,41 @@ import numpy as np
 from grasplab_core import gripper as G
 from grasplab_core.sampling import random_rotations
 
+PIVOTS = ("centre", "hand")
+
 
 def perturb(poses: np.ndarray, rng: np.random.Generator, max_angle: float = 0.261,
-            max_translation: float = 0.02) -> np.ndarray:
-    """(n, 4, 4) perturbed copies of (n, 4, 4) poses (rotation about the grasp centre)."""
+            max_translation: float = 0.02, pivot: str = "centre") -> np.ndarray:
+    """(n, 4, 4) perturbed copies of (n, 4, 4) poses (see the module docstring for ``pivot``)."""
+    if pivot not in PIVOTS:
+        raise ValueError(f"pivot {pivot!r}: one of {PIVOTS}")
     n = len(poses)
-    centre = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]
     rot = random_rotations(n, max_angle, rng)
     d = rng.normal(size=(n, 3))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     d *= rng.uniform(0, max_translation, (n, 1))
+    if pivot == "hand":  # R P, t + d
+        out = np.array(poses, np.float64)
+        out[:, :3, :3] = poses[:, :3, :3] @ rot
+        out[:, :3, 3] = poses[:, :3, 3] + d
+        return out
+    centre = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]
     m = np.tile(np.eye(4), (n, 1, 1))
     m[:, :3, :3] = rot
     m[:, :3, 3] = centre + d - (rot @ centre[:, :, None])[:, :, 0]
     return m @ poses
 
 
-def points_between_fingers(scene: np.ndarray, poses: np.ndarray, nearest: int = 256, chunk: int = 4096) -> np.ndarray:
-    """(n,) observed points (N, 3) inside the closing region of each pose (n, 4, 4).
+def points_between_fingers(scene: np.ndarray, poses: np.ndarray, nearest: int = 256, chunk: int = 4096,
+                           opening: float = G.MAX_OPENING) -> np.ndarray:
+    """(n,) observed points (N, 3) inside the closing region of each pose (n, 4, 4) at ``opening``.
 
     Counted among the ``nearest`` scene points of each grasp centre (one KD-tree query for all
     poses), so the count is exact up to ``nearest`` and the cost does not grow with N.
     """
     from scipy.spatial import cKDTree
 
-    region = G.closing_region(G.MAX_OPENING)
+    region = G.closing_region(opening)
     out = np.zeros(len(poses), np.int64)
     if not len(poses) or not len(scene):
         return out
@@ -56,7 +80,8 @@ def points_between_fingers(scene: np.ndarray, poses: np.ndarray, nearest: int = 
 
 def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, max_angle: float = 0.261,
            max_translation: float = 0.02, min_points: int = 5, threshold: float = 0.5,
-           seed: int = 0, batch: int = 4096) -> dict[str, np.ndarray]:
+           seed: int = 0, batch: int = 4096, pivot: str = "centre",
+           opening: float = G.MAX_OPENING) -> dict[str, np.ndarray]:
     """Refine (P, 4, 4) proposals against one view's points (N, 3).
 
     Returns:
@@ -67,10 +92,10 @@ def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100
 
     rng = np.random.default_rng(seed)
     p = len(poses)
-    cand = perturb(np.repeat(poses, tries, axis=0), rng, max_angle, max_translation)  # (P * T, 4, 4), try-major per proposal
+    cand = perturb(np.repeat(poses, tries, axis=0), rng, max_angle, max_translation, pivot)  # (P * T, 4, 4), per proposal
     score = np.concatenate([classify(model, scene, cand[i:i + batch]) for i in range(0, len(cand), batch)]) \
         if len(cand) else np.zeros(0)
-    inside = points_between_fingers(scene, cand)
+    inside = points_between_fingers(scene, cand, opening=opening)
     ok = ((score < threshold) & (inside >= min_points)).reshape(p, tries)
     first = np.where(ok.any(1), ok.argmax(1), tries)
     accepted = first < tries
@@ -80,10 +105,13 @@ def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100
     return {"pose": out, "accepted": accepted, "tries": first, "score": np.where(accepted, score[pick], np.nan)}
 
 
-def _within(orig: np.ndarray, cand: np.ndarray, max_angle: float, max_translation: float) -> np.ndarray:
-    """(n,) whether each candidate stays in the trust region of its original pose."""
-    c0 = orig[:, :3, 3] + G.PAD_DEPTH * orig[:, :3, 2]
-    c1 = cand[:, :3, 3] + G.PAD_DEPTH * cand[:, :3, 2]
+def _within(orig: np.ndarray, cand: np.ndarray, max_angle: float, max_translation: float,
+            pivot: str = "centre") -> np.ndarray:
+    """(n,) whether each candidate stays in the trust region of its original pose (the pivot moved at
+    most ``max_translation``, turned at most ``max_angle``)."""
+    depth = G.PAD_DEPTH if pivot == "centre" else 0.0
+    c0 = orig[:, :3, 3] + depth * orig[:, :3, 2]
+    c1 = cand[:, :3, 3] + depth * cand[:, :3, 2]
     rel = np.einsum("nji,njk->nik", orig[:, :3, :3], cand[:, :3, :3])
     ang = np.arccos(np.clip((np.trace(rel, axis1=1, axis2=2) - 1) / 2, -1, 1))
     return (np.linalg.norm(c1 - c0, axis=1) <= max_translation + 1e-12) & (ang <= max_angle + 1e-12)
@@ -91,7 +119,8 @@ def _within(orig: np.ndarray, cand: np.ndarray, max_angle: float, max_translatio
 
 def refine_greedy(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, rounds: int = 5,
                   max_angle: float = 0.261, max_translation: float = 0.02, min_points: int = 5,
-                  threshold: float = 0.5, seed: int = 0, batch: int = 4096) -> dict[str, np.ndarray]:
+                  threshold: float = 0.5, seed: int = 0, batch: int = 4096, pivot: str = "centre",
+                  opening: float = G.MAX_OPENING) -> dict[str, np.ndarray]:
     """A stronger search within the same trust region and try budget: ``rounds`` rounds of
     ``tries / rounds`` perturbations each, every round around the lowest-scoring pose found so far
     (a greedy descent of the classifier's score), candidates outside the trust region of the
@@ -113,11 +142,11 @@ def refine_greedy(model: object, scene: np.ndarray, poses: np.ndarray, tries: in
         scale = 1.0 if rd == 0 else 0.5
         base = np.repeat(best[todo], per, axis=0)
         orig = np.repeat(poses[todo], per, axis=0)
-        cand = perturb(base, rng, max_angle * scale, max_translation * scale)
-        inside_tr = _within(orig, cand, max_angle, max_translation)
+        cand = perturb(base, rng, max_angle * scale, max_translation * scale, pivot)
+        inside_tr = _within(orig, cand, max_angle, max_translation, pivot)
         score = np.concatenate([classify(model, scene, cand[i:i + batch]) for i in range(0, len(cand), batch)])
         score = np.where(inside_tr, score, np.inf)
-        between = points_between_fingers(scene, cand)
+        between = points_between_fingers(scene, cand, opening=opening)
         ok = ((score < threshold) & (between >= min_points)).reshape(len(todo), per)
         sc = score.reshape(len(todo), per)
         first = np.where(ok.any(1), ok.argmax(1), per)
