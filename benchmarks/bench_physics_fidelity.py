@@ -15,7 +15,8 @@ with ``datagen label``'s code at the default :class:`PhysicsConfig`. Reported pe
 * the sampler: our antipodal sampler on the same mesh against ACRONYM's grasps (widths between
   the pads, approach directions);
 * ablations (``--ablation-grasps``): kappa on a fixed subset of the mug (the calibration object)
-  when one constant at a time is set back, to show what each change does.
+  when one constant at a time is set back, to show what each change does; and, as a diagnostic
+  only, the held-out table's response to the friction coefficient.
 
 The mug is the calibration object; the table is held out (reported, never tuned to).
 
@@ -41,9 +42,12 @@ CALIBRATION, HELD_OUT = "Mug", "Table"
 
 ABLATIONS = {  # one constant set back at a time, on the calibration subset
     "ACRONYM's nominal friction (finger friction 1.0)": {"finger_friction": 1.0},
+    "finger friction 0.3": {"finger_friction": 0.3},
     "closing force 20 N": {"close_force": 20.0},
-    "no torsional (spinning) friction": {"spinning_friction": 0.0},
+    "no friction anchors": {"friction_anchor": False},
     "Bullet margin 0.2 mm": {"margin": 0.0002},
+    "shake 1 s (two periods)": {"shake_seconds": 1.0},
+    "solver 10 iterations": {"solver_iterations": 10},
 }
 
 
@@ -144,12 +148,32 @@ def main() -> None:
         ablations["coarse hulls (coacd threshold 0.08, at most 16)"] = {
             "kappa": r["kappa"], "agreement": r["agreement"], "our_success": r["our_success"],
             "reference_success": r["reference_success"]}
+    # diagnostic only (the defaults come from the mug): how the held-out object responds to friction
+    sensitivity = {}
+    if a.ablation_grasps:
+        held = next(f for f in files if f.name.startswith(HELD_OUT))
+        hrow = matched[held]
+        with h5py.File(out_dir / held.name, "r") as h:
+            hposes = np.asarray(h["grasps/transforms"][:])
+            hflex = np.asarray(h["grasps/qualities/flex/object_in_gripper"][:])
+        hidx = np.random.default_rng(0).permutation(len(hposes))[: a.ablation_grasps]
+        hargs = (read_hull_obj(lib / hrow["hull_path"]), hrow["mass"], np.asarray(hrow["com"]), hrow["friction"])
+        for mu in (PhysicsConfig().finger_friction, 0.3, 0.5, 1.0):
+            with ShakeSimulator(*hargs, replace(PhysicsConfig(), finger_friction=mu),
+                                inertia=np.asarray(hrow["inertia"])) as sim:
+                lab = sim.label(hposes[hidx]).success
+            r = compare(hflex[hidx], lab, bootstrap=0)
+            sensitivity[f"finger friction {mu:g}"] = {"kappa": r["kappa"], "agreement": r["agreement"],
+                                                     "our_success": r["our_success"],
+                                                     "reference_success": r["reference_success"]}
     png = Path(a.out).with_suffix(".png")
     _plot(plots, png)
     write_report(a.out, {
         "what": "our pybullet labels against ACRONYM's FleX labels on ACRONYM's own grasps",
         "reference": str(root), "physics": asdict(PhysicsConfig()), "objects": objects,
         "placement_invariance": invariance, "ablations_on_calibration_subset": ablations,
+        "held_out_friction_sensitivity": {"note": "diagnostic on the held-out object, not used to set the defaults",
+                                          "grasps": a.ablation_grasps, "results": sensitivity},
         "labelling_wall_seconds": wall, "workers": a.workers, "figure": png.name,
     })
     for kind, r in objects.items():
@@ -160,6 +184,8 @@ def main() -> None:
     print(f"invariance: {invariance['identical_reverse_order']:.4f} / {invariance['identical_chunks_of_7']:.4f}")
     for k, v in ablations.items():
         print(f"  {k:50s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
+    for k, v in sensitivity.items():
+        print(f"  held out, {k:39s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
 
 
 def _histograms(widths: np.ndarray, approach_z: np.ndarray) -> dict:

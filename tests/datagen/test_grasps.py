@@ -4,7 +4,7 @@ import pytest
 import trimesh
 from grasplab_core import gripper as G
 from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, read_grasps, write_grasps
-from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
+from grasplab_datagen.grasps.physics import LOST_DISTANCE, PhysicsConfig, ShakeSimulator
 from grasplab_datagen.grasps.sampling import GripperCollider, SamplingConfig, poses_from_chords, sample_antipodal
 
 BOX = trimesh.creation.box([0.04, 0.04, 0.04])
@@ -31,7 +31,7 @@ def test_box_across_faces_succeeds_edge_and_miss_fail():
         r = sim.label(poses)
     assert r.success.tolist() == [1, 1, 0, 0, 0]
     assert r.shaking_linear[0] < 0.01  # held firmly
-    assert r.shaking_linear[3] > 0.3  # fell away
+    assert r.shaking_linear[3] > LOST_DISTANCE  # fell away: the simulation stopped once it was 5 cm away
 
 
 def test_heavier_and_slipperier_lowers_success():

@@ -48,8 +48,8 @@ def test_fingers_stay_coupled_when_gravity_pulls_along_the_closing_axis():
     with ShakeSimulator([heavy.vertices], 0.3, np.zeros(3), 1.0, QUICK) as sim:
         r = sim.label(poses)
     assert r.success.tolist() == [1, 1]
-    np.testing.assert_allclose(r.fingers.sum(axis=1), 0.03, atol=2e-3)  # closed on the 3 cm box
-    assert np.all(np.abs(r.fingers[:, 0] - r.fingers[:, 1]) < 1.5e-3), r.fingers
+    np.testing.assert_allclose(r.fingers.sum(axis=1), 0.03, atol=4e-3)  # closed on the 3 cm box (a little in it)
+    assert np.all(np.abs(r.fingers[:, 0] - r.fingers[:, 1]) < 3e-3), r.fingers  # uncoupled: about 2 cm
 
 
 def test_box_held_by_friction_only_up_to_its_limit():

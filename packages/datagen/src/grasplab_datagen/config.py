@@ -53,6 +53,6 @@ class LibraryConfig(Config):
     min_pose_probability: float = Field(0.02, ge=0, description="stable poses below this probability are dropped")
     max_stable_poses: int = Field(10, ge=1)
     hulls: bool = Field(True, description="compute coacd convex hulls for physics")
-    coacd_threshold: float = Field(0.08, gt=0, description="coacd concavity threshold")
-    coacd_max_hulls: int = Field(16, ge=1)
+    coacd_threshold: float = Field(0.04, gt=0, description="coacd concavity threshold (0.08 bridges a mug's cavity)")
+    coacd_max_hulls: int = Field(64, ge=1)
     seed: int = 0

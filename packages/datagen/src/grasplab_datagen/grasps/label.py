@@ -99,16 +99,16 @@ def label_object(args: tuple[dict[str, Any], dict[str, Any], str]) -> dict[str, 
         if len(mesh.faces) < 4 or not hulls:
             raise ValueError("degenerate geometry (no faces or no hulls)")
         rng = np.random.default_rng(object_seed(cfg.seed, row["name"]))
-        t0 = time.perf_counter()
+        t0 = time.process_time()  # CPU time of this worker process: per-core figures
         s = sample_antipodal(mesh.vertices, mesh.faces, cfg.grasps_per_object, seed=rng)
-        t1 = time.perf_counter()
+        t1 = time.process_time()
         friction = cfg.friction if cfg.friction is not None else row["friction"]
         mass = row["mass"] * cfg.mass_scale
         phys = PhysicsConfig()
         inertia = np.asarray(row["inertia"]) * cfg.mass_scale
         with ShakeSimulator(hulls, mass, np.asarray(row["com"]), friction, phys, inertia=inertia) as sim:
             r = sim.label(s.obj_from_grasp)
-        t2 = time.perf_counter()
+        t2 = time.process_time()
     except Exception as e:
         return {**summary, "skipped": f"{type(e).__name__}: {e}"}
     valid = r.failure == ""

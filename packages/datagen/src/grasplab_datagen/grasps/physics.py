@@ -1,21 +1,33 @@
 """Physics labels: close a free-floating Panda on the object, shake it, check the object is still held.
 
 pybullet in DIRECT mode (no display). The object is the union of its convex hulls (coacd) with the
-library's mass, centre of mass and full inertia tensor; the gripper is the Panda hand with the real
-finger collision meshes on two prismatic joints, coupled by a gear constraint and closed by
-velocity motors of bounded force. The hand hangs on a fixed constraint of bounded force whose
-target follows the shake trajectory.
+library's mass, centre of mass and full inertia tensor (principal axes as the inertial frame); the
+hand is the Panda's collision meshes (the hand's hull, the real finger hulls, in the frame of
+:func:`grasplab_core.gripper.collision_mesh`, which matches ACRONYM's collision mesh). Every hull
+is shrunk by the collision margin Bullet grows it by, so the shapes that collide keep their size.
 
-**A label is a function of the pose, the object and the config, nothing else.** Many grasps are
-simulated in one world, but every one of them sits at the world origin (object frame = world
-frame), and collision filter bits (one per slot) make each gripper see only its own object. So
-every slot computes with the same coordinates, and the solver runs a fixed number of iterations
-(no residual-based early exit, which would couple the slots), so a grasp gets the same label in any
-slot, batch size and batch composition (``tests/datagen/test_physics.py``). Bullet's convex-hull
-collision margin is set by :attr:`PhysicsConfig.margin` (pybullet's default, 1 mm, fattens every
-hull and finger by 1 mm).
+The protocol (every constant in :class:`PhysicsConfig`, saved with the labels):
 
-Every constant lives in :class:`PhysicsConfig` and is saved with the labels.
+1. **close**, gravity off, the object floating: both fingers on velocity motors (``close_speed``,
+   at most ``close_force``). Once both touch the object, the motors give way to a joint force
+   that ramps up to ``close_force`` and a gear constraint couples the fingers as the Panda's
+   mimic joint does (velocity motors next to a gear, or pressing on a thin wall, do not converge
+   in Bullet's solver: one finger then closes through the wall). The phase ends
+   ``close_hold_seconds`` after full force, or after ``close_seconds``;
+2. **settle** with gravity on, then **shake**: the hand, held by a constraint of bounded force,
+   follows a sinusoid along and about its approach axis and about its y axis, returns, settles;
+3. **success** (ACRONYM's ``object_in_gripper``): both fingers still touch the object. An object
+   that touches no part of the hand and has moved 5 cm from where it was grasped is lost, and the
+   simulation of that grasp stops there.
+
+**A label is a function of the pose, the object and the config, nothing else.** Each grasp runs in
+a world of its own (the object at the origin, its frame the world frame, the hand removed with
+all its contacts afterwards), and the solver always runs all its iterations, so labels do not
+depend on order, chunking, workers or what was simulated before (bit-identical trajectories,
+``tests/datagen/test_physics.py``).
+
+The constants are calibrated on ACRONYM's FleX-labelled mug and measured on the held-out table by
+``benchmarks/bench_physics_fidelity.py`` (``reports/physics_fidelity.json``, ``docs/physics.md``).
 """
 
 from __future__ import annotations
@@ -28,35 +40,51 @@ from pathlib import Path
 import numpy as np
 from grasplab_core import gripper as G
 
+LOST_CHECK_STEPS = 6
+"""While squeezing, every this many steps: an object touching no part of the hand is checked for loss."""
+LOST_DISTANCE = 0.05
+"""An untouched object whose centre of mass moved this far from where the hand closed on it is lost, m."""
+TOUCH_STEPS = 6
+"""Steps the velocity motors keep pressing after both fingers first touch (they stop the fingers
+on the object) before the squeeze force takes over."""
 URDF_MARGIN = 0.001
 """Collision margin pybullet gives every shape of a URDF, m (fixed at load time)."""
-
-
-_SOLVERS = {"si": lambda pb: pb.CONSTRAINT_SOLVER_LCP_SI, "pgs": lambda pb: pb.CONSTRAINT_SOLVER_LCP_PGS,
-            "dantzig": lambda pb: pb.CONSTRAINT_SOLVER_LCP_DANTZIG}
+HAND_HULL_VERTICES = 32
+"""The hand's hull (102 vertices) reduced to this many by farthest point sampling: the collision
+cost grows with the vertex count; the hull of the kept vertices lies within the original."""
 
 
 @dataclass(frozen=True)
 class PhysicsConfig:
-    """All constants of the shake test (SI units).
+    """All constants of the shake test (SI units); the defaults are the calibrated ones (docs/physics.md).
 
     Attributes:
         timestep: simulation step, s.
         substeps: solver substeps per step.
         solver_iterations: sequential-impulse iterations per substep (always all of them).
-        margin: Bullet collision margin of the object's hulls and the gripper, m.
-        close_force: maximum force of each finger motor, N.
+        margin: Bullet collision margin of the object's hulls, m (the hulls are shrunk by it first;
+            the hand's URDF shapes have pybullet's fixed 1 mm, :data:`URDF_MARGIN`, likewise).
+        close_force: force of each finger, N: the motors' limit while closing, then the squeeze.
         close_speed: finger closing speed, m/s.
         close_seconds: closing phase (gravity off, the object floats in place).
+        squeeze_ramp_seconds: once both fingers touch, their force rises linearly to close_force
+            over this time (a step from 0 to close_force on a 15 g finger is a hammer blow).
+        close_hold_seconds: the closing phase ends this long after the squeeze reached full force
+            (or after close_seconds, whichever comes first).
         settle_seconds: hold with gravity on before shaking.
         shake_seconds: duration of the shake.
         shake_hz: shake frequency.
         shake_translation: amplitude of the translation along the approach axis, m.
         shake_rotation: amplitude of the rotation about the approach axis, rad.
         shake_tilt: amplitude of the rotation about the hand's y axis, rad (GraspGen's shake axis).
-        finger_friction: Coulomb friction of the finger surfaces (Bullet multiplies it with the object's).
+        finger_friction: Coulomb friction of the finger surfaces; Bullet multiplies it with the
+            object's (ACRONYM's 1.0), so this is the effective coefficient. Calibrated: FleX's
+            labels behave like 0.16 (docs/physics.md), not like the files' nominal 1.0.
         spinning_friction: torsional friction of a contact, m (torque = this x normal force x the
             object's spinning friction of 1); a point contact has none, a pad of radius r about 2/3 r.
+        friction_anchor: Bullet's friction anchors on the finger contacts (static friction holds a
+            contact point where it first touched; without them, held objects creep and low
+            friction lets them spin out).
         contact_stiffness: stiffness of a finger contact, N/m; 0 = rigid (Bullet's penetration
             recovery); a rubber pad is compliant (pybullet's Panda uses 30000).
         contact_damping: damping of a compliant finger contact, N s/m.
@@ -69,20 +97,22 @@ class PhysicsConfig:
 
     timestep: float = 1.0 / 240.0
     substeps: int = 1
-    solver_iterations: int = 30
-    solver: str = "si"
-    margin: float = 0.0002
-    close_force: float = 20.0
+    solver_iterations: int = 20
+    margin: float = 0.001
+    close_force: float = 8.0
     close_speed: float = 0.1
     close_seconds: float = 0.5
-    settle_seconds: float = 0.25
-    shake_seconds: float = 1.0
+    squeeze_ramp_seconds: float = 0.05
+    close_hold_seconds: float = 0.1
+    settle_seconds: float = 0.1
+    shake_seconds: float = 0.5
     shake_hz: float = 2.0
     shake_translation: float = 0.03
     shake_rotation: float = 0.4
     shake_tilt: float = 0.3
-    finger_friction: float = 1.0
+    finger_friction: float = 0.16
     spinning_friction: float = 0.0
+    friction_anchor: bool = True
     contact_stiffness: float = 0.0
     contact_damping: float = 0.0
     finger_mass: float = 0.015
@@ -248,7 +278,11 @@ class ShakeSimulator:
         # (pybullet gives URDF shapes a fixed margin; changeDynamics does not change it for URDF links)
         meshes = {}
         for part in ("hand", "finger"):
-            v = trimesh.load(G.panda_mesh_dir() / f"{part}.obj", force="mesh").vertices
+            v = trimesh.load(G.panda_mesh_dir() / f"{part}.obj", force="mesh").convex_hull.vertices
+            if part == "hand" and HAND_HULL_VERTICES:  # collision cost grows with the vertex count
+                from grasplab_core.sampling import farthest_point_sampling
+
+                v = v[farthest_point_sampling(v, HAND_HULL_VERTICES, seed=0)]
             meshes[part] = tmp / f"{part}.obj"
             write_hull_obj(meshes[part], [shrink_hull(v, URDF_MARGIN)])
         m = self.cfg.margin
@@ -259,6 +293,7 @@ class ShakeSimulator:
         write_hull_obj(self._hull_file, [shrink_hull(h, m) for h in self.hulls])
         self._shake = shake_trajectory(self.cfg)
         self._shape: int | None = None
+        self._object: tuple[int, tuple] | None = None
 
     def close(self) -> None:
         """Disconnect the physics client and remove the temporary URDF/hull files."""
@@ -298,27 +333,31 @@ class ShakeSimulator:
         if self._shape is None:
             pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSubSteps=cfg.substeps,
                                          numSolverIterations=cfg.solver_iterations, solverResidualThreshold=0.0,
-                                         deterministicOverlappingPairs=1,
-                                         constraintSolverType=_SOLVERS[cfg.solver](pb), physicsClientId=c)
+                                         deterministicOverlappingPairs=1, physicsClientId=c)
             self._shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self._hull_file), physicsClientId=c)
         shape = self._shape
         pb.setGravity(0, 0, 0, physicsClientId=c)
         quat = _quats(pose[:3, :3]).tolist()
         pos = pose[:3, 3].tolist()
-        o = pb.createMultiBody(baseMass=self.mass, baseCollisionShapeIndex=shape, basePosition=[0, 0, 0],
-                               baseInertialFramePosition=self.com.tolist(),
-                               baseInertialFrameOrientation=self.inertial_quat, physicsClientId=c)
-        pb.changeDynamics(o, -1, lateralFriction=self.friction, spinningFriction=1.0, rollingFriction=0.0,
-                          localInertiaDiagonal=self.moments.tolist(), linearDamping=0.0, angularDamping=0.0,
-                          collisionMargin=cfg.margin, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
-                          physicsClientId=c)
+        if self._object is None:  # the object body stays in the world; every grasp starts it at rest
+            o = pb.createMultiBody(baseMass=self.mass, baseCollisionShapeIndex=shape, basePosition=[0, 0, 0],
+                                   baseInertialFramePosition=self.com.tolist(),
+                                   baseInertialFrameOrientation=self.inertial_quat, physicsClientId=c)
+            pb.changeDynamics(o, -1, lateralFriction=self.friction, spinningFriction=1.0, rollingFriction=0.0,
+                              localInertiaDiagonal=self.moments.tolist(), linearDamping=0.0, angularDamping=0.0,
+                              collisionMargin=cfg.margin, activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING,
+                              physicsClientId=c)
+            self._object = (o, pb.getBasePositionAndOrientation(o, physicsClientId=c))
+        o, rest = self._object
+        pb.resetBasePositionAndOrientation(o, rest[0], rest[1], physicsClientId=c)
+        pb.resetBaseVelocity(o, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         g = pb.loadURDF(str(self._urdf), pos, quat, physicsClientId=c)
         pb.changeDynamics(g, -1, linearDamping=0.0, angularDamping=0.0,
                           activationState=pb.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
         for j in (0, 1):
             pb.resetJointState(g, j, G.MAX_OPENING / 2, physicsClientId=c)
             pb.changeDynamics(g, j, lateralFriction=cfg.finger_friction, spinningFriction=cfg.spinning_friction,
-                              rollingFriction=0.0, jointDamping=0.0, physicsClientId=c)
+                              rollingFriction=0.0, jointDamping=0.0, frictionAnchor=int(cfg.friction_anchor), physicsClientId=c)
             if cfg.contact_stiffness > 0:
                 pb.changeDynamics(g, j, contactStiffness=cfg.contact_stiffness, contactDamping=cfg.contact_damping,
                                   physicsClientId=c)
@@ -336,49 +375,88 @@ class ShakeSimulator:
                           np.array([pb.getBasePositionAndOrientation(b, physicsClientId=c)[1] for b in (o, g)]))
             return np.linalg.inv(m[1]) @ m[0] @ inertial_from_obj
 
-        def run(seconds: float, squeeze: bool, targets: np.ndarray | None = None) -> None:
+        gear: list[int] = []
+        ramp = [0]
+        touching = [0]
+
+        def squeeze_from_now() -> None:
+            """Both fingers touch: from now on they press with the closing force, coupled as the Panda's.
+
+            A gear constraint next to velocity motors pressing on an object barely converges in
+            Bullet's sequential-impulse solver (a blocked finger lets the other one close through a
+            thin wall), so once both fingers touch, the motors give way to a joint force and the gear
+            (the URDF mimic of the real hand) holds the fingers symmetric.
+            """
+            pb.setJointMotorControlArray(g, [0, 1], pb.VELOCITY_CONTROL, forces=[0, 0], physicsClientId=c)
+            k = pb.createConstraint(g, 0, g, 1, pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+            pb.changeConstraint(k, gearRatio=-1, erp=0.2, maxForce=cfg.gear_force, physicsClientId=c)
+            gear.append(k)
+
+        lost = [False]
+
+        def run(seconds: float, targets: np.ndarray | None = None, closing: bool = False) -> None:
+            """Step ``seconds`` (or along the hand ``targets``); stop early once the object is lost.
+
+            While ``closing``, also stop once the squeeze has been at full force for close_hold_seconds.
+            """
             steps = int(round(seconds / cfg.timestep)) if targets is None else len(targets)
             if targets is not None:
                 tpos, tquat = targets[:, :3, 3].tolist(), _quats(targets[:, :3, :3]).tolist()
             for t in range(steps):
-                if squeeze:  # a joint force lasts one step
-                    pb.setJointMotorControlArray(g, [0, 1], pb.TORQUE_CONTROL, forces=[-cfg.close_force] * 2,
-                                                 physicsClientId=c)
+                if lost[0] or (closing and ramp[0] * cfg.timestep >= cfg.squeeze_ramp_seconds + cfg.close_hold_seconds):
+                    return
+                if gear and t % LOST_CHECK_STEPS == 0 and not pb.getContactPoints(o, g, physicsClientId=c):
+                    # touching no part of the hand while squeezed: it is falling (nothing can catch it
+                    # again but the hand, which only moves on the shake trajectory); a failure
+                    if away() > LOST_DISTANCE:
+                        lost[0] = True
+                        return
+                if gear:  # a joint force lasts one step; it ramps up over squeeze_ramp_seconds
+                    ramp[0] += 1
+                    f = -cfg.close_force * min(1.0, ramp[0] * cfg.timestep / cfg.squeeze_ramp_seconds)
+                    pb.setJointMotorControlArray(g, [0, 1], pb.TORQUE_CONTROL, forces=[f, f], physicsClientId=c)
                 if targets is not None:
                     pb.changeConstraint(cid, tpos[t], tquat[t], maxForce=cfg.hold_force, physicsClientId=c)
                 pb.stepSimulation(physicsClientId=c)
+                if not gear:
+                    if touching[0] or {p[4] for p in pb.getContactPoints(o, g, physicsClientId=c)} >= {0, 1}:
+                        touching[0] += 1  # the motors first stop the fingers on the object
+                    if touching[0] > TOUCH_STEPS:
+                        squeeze_from_now()
 
+        def away() -> float:
+            """How far the object's centre of mass moved in the hand frame since closing, m."""
+            now = grasp_from_obj()
+            return float(np.linalg.norm((now @ com_h)[:3] - (closed_ref[0] @ com_h)[:3]))
+
+        com_h = np.r_[self.com, 1.0]
         start = grasp_from_obj()
-        run(cfg.close_seconds, squeeze=False)
+        closed_ref = [start]
+        run(cfg.close_seconds, closing=True)
         closed = grasp_from_obj()
-        # Closed: from now on the fingers press with the closing force and are coupled as the Panda's
-        # (URDF mimic) by a gear constraint. Next to velocity motors a gear barely converges in
-        # Bullet's sequential-impulse solver (a blocked finger lets the other one close fully), so
-        # the motors give way to a joint force first.
-        pb.setJointMotorControlArray(g, [0, 1], pb.VELOCITY_CONTROL, forces=[0, 0], physicsClientId=c)
-        gear = pb.createConstraint(g, 0, g, 1, pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0], physicsClientId=c)
-        pb.changeConstraint(gear, gearRatio=-1, erp=0.2, maxForce=cfg.gear_force, physicsClientId=c)
+        closed_ref[0] = closed
+        if not gear:  # closed on nothing (or on one side only): press anyway
+            squeeze_from_now()
         pb.setGravity(0, 0, -cfg.gravity, physicsClientId=c)
-        run(cfg.settle_seconds, squeeze=True)
-        run(0, squeeze=True, targets=pose[None] @ self._shake)
+        run(cfg.settle_seconds)
+        run(0, targets=pose[None] @ self._shake)
         pb.changeConstraint(cid, pos, quat, maxForce=cfg.hold_force, physicsClientId=c)
-        run(cfg.settle_seconds, squeeze=True)  # back at rest, a last settle before the check
+        run(cfg.settle_seconds)  # back at rest, a last settle before the check
         end = grasp_from_obj()
         cl, ca = _relative_motion(start[None], closed[None])
         sl, sa = _relative_motion(closed[None], end[None])
         out = {"closing_linear": cl[0], "closing_angular": ca[0], "shaking_linear": sl[0], "shaking_angular": sa[0],
                "fingers": [s[0] for s in pb.getJointStates(g, [0, 1], physicsClientId=c)]}
         if not np.all(np.isfinite(end)):
-            self._clear(o, g, (cid, gear))
+            self._clear(o, g, (cid, *gear))
             return {**out, "success": 0, "failure": "exploded"}
-        held = all(len(pb.getContactPoints(o, g, -1, j, physicsClientId=c)) > 0 for j in (0, 1))
-        self._clear(o, g, (cid, gear))
+        held = not lost[0] and all(len(pb.getContactPoints(o, g, -1, j, physicsClientId=c)) > 0 for j in (0, 1))
+        self._clear(o, g, (cid, *gear))
         return {**out, "success": int(held), "failure": ""}
 
     def _clear(self, o: int, g: int, constraints: tuple[int, ...]) -> None:
-        """Remove a grasp's bodies and constraints: the world is empty again (its shapes are kept)."""
+        """Remove a grasp's hand and constraints (and with the hand every contact it had)."""
         pb, c = self.pb, self.client
         for k in constraints:
             pb.removeConstraint(k, physicsClientId=c)
         pb.removeBody(g, physicsClientId=c)
-        pb.removeBody(o, physicsClientId=c)

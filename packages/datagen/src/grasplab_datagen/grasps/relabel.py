@@ -63,8 +63,11 @@ def physics_config(overrides: dict[str, Any]) -> Any:
     from grasplab_datagen.grasps.physics import PhysicsConfig
 
     types = {f.name: f.type for f in fields(PhysicsConfig)}
-    cast = {k: (str(v) if types[k] in ("str", str) else int(v) if types[k] in ("int", int) else float(v))
-            for k, v in overrides.items()}
+    def as_type(k: str, v: Any) -> Any:
+        t = types[k]
+        return bool(v) if t in ("bool", bool) else int(v) if t in ("int", int) else float(v)
+
+    cast = {k: as_type(k, v) for k, v in overrides.items()}
     return PhysicsConfig(**cast)
 
 
