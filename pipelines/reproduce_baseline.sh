@@ -13,14 +13,14 @@ source "$(dirname "$0")/grasp_profiles.sh"
 SECONDS=0
 library_and_grasps
 echo "== [$PROFILE] 2. training scenes (seen objects) rendered plain and with depth augmentation =="
-$BIN/datagen scenes --variant fork01 --scenes "$TRAIN" --min-objects 4 --library "$OUT/library" --grasps "$OUT/grasps" \
+$BIN/datagen scenes --variant fork01 --scenes "$TRAIN" "${OBJ[@]}" --library "$OUT/library" --grasps "$OUT/grasps" \
   --out "$OUT/train" --workers "$WORKERS" "${SCHED[@]}"
 $BIN/datagen render --dataset "$OUT/train" --views-per-scene "$VIEWS" --out "$OUT/train-views.zarr" --workers "$WORKERS" "${SCHED[@]}"
 $BIN/datagen render --dataset "$OUT/train" --views-per-scene "$VIEWS" --depth-noise --out "$OUT/train-views-aug.zarr" \
   --workers "$WORKERS" "${SCHED[@]}"
 echo "== [$PROFILE] 3. test scenes per split (their own seed) =="
 for split in seen similar novel; do
-  $BIN/datagen scenes --variant fork01 --split "$split" --scenes "$TEST" --min-objects 4 --seed 1000 \
+  $BIN/datagen scenes --variant fork01 --split "$split" --scenes "$TEST" "${OBJ[@]}" --seed 1000 \
     --library "$OUT/library" --grasps "$OUT/grasps" --out "$OUT/test-$split" --workers "$WORKERS"
   $BIN/datagen render --dataset "$OUT/test-$split" --views-per-scene "$VIEWS" --seed 1000 --out "$OUT/test-$split.zarr" \
     --workers "$WORKERS"
@@ -28,7 +28,7 @@ done
 echo "== [$PROFILE] 4. Contact-GraspNet, plain and with depth augmentation; the GraspNet baseline =="
 $BIN/models train --model contact-graspnet --preset "$PRESET" --data "$OUT/train-views.zarr" --out "$RUNS/cgn" --steps "$STEPS"
 $BIN/models train --model contact-graspnet --preset "$PRESET" --data "$OUT/train-views-aug.zarr" --out "$RUNS/cgn-aug" --steps "$STEPS"
-$BIN/models train --model graspnet --preset "$GN_PRESET" --data "$OUT/train-views.zarr" --out "$RUNS/graspnet" --steps "$STEPS"
+$BIN/models train --model graspnet --preset "$GN_PRESET" --data "$OUT/train-views.zarr" --out "$RUNS/graspnet" --steps "$GN_STEPS"
 echo "== [$PROFILE] 5. predictions and GraspNet-1Billion AP per split =="
 TABLE=()
 row() {  # row NAME RUN EXTRA_PREDICT_ARGS...

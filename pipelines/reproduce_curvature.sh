@@ -11,13 +11,13 @@ source "$(dirname "$0")/grasp_profiles.sh"
 SECONDS=0
 library_and_grasps
 echo "== [$PROFILE] 2. ACRONYM-FORK01-CRV: training views with curvature channels and depth augmentation =="
-$BIN/datagen scenes --variant fork01 --scenes "$TRAIN" --min-objects 4 --library "$OUT/library" --grasps "$OUT/grasps" \
+$BIN/datagen scenes --variant fork01 --scenes "$TRAIN" "${OBJ[@]}" --library "$OUT/library" --grasps "$OUT/grasps" \
   --out "$OUT/train" --workers "$WORKERS" "${SCHED[@]}"
 $BIN/datagen render --dataset "$OUT/train" --views-per-scene "$VIEWS" --depth-noise --features curvature \
   --out "$OUT/train-crv.zarr" --workers "$WORKERS" "${SCHED[@]}"
 $BIN/datagen show-scene "$OUT/train" 0 --crv --out "$OUT/train_scene0_crv.png"
 for split in seen similar novel; do
-  $BIN/datagen scenes --variant fork01 --split "$split" --scenes "$TEST" --min-objects 4 --seed 1000 \
+  $BIN/datagen scenes --variant fork01 --split "$split" --scenes "$TEST" "${OBJ[@]}" --seed 1000 \
     --library "$OUT/library" --grasps "$OUT/grasps" --out "$OUT/test-$split" --workers "$WORKERS"
   $BIN/datagen render --dataset "$OUT/test-$split" --views-per-scene "$VIEWS" --seed 1000 --features curvature \
     --out "$OUT/test-$split.zarr" --workers "$WORKERS"

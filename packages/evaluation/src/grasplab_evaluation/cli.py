@@ -170,7 +170,10 @@ def table() -> None:
 @table.command("collision")
 @click.option("--collision", "collision_report", type=click.Path(exists=True),
               help="`evaluation collision` report folder (collision.json) on the held-out COL samples: Table 5.7.")
-@click.option("--refine", "refine_report", type=click.Path(exists=True), help="`evaluation refine` report folder.")
+@click.option("--refine", "refine_report", type=click.Path(exists=True),
+              help="`evaluation refine` report folder: Table 5.9 (the thesis' settings).")
+@click.option("--refine-extra", "refine_extra", multiple=True,
+              help="NAME=REPORT_DIR: a refinement with other settings (greedy, other thresholds), a labelled extra row.")
 @click.option("--data", type=click.Path(exists=True), help="The views store the samples come from (recorded in the table).")
 @click.option("--predictions", "predictions_report", type=click.Path(exists=True),
               help="`evaluation collision` report on labelled predictions: Table 5.8 and Fig. 5.5 (stage 2).")
@@ -178,8 +181,9 @@ def table() -> None:
               help="The `evaluation label-predictions` file of those predictions (what they are, in the table).")
 @click.option("--profile", help="The recipe profile that made the reports (recorded in the table).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Table path without suffix (writes .md, .json).")
-def table_collision(collision_report: str | None, refine_report: str | None, data: str | None, predictions_report: str | None,
-                    labels: str | None, profile: str | None, out: str) -> None:
+def table_collision(collision_report: str | None, refine_report: str | None, refine_extra: tuple[str, ...],
+                    data: str | None, predictions_report: str | None, labels: str | None, profile: str | None,
+                    out: str) -> None:
     """Tables 5.7-5.9 and Fig. 5.5 (Collision-GraspNet vs MFCM on COL samples and on predictions, refinement).
 
     \b
@@ -190,8 +194,15 @@ def table_collision(collision_report: str | None, refine_report: str | None, dat
 
     if collision_report is None and predictions_report is None:
         raise click.UsageError("give --collision (held-out COL samples) and/or --predictions (labelled predictions)")
+    extra = {}
+    for item in refine_extra:
+        name, _, path = item.partition("=")
+        if not path or not Path(path).exists():
+            raise click.BadParameter(f"{item!r}: expected NAME=REPORT_DIR of `evaluation refine`",
+                                     param_hint="'--refine-extra'")
+        extra[name] = path
     md, table = collision_tables(collision_report, refine_report, data=data, profile=profile,
-                                 predictions=predictions_report, labels=labels)
+                                 predictions=predictions_report, labels=labels, refine_extra=extra)
     path = write_table(md, table, out)
     click.echo(md)
     click.echo(f"wrote {path} and {Path(path).with_suffix('.json')}")

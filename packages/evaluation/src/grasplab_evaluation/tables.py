@@ -251,7 +251,8 @@ def _table_5_8(pred: dict[str, Any], ld: dict[str, Any] | None, data_reason: str
 
 def collision_tables(collision: str | Path | None, refine: str | Path | None = None, data: str | Path | None = None,
                      profile: str | None = None, predictions: str | Path | None = None,
-                     labels: str | Path | None = None) -> tuple[str, dict[str, Any]]:
+                     labels: str | Path | None = None,
+                     refine_extra: dict[str, str | Path] | None = None) -> tuple[str, dict[str, Any]]:
     """Markdown and data of Tables 5.7-5.9 and Fig. 5.5.
 
     Every table says what it is measured on (dataset, profile, each model's preset, steps and
@@ -268,6 +269,8 @@ def collision_tables(collision: str | Path | None, refine: str | Path | None = N
         predictions: ``evaluation collision`` report on labelled predictions (stage 2): Table 5.8
             and Fig. 5.5; without it Fig. 5.5 is drawn from the COL samples (marked so).
         labels: the ``evaluation label-predictions`` file of those predictions (what they are).
+        refine_extra: name -> ``refine.json`` of refinements with other settings (greedy search,
+            other thresholds, other models), one labelled row each after Table 5.9.
     """
     rep = _load(collision, "collision.json") if collision is not None else {}
     ds = _views_data(data)
@@ -337,7 +340,29 @@ def collision_tables(collision: str | Path | None, refine: str | Path | None = N
                                          "on": "held-out COL samples", "not_comparable": reasons}
     if refine is not None:
         lines += _table_5_9(_load(refine, "refine.json"), ld, data_out)
+    if refine_extra:
+        lines += _refine_extra(refine_extra, data_out)
     return "\n".join(lines) + "\n", data_out
+
+
+def _refine_extra(runs: dict[str, str | Path], data_out: dict[str, Any]) -> list[str]:
+    """Refinements with other settings than the thesis': one labelled row each (counts and shares of attempted)."""
+    lines = ["", "### Table 5.9, other settings (not the thesis')", "",
+             "| run | model / search / threshold / accept / tries / pivot | attempted | successful | non-colliding | "
+             "grasping | valid | valid % of attempted | classifier precision / recall |", "|---|---|---|---|---|---|---|---|---|"]
+    data_out["table_5_9_extra"] = {}
+    for name, path in runs.items():
+        r = _load(path, "refine.json")
+        st = r.get("settings") or {}
+        cl = r.get("classification")
+        how = " / ".join(str(st.get(k, "?")) for k in ("preset", "search", "threshold", "accept", "max_tries", "pivot"))
+        lines.append(f"| {name} | {how} | {r['attempted']} | {r['successful']} | {r['non_colliding']} | "
+                     f"{r['still_grasping']} | {r['fully_valid']} | {r['fully_valid'] / max(int(r['attempted']), 1):.1%} | "
+                     + (f"{cl['precision']:.3f} / {cl['recall']:.3f}" if cl else "n/a") + " |")
+        data_out["table_5_9_extra"][name] = {"ours": {k: r[k] for k in ("attempted", "successful", "non_colliding",
+                                                                        "still_grasping", "fully_valid")},
+                                             "settings": st, "classification": cl}
+    return lines
 
 
 def _table_5_9(r: dict[str, Any], ld: dict[str, Any] | None, data_out: dict[str, Any]) -> list[str]:
