@@ -217,11 +217,38 @@ def fig_scale_proposals(_: str) -> str:
     return "\n" + "\n".join(rows) + "\n"
 
 
+def fig_physics(_: str) -> str:
+    r = _load("physics_fidelity")
+    m, t, inv = r["objects"]["Mug"], r["objects"]["Table"], r["placement_invariance"]
+    rate = (m["labels_per_cpu_second_per_core"] + t["labels_per_cpu_second_per_core"]) / 2
+
+    def one(o: dict) -> str:
+        lo, hi = o["kappa_95ci"]
+        return (f"success {o['reference_success']:.3f} (FleX) vs {o['our_success']:.3f} (ours), agreement "
+                f"{o['agreement']:.3f}, Cohen's kappa {o['kappa']:.3f} (95 % CI {lo:.3f}-{hi:.3f})")
+
+    return (f"On ACRONYM's own 2000 FleX-labelled poses per object (`reports/physics_fidelity.json`, "
+            f"`docs/physics.md`): the mug, on which the constants were calibrated: {one(m)}; the held-out table: "
+            f"{one(t)}. The same poses in another order or other chunks get "
+            f"{100 * min(inv['identical_reverse_order'], inv['identical_chunks_of_7']):.1f} % identical labels; "
+            f"{m['labels_per_cpu_second_per_core']:.0f} / {t['labels_per_cpu_second_per_core']:.0f} labels per "
+            f"CPU-second per core (mug / table, mean {rate:.0f}).")
+
+
+def fig_embedded_grasps(_: str) -> str:
+    r = _load("embedded_success_rates")
+    q = r["success_rate_per_object"]
+    return (f"On the {r['objects']}-object demo library ({r['grasps_per_object']} grasps each, "
+            f"`reports/embedded_success_rates.json`) the success rate per object has median {q['median']:.2f} "
+            f"(p10 {q['p10']:.2f}, p90 {q['p90']:.2f}), {r['labels_per_cpu_second_per_core']:.0f} labels per "
+            f"CPU-second per core.")
+
+
 GENERATORS: dict[str, Callable[[str], str]] = {
     "grasps": fig_grasps, "scenes": fig_scenes, "render": fig_render, "collision-speed": fig_collision_speed,
     "collision-quality": fig_collision_quality, "eval": fig_eval,
     "contact": fig_contact, "curvature": fig_curvature, "scale-data": fig_scale_data,
-    "scale-proposals": fig_scale_proposals,
+    "scale-proposals": fig_scale_proposals, "physics": fig_physics, "embedded-grasps": fig_embedded_grasps,
 }
 
 
