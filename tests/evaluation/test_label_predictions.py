@@ -154,7 +154,9 @@ def test_a_prediction_folder_of_another_source_is_refused(views, graspnet_layout
     from grasplab_evaluation.cli import cli
 
     _predictions(views, tmp_path / "pred")
-    r = CliRunner().invoke(cli, ["label-predictions", "--graspnet-root", str(graspnet_layout), "--split", "seen",
-                                 "--predictions", str(tmp_path / "pred"), "--out", str(tmp_path / "l.npz")])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        r = CliRunner().invoke(cli, ["label-predictions", "--graspnet-root", str(graspnet_layout), "--split", "seen",
+                                     "--predictions", str(tmp_path / "pred"), "--out", str(tmp_path / "l.npz")])
     assert r.exit_code != 0 and "no prediction file for any of the 2 frames" in str(r.exception)
     assert not (tmp_path / "l.npz").exists()

@@ -63,10 +63,14 @@ def _msg(r):
 
 
 def _ap(root, dump, out):
+    import warnings
+
     from grasplab_evaluation.cli import cli
 
-    r = CliRunner().invoke(cli, ["ap", "--split", "seen", "--graspnet-root", str(root), "--camera", "realsense",
-                                 "--predictions", str(dump), "--out", str(out)])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "29 scenes of the seen split are missing": the root has one
+        r = CliRunner().invoke(cli, ["ap", "--split", "seen", "--graspnet-root", str(root), "--camera", "realsense",
+                                     "--predictions", str(dump), "--out", str(out)])
     assert r.exit_code == 0, r.output
     return json.loads((out / "report.json").read_text())
 
@@ -172,3 +176,24 @@ def test_a_split_without_frames_and_a_wrong_split_name_are_one_clear_error(grasp
     r = CliRunner().invoke(cli, ["predict", "--checkpoint", str(checkpoints["contact"]), "--graspnet-root",
                                  str(graspnet_layout), "--split", "nope", "--out", str(tmp_path / "d")])
     assert r.exit_code == 2 and "seen, similar, novel, test, train" in _msg(r)
+
+
+def test_a_crv_model_on_one_depth_image_with_its_curvature_image_predicts_what_the_dump_holds(graspnet_layout, checkpoints,
+                                                                                             tmp_path):
+    import scipy.io
+    from grasplab_models.cli import cli
+    from grasplab_models.graspnet_predict import frame_seed
+
+    assert _predict(graspnet_layout, checkpoints["crv"], tmp_path / "dump").exit_code == 0
+    d = graspnet_layout / "scenes" / "scene_0100" / "realsense"
+    np.savetxt(tmp_path / "K.txt", scipy.io.loadmat(d / "meta" / "0001.mat")["intrinsic_matrix"])
+    r = CliRunner().invoke(cli, ["predict", "--checkpoint", str(checkpoints["crv"]), "--depth", str(d / "depth" / "0001.png"),
+                                 "--K", str(tmp_path / "K.txt"), "--crv", str(d / "crv" / "0001.png"), "--points", "3000",
+                                 "--seed", str(frame_seed(0, "0100/0001")), "--s-high", "0.0", "--s-low", "0.0",
+                                 "--grasps", "20", "--out", str(tmp_path / "g.npz")])
+    assert r.exit_code == 0, _msg(r)
+    np.testing.assert_allclose(np.load(tmp_path / "g.npz")["rows"].astype(np.float32),
+                               np.load(tmp_path / "dump" / "scene_0100" / "realsense" / "0001.npy"), atol=1e-6)
+    r = CliRunner().invoke(cli, ["predict", "--checkpoint", str(checkpoints["crv"]), "--depth", str(d / "depth" / "0001.png"),
+                                 "--K", str(tmp_path / "K.txt"), "--out", str(tmp_path / "h.npz")])
+    assert r.exit_code != 0 and "curvature image" in _msg(r)
