@@ -187,8 +187,7 @@ def table_collision(collision_report: str | None, refine_report: str | None, ref
     """Tables 5.7-5.9 and Fig. 5.5 (Collision-GraspNet vs MFCM on COL samples and on predictions, refinement).
 
     \b
-    evaluation table collision --collision reports/collision --predictions reports/predictions --labels labels.npz \
-        --refine reports/refine --out reports/table_collision
+    evaluation table collision --collision reports/collision --predictions reports/predictions --labels labels.npz --refine reports/refine --out reports/table_collision
     """
     from grasplab_evaluation.tables import collision_tables, write_table
 

@@ -167,10 +167,8 @@ def classify_predictions_cmd(method: str, data: str | None, labels: str | None, 
     `evaluation collision` compares.
 
     \b
-    models classify-predictions --method runs/cgn-larger --data data/test-views.zarr --predictions preds/ \
-        --labels labels.npz --out scores/cgn-larger.npz
-    models classify-predictions --method mfcm --graspnet-root /data/graspnet --split test --predictions dump/ \
-        --labels labels.npz --out scores/mfcm.npz
+    models classify-predictions --method runs/cgn-larger --data data/test-views.zarr --predictions preds/ --labels labels.npz --out scores/cgn-larger.npz
+    models classify-predictions --method mfcm --graspnet-root /data/graspnet --split test --predictions dump/ --labels labels.npz --out scores/mfcm.npz
     """
     from grasplab_models.on_predictions import classify_predictions
 
@@ -221,8 +219,7 @@ def refine(checkpoint: str, data: str | None, labels: str | None, predictions: s
 
     \b
     models refine --checkpoint runs/cgn-small --data data/col-views.zarr --tries 100 --out runs/refined.npz
-    models refine --checkpoint runs/cgn-larger --data data/test-views.zarr --predictions preds/ --labels labels.npz \
-        --out refined.npz
+    models refine --checkpoint runs/cgn-larger --data data/test-views.zarr --predictions preds/ --labels labels.npz --out refined.npz
     """
     import time
 
