@@ -22,7 +22,14 @@ import numpy as np
 import torch
 from torch import nn
 
-from grasplab_models.pointnet2 import SetAbstractionMSG
+from grasplab_models.pointnet2 import (
+    SetAbstractionMSG,
+    _fast_inference,
+    _folded,
+    grouped_mlp_max,
+    knn,
+    points_in_frames,
+)
 
 
 @dataclass(frozen=True)
@@ -168,7 +175,12 @@ class CollisionQueryNet(nn.Module):
         self.head = nn.Sequential(_fc([cfg.fast_mlp[-1], *cfg.fast_fc], cfg.dropout), nn.Linear(cfg.fast_fc[-1], 1))
 
     def forward(self, local: torch.Tensor) -> torch.Tensor:
-        f = self.point_mlp(local.transpose(1, 2) / 0.1).amax(-1)
+        layers = _folded(self.point_mlp) if _fast_inference(self) else None
+        if layers is not None:  # inference: BN folded, channels-last, cache-sized chunks (same outputs to rounding)
+            w1, b1 = layers[0]
+            f = grouped_mlp_max([(w1 / 0.1, b1), *layers[1:]], local)
+        else:
+            f = self.point_mlp(local.transpose(1, 2) / 0.1).amax(-1)
         return self.head(f)[:, 0]
 
 
@@ -251,19 +263,13 @@ def classify(model: nn.Module, scene: np.ndarray, cam_from_grasp: np.ndarray, ba
     s = torch.from_numpy(np.asarray(scene, np.float32))
     poses = torch.from_numpy(np.asarray(cam_from_grasp, np.float32))
     if cfg.model == "fast":
-        from scipy.spatial import cKDTree
-
-        # one KD-tree per view: the k nearest scene points of every grasp centre at once
-        tree = cKDTree(np.asarray(scene, np.float32))
+        # the k / 4 nearest scene points of every anchor of every pose at once (an exact grid kNN),
+        # moved into each pose's frame in the same pass
         per = min(max(1, cfg.k_neighbours // len(ANCHORS)), len(s))
         anc = anchor_points(poses).numpy().reshape(-1, 3)
-        _, idx = tree.query(anc, k=per)
-        idx = torch.from_numpy(np.asarray(idx, np.int64).reshape(len(poses), -1))
-        out = []
-        for i in range(0, len(poses), batch):
-            p = poses[i:i + batch]
-            local = (s[idx[i:i + batch]] - p[:, None, :3, 3]) @ p[:, :3, :3]
-            out.append(torch.sigmoid(model(local)))
+        idx = knn(s.numpy(), anc, per).reshape(len(poses), -1)
+        local = torch.from_numpy(points_in_frames(s.numpy(), idx, poses.numpy()))
+        out = [torch.sigmoid(model(local[i:i + batch])) for i in range(0, len(poses), batch)]
     else:
         n = cfg.scene_points
         rng = np.random.default_rng(0)

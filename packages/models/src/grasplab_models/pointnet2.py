@@ -14,12 +14,17 @@ import numpy as np
 import torch
 from torch import nn
 
+_KERNELS = None
+
 
 def _kernels():  # noqa: ANN202
     """The compiled CPU kernels (numba), imported on first use: numba stays out of start-up."""
-    from grasplab_models import _pointnet2_kernels
+    global _KERNELS
+    if _KERNELS is None:
+        from grasplab_models import _pointnet2_kernels
 
-    return _pointnet2_kernels
+        _KERNELS = _pointnet2_kernels
+    return _KERNELS
 
 
 def _coordinate_rows(xyz: torch.Tensor) -> torch.Tensor:
@@ -62,6 +67,33 @@ def _fps_tensor_ops(xyz: torch.Tensor, npoint: int) -> torch.Tensor:
         torch.minimum(dist, d, out=dist)
         far = dist.argmax(-1)
     return idx
+
+
+def knn(points: np.ndarray, queries: np.ndarray, k: int) -> np.ndarray:
+    """(Q, k) indices of the ``k`` nearest ``points`` (N, 3) of each query (Q, 3), nearest first.
+
+    Exact (a uniform grid searched shell by shell, squared distances in float64 as scipy's
+    ``cKDTree.query``, the same neighbour sets up to exact distance ties); compiled, CPU.
+    """
+    pts = np.ascontiguousarray(points, np.float32)
+    q = np.ascontiguousarray(queries, np.float32)
+    k = min(k, len(pts))
+    out = np.empty((len(q), k), np.int64)
+    if len(q) == 0 or k == 0:
+        return out
+    ext = np.maximum(pts.max(0).astype(np.float64) - pts.min(0), 1e-6)
+    h = max(0.6 * float(np.prod(ext) * k / len(pts)) ** (1 / 3), float(ext.max()) / 256)  # ~k/8 points a cell
+    kern = _kernels()
+    kern.knn(*kern.grid_build(pts, h), h, q, k, out)
+    return out
+
+
+def points_in_frames(points: np.ndarray, idx: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """(P, K, 3) float32 ``R_p^T (points[idx[p]] - t_p)``: the points ``idx`` (P, K) in each frame (P, 4, 4)."""
+    pts = np.ascontiguousarray(points, np.float32)
+    out = np.empty((*idx.shape, 3), np.float32)
+    _kernels().to_frames(pts, np.ascontiguousarray(idx, np.int64), np.ascontiguousarray(frames, np.float32), out)
+    return out
 
 
 def gather(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -190,20 +222,46 @@ def _grouped_mlp_max(layers: list[tuple[torch.Tensor, torch.Tensor]], xyz: torch
     c_out = layers[-1][0].shape[0]
     out = xyz.new_empty(b * s, c_out)
     step = max(1, rows // k)
+    bufs = [xyz.new_empty(step * k, w.shape[0]) for w, _ in layers]  # reused: no allocation per chunk
     for c0 in range(0, b * s, step):
         c1 = min(b * s, c0 + step)
-        h = per_point.index_select(0, flat[c0:c1].reshape(-1)).view(c1 - c0, k, -1)
+        m = (c1 - c0) * k
+        h = torch.index_select(per_point, 0, flat[c0:c1].reshape(-1), out=bufs[0][:m]).view(c1 - c0, k, -1)
         h.sub_(per_centre[c0:c1])
         if len(layers) == 1:
             torch.amax(h.relu_(), 1, out=out[c0:c1])
             continue
-        h = h.relu_().view((c1 - c0) * k, -1)
-        for w, bias in layers[1:-1]:
-            h = torch.addmm(bias, h, w.t()).relu_()
+        h = h.relu_().view(m, -1)
+        for (w, bias), buf in zip(layers[1:-1], bufs[1:], strict=False):
+            h = torch.addmm(bias, h, w.t(), out=buf[:m]).relu_()
         w, bias = layers[-1]
-        torch.amax(torch.mm(h, w.t()).view(c1 - c0, k, -1), 1, out=out[c0:c1])
+        torch.amax(torch.mm(h, w.t(), out=bufs[-1][:m]).view(c1 - c0, k, -1), 1, out=out[c0:c1])
         out[c0:c1].add_(bias).relu_()
     return out.view(b, s, c_out)
+
+
+def grouped_mlp_max(layers: list[tuple[torch.Tensor, torch.Tensor]], grouped: torch.Tensor,
+                    rows: int = 4096) -> torch.Tensor:
+    """A folded (eval-mode) conv-BN-ReLU MLP on (G, K, C) grouped inputs, max-pooled over K: (G, C_out).
+
+    Equal to ``mlp(grouped).amax(K)`` up to float rounding (BN folded; the last layer's bias and ReLU
+    after the max, which is exact); ``rows`` rows at a time so the intermediates stay in cache.
+    """
+    g, k, c = grouped.shape
+    flat = grouped.reshape(g * k, c)
+    out = grouped.new_empty(g, layers[-1][0].shape[0])
+    step = max(1, rows // k)
+    bufs = [grouped.new_empty(step * k, w.shape[0]) for w, _ in layers]  # reused: no allocation per chunk
+    for c0 in range(0, g, step):
+        c1 = min(g, c0 + step)
+        m = (c1 - c0) * k
+        h = flat[c0 * k:c1 * k]
+        for (w, bias), buf in zip(layers[:-1], bufs, strict=False):
+            h = torch.addmm(bias, h, w.t(), out=buf[:m]).relu_()
+        w, bias = layers[-1]
+        torch.amax(torch.mm(h, w.t(), out=bufs[-1][:m]).view(c1 - c0, k, -1), 1, out=out[c0:c1])
+        out[c0:c1].add_(bias).relu_()
+    return out
 
 
 def _pointwise_mlp(layers: list[tuple[torch.Tensor, torch.Tensor]], f: torch.Tensor) -> torch.Tensor:
