@@ -87,7 +87,14 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
         return points
     origin = points.min(axis=0) - voxel / 2
     key = np.floor((points - origin) / voxel).astype(np.int64)
-    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    out = np.zeros((len(counts), 3))
-    np.add.at(out, inv.reshape(-1), points)
+    span = key.max(axis=0) + 1
+    if float(np.prod(span.astype(np.float64))) < 2.0 ** 62:
+        # one int64 per voxel whose numeric order is the rows' lexicographic order (np.unique(axis=0)'s)
+        flat = (key[:, 0] * span[1] + key[:, 1]) * span[2] + key[:, 2]
+        _, inv, counts = np.unique(flat, return_inverse=True, return_counts=True)
+    else:
+        _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    inv = inv.reshape(-1)
+    # per-voxel sums accumulated in point order (as np.add.at does): the same floats
+    out = np.stack([np.bincount(inv, weights=points[:, a], minlength=len(counts)) for a in range(3)], 1)
     return out / counts[:, None]

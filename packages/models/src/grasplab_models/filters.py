@@ -73,6 +73,30 @@ def mfcm_scores(points: np.ndarray, rows: np.ndarray, cfg: MFCMConfig = MFCMConf
         points: (m, 3) observed scene points, camera frame (voxelised here).
         rows: (n, 17) grasps.
     """
+    from grasplab_models import _filter_kernels
+    from grasplab_models._pointnet2_kernels import grid_build
+
+    scene = voxel_downsample(np.asarray(points, np.float64), cfg.voxel)
+    out = np.zeros(len(rows))
+    if not len(rows) or not len(scene):
+        return out
+    rows = np.ascontiguousarray(rows, np.float64)
+    reach = np.sqrt((rows[:, 1] / 2 + cfg.finger_width) ** 2 + rows[:, 2] ** 2 / 4 +
+                    np.maximum(np.abs(rows[:, 3]), np.abs(rows[:, 3] - cfg.finger_length - cfg.finger_width -
+                                                          max(cfg.approach_dist, cfg.finger_width))) ** 2)
+    # only points within the gripper's reach of its grasp point can be inside (an exact crop): a
+    # grid of the voxelised scene, each grasp tested against the points of the cells its ball covers
+    cell = max(4 * cfg.voxel, float(np.median(reach)) / 4)
+    hits = np.zeros(len(rows), np.int64)
+    _filter_kernels.mfcm_counts(*grid_build(scene, cell), cell, rows, reach, cfg.finger_length, cfg.finger_width,
+                                max(cfg.approach_dist, cfg.finger_width), hits)
+    return hits / (_volume_voxels(rows, cfg) + 1e-6)
+
+
+def _mfcm_scores_numpy(points: np.ndarray, rows: np.ndarray, cfg: MFCMConfig = MFCMConfig(),
+                       chunk: int = 256) -> np.ndarray:
+    """:func:`mfcm_scores` as vectorised numpy on chunks of grasps (the previous implementation;
+    kept as the reference the compiled kernel is tested against)."""
     from scipy.spatial import cKDTree
 
     scene = voxel_downsample(np.asarray(points, np.float64), cfg.voxel)
@@ -86,7 +110,6 @@ def mfcm_scores(points: np.ndarray, rows: np.ndarray, cfg: MFCMConfig = MFCMConf
     vol = _volume_voxels(rows, cfg)
     for s in range(0, len(rows), chunk):
         r = rows[s:s + chunk]
-        # only points within the gripper's reach of its grasp point can be inside (exact crop)
         near = tree.query_ball_point(r[:, 13:16], reach[s:s + chunk] + 1e-9)
         idx = np.unique(np.concatenate([np.asarray(n, np.int64) for n in near])) if len(near) else np.zeros(0, int)
         if not len(idx):
