@@ -64,6 +64,31 @@ def test_real_panda_mesh_sits_on_acronyms_collision_mesh():
     assert right.bounds[1, 0] == pytest.approx(-0.0398674, abs=1e-6)
 
 
+def test_the_panda_meshes_are_core_package_data_equal_to_pybullet_data_s_with_their_licence():
+    import hashlib
+    import importlib.util
+    import re
+    from pathlib import Path
+
+    import grasplab_core
+
+    d = G.panda_mesh_dir()
+    assert d.is_relative_to(Path(grasplab_core.__file__).parent)  # in core itself, not in another wheel
+    notice = (d / "NOTICE.md").read_text()
+    recorded = dict(re.findall(r"\| `(\w+\.obj)` \| `([0-9a-f]{64})` \|", notice))
+    assert set(recorded) == {"hand.obj", "finger.obj"}
+    for name, digest in recorded.items():
+        assert hashlib.sha256((d / name).read_bytes()).hexdigest() == digest, name
+    licence = (d / "LICENSE.txt").read_text()
+    assert "Apache License" in licence and "Version 2.0" in licence
+    spec = importlib.util.find_spec("pybullet_data")  # where pybullet is installed too: the same bytes
+    if spec is not None:
+        theirs = Path(next(iter(spec.submodule_search_locations))) / "franka_panda"
+        for name in recorded:
+            assert (d / name).read_bytes() == (theirs / "meshes" / "collision" / name).read_bytes(), name
+        assert licence == (theirs / "LICENSE.txt").read_text()
+
+
 def test_gripper_points_cover_the_fork():
     pts = G.gripper_points(2000, seed=1)
     assert pts.shape == (2000, 3)

@@ -6,8 +6,9 @@ Frame (ACRONYM / Contact-GraspNet hand frame, all lengths in metres): origin at 
 
 Three models of the same hand:
 
-* :func:`collision_mesh` -- the real hand and finger collision meshes shipped in
-  ``pybullet_data/franka_panda/meshes/collision`` (needs trimesh), at a given opening;
+* :func:`collision_mesh` -- the real hand and finger collision meshes of ``pybullet_data/franka_panda``,
+  shipped with this package (``grasplab_core/data/panda``, Apache 2.0, see its ``NOTICE.md``; needs
+  trimesh), at a given opening;
 * :func:`fork_mesh` -- the simplified "fork" of thesis §4.1.2.5 (Fig. 4.5): four boxes,
   32 vertices, 0.1 m finger opening, used for contact computation and the gripper cloud;
 * :data:`CONTROL_POINTS` -- the 5 points of Contact-GraspNet's ADD-S loss (Fig. 4.3).
@@ -15,7 +16,6 @@ Three models of the same hand:
 
 from __future__ import annotations
 
-import importlib.util
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
@@ -145,16 +145,21 @@ def _trimesh() -> Any:
     return trimesh
 
 
+PANDA_MESHES = Path(__file__).parent / "data" / "panda"
+"""The Panda collision meshes (``hand.obj``, ``finger.obj``) and their licence, package data of core."""
+
+
 def panda_mesh_dir() -> Path:
-    """Folder of the Panda collision meshes inside the installed ``pybullet_data``.
+    """Folder of the Panda collision meshes ``hand.obj`` and ``finger.obj`` (URDF frames, m).
 
     Raises:
-        GrasplabError: when pybullet (which ships pybullet_data) is not installed.
+        GrasplabError: when the installed package lacks them (a broken install).
     """
-    spec = importlib.util.find_spec("pybullet_data")
-    if spec is None or not spec.submodule_search_locations:
-        raise GrasplabError("the Panda meshes come from pybullet_data: pip install pybullet")
-    return Path(next(iter(spec.submodule_search_locations))) / "franka_panda" / "meshes" / "collision"
+    missing = [n for n in ("hand.obj", "finger.obj") if not (PANDA_MESHES / n).is_file()]
+    if missing:
+        raise GrasplabError(f"grasplab-core is installed without its Panda meshes ({', '.join(missing)} missing "
+                            f"in {PANDA_MESHES}): reinstall it (pip install --force-reinstall grasplab-core)")
+    return PANDA_MESHES
 
 
 @lru_cache(maxsize=8)
