@@ -2,8 +2,9 @@
 
 It holds the versioned on-disk schema (:mod:`grasplab_core.spec`, :mod:`grasplab_core.store`),
 the Franka Panda gripper (:mod:`grasplab_core.gripper`) and the grasp-frame conversions
-(:mod:`grasplab_core.grasps`). It depends on numpy, zarr and pydantic only; trimesh is needed
-only to load the real gripper meshes.
+(:mod:`grasplab_core.grasps`). It depends on numpy, zarr and fsspec only; the extras add trimesh
+(``meshes``: the real gripper meshes), Pillow (``images``: PNG depth images) and click (``cli``: the
+command-line runner the three tools share).
 """
 
 from grasplab_core.version import SCHEMA_VERSION
