@@ -45,6 +45,10 @@ class ContactNetConfig:
         width_bins: 10 bins with the reference's edges and loss weights (:data:`WIDTH_BIN_EDGES`,
             :data:`WIDTH_BIN_WEIGHTS`); another count gets equal bins up to the Panda opening and
             weight 1.
+        frame, support_share, drop_below: the input (:func:`grasplab_models.data.view_input`):
+            ``camera`` (the reference: camera frame, centred at the mean) or ``plane`` (the
+            support plane's frame); at most ``support_share`` of the points on the support;
+            ``drop_below`` leaves out what lies below its top (the support's sides).
     """
 
     name: str = "thesis"
@@ -69,6 +73,9 @@ class ContactNetConfig:
     w_bce: float = 1.0
     w_adds: float = 10.0
     w_width: float = 1.0
+    frame: str = "camera"
+    support_share: float | None = None
+    drop_below: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -330,12 +337,15 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 204
     """
     from grasplab_core.grasps import pose_from_contact
 
+    from grasplab_models.data import view_input
+
     cfg = model.cfg
     model.eval()
     rng = np.random.default_rng(seed)
-    pick_pts = rng.choice(len(points), cfg.points, replace=len(points) < cfg.points)
-    pts = points[pick_pts].astype(np.float32)
-    mean = pts.mean(0)
+    pick_pts, in_from_cam = view_input(points, cfg.points, rng, cfg.frame, cfg.support_share, cfg.drop_below,
+                                       seed=seed)
+    pts = (np.asarray(points, np.float64)[pick_pts] @ in_from_cam[:3, :3].T + in_from_cam[:3, 3]).astype(np.float32)
+    mean = pts.mean(0) if cfg.frame == "camera" else np.zeros(3, np.float32)
     feats = None
     if cfg.features:
         if features is None:
@@ -356,5 +366,9 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 204
         lo = lo[np.argsort(-s[lo], kind="stable")][: n_grasps - len(pick)]
         pick = np.concatenate([pick, lo])
     pose = pose_from_contact(c[pick], a[pick], b[pick], w[pick]) if len(pick) else np.zeros((0, 4, 4))
+    if cfg.frame != "camera":  # back to the camera frame
+        cam_from_in = np.linalg.inv(in_from_cam)
+        pose = cam_from_in @ pose
+        c = c @ cam_from_in[:3, :3].T + cam_from_in[:3, 3]
     return {"cam_from_grasp": pose, "width": w[pick], "opening": gripper_opening(w[pick]), "score": s[pick],
             "contact": c[pick]}

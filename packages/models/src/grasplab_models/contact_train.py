@@ -29,6 +29,8 @@ from grasplab_models.data import ViewDataset, collate_views
 
 def _batch(ds: ViewDataset, idx: np.ndarray) -> dict[str, Any]:
     b = collate_views([ds[int(i)] for i in idx])
+    if ds.frame != "camera":  # the plane frame has its origin on the support already
+        return b
     mean = b["points"].mean(1, keepdim=True)  # the cloud is centred at its mean (inference does the same)
     b["points"] = b["points"] - mean
     pose = b["grasps"]["cam_from_grasp"].clone()
@@ -61,7 +63,8 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     ctx.check_batch(cfg.batch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    ds = ViewDataset(data, points=cfg.points, seed=seed)
+    ds = ViewDataset(data, points=cfg.points, seed=seed, frame=cfg.frame, support_share=cfg.support_share,
+                     drop_below=cfg.drop_below)
     train_idx, test_idx = runs.split_views(ds.reader.scene_index)
     if not len(train_idx):
         raise InputError(f"{data}: no training views")
