@@ -50,6 +50,7 @@ class ObjectAssets:
     n_file: int
     n_success: int
     _bvh: Any = field(default=None, repr=False)
+    _tree: Any = field(default=None, repr=False)
 
     @property
     def bvh(self) -> Any:
@@ -59,6 +60,16 @@ class ObjectAssets:
 
             self._bvh = _bvh(self.vertices, self.faces)
         return self._bvh
+
+    @property
+    def box_tree(self) -> tuple[np.ndarray, ...]:
+        """Axis-aligned boxes over the mesh's triangles, object frame (built on first use, then reused;
+        :func:`~grasplab_datagen.scenes._collide_kernels.triangle_tree`)."""
+        if self._tree is None:
+            from grasplab_datagen.scenes._collide_kernels import triangle_tree
+
+            self._tree = triangle_tree(self.vertices, self.faces)
+        return self._tree
 
 
 def fork_contacts(vertices: np.ndarray, faces: np.ndarray, obj_from_grasp: np.ndarray,

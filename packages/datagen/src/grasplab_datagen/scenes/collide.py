@@ -3,14 +3,19 @@
 Contact-GraspNet's generator asks trimesh ``min_distance_single`` per grasp, which rebuilds the
 gripper's BVH on every call (~2.9 ms a grasp, anchors note cgn_acronym §5). Here:
 
-1. **Broad phase, vectorised**: the gripper's vertices are moved by all poses at once (numpy);
-   their axis-aligned boxes are compared with every scene object's box, giving the (grasp,
-   object) pairs that can touch at all.
-2. **Support, vectorised**: the support is a box, so a gripper vertex inside it is an exact
-   "collides" and a gripper box clear of it an exact "free"; only the rest go to fcl (box
-   primitive, no mesh).
-3. **Narrow phase**: python-fcl on BVHs built once per object and once for the gripper, only
-   for the surviving pairs, stopping at the first hit of a grasp.
+1. **Compiled pass** (numba, :mod:`~grasplab_datagen.scenes._collide_kernels`), per pose: the
+   hand's and fingers' boxes give the gripper's box in the support frame; where it reaches the
+   support, a gripper vertex inside the (solid) support box is an exact "collides", otherwise
+   fcl checks the support (box primitive). Each object whose box the gripper's box overlaps is
+   then decided exactly where box tests and fcl's own triangle test can decide it: the three part
+   boxes descend the object's triangle tree (built once per object); at leaf boxes they overlap,
+   the part's triangles are tested against the leaf's with fcl's separating-axis test, every
+   decision clear of a 1 um guard band.
+2. **fcl** (python-fcl on BVHs built once per object and once for the gripper) decides only what
+   is too close to call, stopping at the first hit of a grasp.
+
+The decisions are fcl's: a test against the previous implementation (fcl on every pair the
+box broad phase left) checks the same labels on whole scenes.
 """
 
 from __future__ import annotations
@@ -35,13 +40,42 @@ class CollisionStats:
     extra: dict[str, float] = field(default_factory=dict)
 
 
-_EPS = 1e-6  # m: guard band of the float32 broad phase
+_EPS = 1e-6  # m: guard band of every decision taken without fcl
 
 
 def box_corners(extents: np.ndarray) -> np.ndarray:
     """(8, 3) corners of a box centred at the origin."""
     h = np.asarray(extents, np.float64) / 2
     return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+
+
+def _concat_trees(trees: list, vertices: list) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
+    """All objects' triangle trees as one set of arrays (child and triangle indices shifted), and each root.
+
+    An object without a tree gets one leaf: the box of its vertices with no triangles, so a pair
+    the part boxes cannot clear goes to fcl.
+    """
+    full = []
+    for t, v in zip(trees, vertices, strict=True):
+        if t is None:
+            vv = np.asarray(v, np.float64)
+            t = (vv.min(0)[None], vv.max(0)[None], np.array([-1]), np.array([-1]), np.array([0]), np.array([0]),
+                 np.zeros((0, 3, 3)))
+        full.append(t)
+    nodes = np.array([len(t[0]) for t in full], np.int64)
+    tris = np.array([len(t[6]) for t in full], np.int64)
+    roots = np.concatenate([[0], np.cumsum(nodes)[:-1]]).astype(np.int64)
+    t0 = np.concatenate([[0], np.cumsum(tris)[:-1]]).astype(np.int64)
+    if not full:
+        z3, zi = np.zeros((0, 3)), np.zeros(0, np.int64)
+        return (z3, z3, zi, zi, zi, zi, np.zeros((0, 3, 3))), roots
+    cat = np.concatenate
+    tree = (cat([t[0] for t in full]), cat([t[1] for t in full]),
+            cat([np.where(t[2] >= 0, t[2] + r, -1) for t, r in zip(full, roots, strict=True)]).astype(np.int64),
+            cat([np.where(t[3] >= 0, t[3] + r, -1) for t, r in zip(full, roots, strict=True)]).astype(np.int64),
+            cat([t[4] + o for t, o in zip(full, t0, strict=True)]).astype(np.int64),
+            cat([t[5] for t in full]).astype(np.int64), np.ascontiguousarray(cat([t[6] for t in full])))
+    return tree, roots
 
 
 class SceneCollider:
@@ -64,7 +98,6 @@ class SceneCollider:
         self._fcl = fcl
         grip = G.collision_mesh(opening)
         self.grip_vertices = np.asarray(grip.vertices, np.float64)
-        self._gv32t = np.ascontiguousarray(self.grip_vertices.T, dtype=np.float32)  # (3, V)
         self._grip = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform())
         self.world_from_support = np.array(world_from_support, np.float64)
         self.world_from_support[2, 3] -= support_clearance
@@ -73,72 +106,71 @@ class SceneCollider:
         t = self.world_from_support
         self._support = fcl.CollisionObject(fcl.Box(*np.asarray(support_extents, np.float64)),
                                             fcl.Transform(t[:3, :3], t[:3, 3]))
-        self._objects, boxes = [], []
-        for v, bvh, pose in meshes:
+        self._objects, boxes, trees, o_from_w = [], [], [], []
+        for mesh in meshes:
+            v, bvh, pose = mesh[:3]
             self._objects.append(fcl.CollisionObject(bvh, fcl.Transform(pose[:3, :3], pose[:3, 3])))
             w = transform_points(self.support_from_world @ pose, v)  # boxes live in the support frame
             boxes.append(np.stack([w.min(0) - _EPS, w.max(0) + _EPS]))
+            trees.append(mesh[3] if len(mesh) > 3 and mesh[3] is not None else None)
+            o_from_w.append(invert_transform(np.asarray(pose, np.float64)))
         self.object_boxes = np.array(boxes).reshape(-1, 2, 3)
+        self._o_from_w = np.array(o_from_w).reshape(-1, 4, 4)
+        self._tree, self._roots = _concat_trees(trees, [m[0] for m in meshes])
+        parts = G.collision_parts(opening)  # hand, fingers: their boxes (hand frame) and triangles
+        self._part_c = np.array([np.mean(m.bounds, axis=0) for m in parts], np.float64)
+        self._part_h = np.array([np.ptp(m.bounds, axis=0) / 2 for m in parts], np.float64)
+        self._part_f = np.concatenate([[0], np.cumsum([len(m.faces) for m in parts])]).astype(np.int64)
+        self._grip_faces = np.asarray(grip.faces, np.int64)
+        if len(self._grip_faces) != self._part_f[-1]:
+            raise AssertionError("the Panda collision mesh is not its parts concatenated")
+        self._request = fcl.CollisionRequest()
         self.stats = CollisionStats()
 
     def _collide(self, other: object, pose: np.ndarray) -> bool:
         fcl = self._fcl
         self._grip.setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
-        return fcl.collide(self._grip, other, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+        return fcl.collide(self._grip, other, self._request, fcl.CollisionResult()) > 0
 
-    def collides(self, world_from_grasp: np.ndarray, skip_object: np.ndarray | None = None,
-                 chunk: int = 2048) -> np.ndarray:
+    def collides(self, world_from_grasp: np.ndarray, skip_object: np.ndarray | None = None) -> np.ndarray:
         """Whether each gripper pose collides with the scene.
+
+        A compiled pass (:func:`~grasplab_datagen.scenes._collide_kernels.scene_pass`) decides what
+        exact box tests can decide, with a 1 um guard band: a gripper vertex inside the support box
+        collides; a pose whose vertices' box misses an object's box, or whose three part boxes are
+        separated from every leaf box of the object's triangle tree, is free of it. fcl checks the
+        rest (support first, then objects in order, stopping at a grasp's first hit).
 
         Args:
             world_from_grasp: (n, 4, 4) hand poses, world frame.
             skip_object: (n,) int, a scene object to leave out per pose (the grasped object, for
                 grasps known to be free of it); -1 or None checks every object.
-            chunk: poses moved at once in the broad phase (memory bound).
 
         Returns:
             (n,) bool.
         """
         import time
 
+        from grasplab_datagen.scenes import _collide_kernels as K
+
         t0 = time.perf_counter()
-        poses = np.asarray(world_from_grasp, np.float64)
+        poses = np.ascontiguousarray(world_from_grasp, np.float64).reshape(-1, 4, 4)
         n = len(poses)
-        skip = np.full(n, -1) if skip_object is None else np.asarray(skip_object)
-        out = np.zeros(n, dtype=bool)
-        half = self.support_half
-        for s in range(0, n, chunk):
-            p = poses[s:s + chunk]
-            # the broad phase runs in the support frame, in float32, with a 1 um guard band:
-            # anything it cannot decide exactly goes to fcl
-            q = (self.support_from_world @ p).astype(np.float32)
-            local = q[:, :3, :3] @ self._gv32t + q[:, :3, 3:4]  # (m, 3, V): reductions run on rows
-            lo, hi = local.min(axis=2), local.max(axis=2)
-            near = np.all((lo <= half + _EPS) & (hi >= -half - _EPS), axis=1)
-            hit = np.zeros(len(p), dtype=bool)
-            ni = np.flatnonzero(near)
-            if len(ni):
-                # a gripper vertex inside the (solid) support box is a collision
-                a = np.abs(local[ni]) - half.astype(np.float32)[:, None]
-                depth = np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]).min(axis=1)
-                hit[ni] = depth < -_EPS
-                for i in ni[depth >= -_EPS]:
-                    self.stats.support_fcl += 1
-                    hit[i] = self._collide(self._support, p[i])
-            if len(self._objects):
-                ob = self.object_boxes
-                pair = np.all((lo[:, None] <= ob[None, :, 1]) & (hi[:, None] >= ob[None, :, 0]), axis=2)
-                sk = skip[s:s + chunk]
-                valid = sk >= 0
-                pair[np.flatnonzero(valid), sk[valid]] = False
-                pair[hit] = False
-                for i in np.flatnonzero(pair.any(axis=1)):
-                    for k in np.flatnonzero(pair[i]):
-                        self.stats.object_fcl += 1
-                        if self._collide(self._objects[k], p[i]):
-                            hit[i] = True
-                            break
-            out[s:s + chunk] = hit
+        skip = np.full(n, -1, np.int64) if skip_object is None else np.asarray(skip_object, np.int64)
+        hit = np.zeros(n, dtype=bool)
+        need_support = np.zeros(n, dtype=bool)
+        cap = n * len(self._objects)
+        pair_i, pair_k = np.empty(cap, np.int64), np.empty(cap, np.int64)
+        m = K.scene_pass(poses, self.support_from_world, self.support_half, self.grip_vertices, self._grip_faces,
+                         self._part_c, self._part_h, self._part_f, self._o_from_w, self.object_boxes, *self._tree,
+                         self._roots, skip, _EPS, hit, need_support, pair_i, pair_k)
+        for i in np.flatnonzero(need_support & ~hit).tolist():
+            self.stats.support_fcl += 1
+            hit[i] = self._collide(self._support, poses[i])
+        for i, k in zip(pair_i[:m].tolist(), pair_k[:m].tolist(), strict=True):
+            if not hit[i]:
+                self.stats.object_fcl += 1
+                hit[i] = self._collide(self._objects[k], poses[i])
         self.stats.poses += n
         self.stats.seconds += time.perf_counter() - t0
-        return out
+        return hit

@@ -120,7 +120,8 @@ def label_scene(comp: Composition, support_extents: np.ndarray, world_from_suppo
     perturb = perturb or PerturbConfig()
     cand = candidate_grasps(comp)
     collider = SceneCollider(support_extents, world_from_support,
-                             [(a.vertices, a.bvh, p) for a, p in zip(comp.assets, comp.world_from_object, strict=True)],
+                             [(a.vertices, a.bvh, p, a.box_tree)
+                              for a, p in zip(comp.assets, comp.world_from_object, strict=True)],
                              support_clearance=support_clearance)
     n = len(cand["width"])
     skip = None if check_own_object else cand["scene_object"]
