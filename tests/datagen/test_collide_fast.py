@@ -71,7 +71,7 @@ class _PreviousSceneCollider:
 
 
 def _clutter():
-    """A box, a sphere, a thin wall and a cylinder on the support, each with its triangle tree."""
+    """A box, a sphere, a thin wall and a cylinder on the support, all but the sphere with their triangle trees."""
     parts = [(trimesh.creation.box([0.04, 0.04, 0.04]), [0.0, 0.0, 0.021]),
              (trimesh.creation.icosphere(3, 0.03), [0.07, 0.05, 0.031]),
              (trimesh.creation.box([0.01, 0.3, 0.2]), [0.065, -0.02, 0.101]),
@@ -81,6 +81,7 @@ def _clutter():
         pose = np.eye(4)
         pose[:3, 3] = t
         meshes.append((np.asarray(m.vertices), _bvh(m.vertices, m.faces), pose, triangle_tree(m.vertices, m.faces)))
+    meshes[1] = meshes[1][:3]  # one object without a tree: fcl decides what its box cannot
     return meshes
 
 
@@ -97,7 +98,7 @@ def test_compiled_collider_matches_the_previous_one_on_every_kind_of_pose(rng):
     got, want = new.collides(poses, skip_object=skip), old.collides(poses, skip)
     assert 0.2 < want.mean() < 0.9
     np.testing.assert_array_equal(got, want)
-    assert new.stats.object_fcl < 0.05 * old_object_pairs(old, poses, skip)  # fcl is left the close calls only
+    assert new.stats.object_fcl < 0.3 * old_object_pairs(old, poses, skip)  # fcl is left the close calls only
 
 
 def old_object_pairs(old: _PreviousSceneCollider, poses: np.ndarray, skip: np.ndarray) -> int:

@@ -176,6 +176,9 @@ def _pair_status(ofg, gv, gf, part_c, part_h, part_f, lo, hi, left, right, first
                 stack[top + 1] = right[node]
                 top += 2
                 continue
+            if count[node] < 0:  # a leaf without its triangles (no tree given): fcl decides
+                status = 2
+                continue
             if not moved:  # the gripper's vertices and triangle boxes in the object frame, once per pair
                 for v in range(gv.shape[0]):
                     for i in range(3):

@@ -52,15 +52,15 @@ def box_corners(extents: np.ndarray) -> np.ndarray:
 def _concat_trees(trees: list, vertices: list) -> tuple[tuple[np.ndarray, ...], np.ndarray]:
     """All objects' triangle trees as one set of arrays (child and triangle indices shifted), and each root.
 
-    An object without a tree gets one leaf: the box of its vertices with no triangles, so a pair
-    the part boxes cannot clear goes to fcl.
+    An object without a tree gets one leaf: the box of its vertices, its triangles unknown (count
+    -1), so a pair the part boxes cannot clear goes to fcl.
     """
     full = []
     for t, v in zip(trees, vertices, strict=True):
         if t is None:
             vv = np.asarray(v, np.float64)
-            t = (vv.min(0)[None], vv.max(0)[None], np.array([-1]), np.array([-1]), np.array([0]), np.array([0]),
-                 np.zeros((0, 3, 3)))
+            t = (vv.min(0)[None], vv.max(0)[None], np.array([-1]), np.array([-1]), np.array([0]), np.array([-1]),
+                 np.zeros((0, 3, 3)))  # count -1: the leaf's triangles are unknown
         full.append(t)
     nodes = np.array([len(t[0]) for t in full], np.int64)
     tris = np.array([len(t[6]) for t in full], np.int64)
