@@ -34,6 +34,8 @@ class GraspNetConfig:
     Loss (eq. 4.2-4.6): ``w_obj * CE(objectness) + w_view * L_view(view scores, object seeds)
     + w_op * (w_angle * CE(angle) + w_score * L(score) + w_width * L(width / 0.1))
     + w_tol * L(tolerance / 0.05)``; ``view_loss`` 'mse' (released) or 'smooth_l1' (thesis).
+    ``frame``, ``support_share``, ``drop_below``: the input the model sees, as for Contact-GraspNet
+    (:func:`grasplab_models.data.view_input`; the release: the camera frame, uniform points).
     """
 
     name: str = "released"
@@ -69,6 +71,9 @@ class GraspNetConfig:
     bn_momentum: float = 0.5
     bn_decay_every: float = 2 / 18
     bn_momentum_min: float = 0.001
+    frame: str = "camera"
+    support_share: float | None = None
+    drop_below: bool = False
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -97,7 +97,8 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
         root, ds = rd.root, rd
         train_idx, test_idx = rd.split()
     else:
-        ds = ViewDataset(data, points=cfg.points, seed=seed)
+        ds = ViewDataset(data, points=cfg.points, seed=seed, frame=cfg.frame, support_share=cfg.support_share,
+                         drop_below=cfg.drop_below)
         train_idx, test_idx = runs.split_views(ds.reader.scene_index)
     if not len(train_idx):
         raise InputError(f"{data or graspnet_root}: no training views")
@@ -177,12 +178,20 @@ def predict_graspnet_view(model: GraspNet, points: np.ndarray, seed: int = 0) ->
     """Decoded grasps of one view's points (N, 3), camera frame, as Panda poses + GraspNet rows."""
     from grasplab_core.grasps import graspnet_to_pose
 
+    from grasplab_models.data import view_input
+
+    cfg = model.cfg
     rng = np.random.default_rng(seed)
-    n = model.cfg.points
-    pts = points[rng.choice(len(points), n, replace=len(points) < n)].astype(np.float32)
+    pick, in_from_cam = view_input(points, cfg.points, rng, cfg.frame, cfg.support_share, cfg.drop_below, seed=seed)
+    pts = (np.asarray(points, np.float64)[pick] @ in_from_cam[:3, :3].T + in_from_cam[:3, 3]).astype(np.float32)
     model.eval()
     pred = model(torch.from_numpy(pts)[None])
     rows = decode(model, pred)[0]
+    if cfg.frame != "camera" and len(rows):  # rows back to the camera frame
+        cam_from_in = np.linalg.inv(in_from_cam)
+        rows = rows.copy()
+        rows[:, 4:13] = (cam_from_in[:3, :3] @ rows[:, 4:13].reshape(-1, 3, 3)).reshape(-1, 9)
+        rows[:, 13:16] = rows[:, 13:16] @ cam_from_in[:3, :3].T + cam_from_in[:3, 3]
     pose, width, score = graspnet_to_pose(rows) if len(rows) else (np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0))
     return {"cam_from_grasp": pose, "width": width, "score": score, "rows": rows}
 
