@@ -44,8 +44,10 @@ def info(store: str) -> None:
 @click.option("--max-test", default=4000, show_default=True, type=click.IntRange(min=1), help="Held-out samples to test on.")
 @click.option("--features", type=click.Choice(["curvature"]),
               help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
+@click.option("--snapshot-every", default=0, show_default=True, type=click.IntRange(min=0),
+              help="Contact-GraspNet / GraspNet: keep a checkpoint copy every N steps (OUT/snapshots/, for learning curves).")
 def train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
-          steps: int, seed: int, max_test: int, features: str | None) -> None:
+          steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int) -> None:
     """Train Collision-GraspNet (COL shards) or Contact-GraspNet (any shards), then test on held-out scenes.
 
     \b
@@ -57,17 +59,19 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
     from grasplab_core.lock import output_lock
 
     if os.environ.get("RANK", "0") != "0":  # the other ranks of a torchrun launch: rank 0 holds the lock
-        return _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features)
+        return _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features,
+                      snapshot_every)
     with output_lock(out):  # one writer per run folder
-        _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features)
+        _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features, snapshot_every)
 
 
 def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
-           steps: int, seed: int, max_test: int, features: str | None) -> None:
+           steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int = 0) -> None:
     if model_name == "graspnet":
         from grasplab_models.graspnet_train import train_graspnet
 
-        m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed, graspnet_root=graspnet_root, camera=camera)
+        m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed, graspnet_root=graspnet_root, camera=camera,
+                           snapshot_every=snapshot_every)
         if "rank" in m:
             return
         click.echo(f"graspnet {preset}: held-out loss {m['test_total']:.3f} (objectness {m['test_objectness']:.3f}, "
@@ -80,7 +84,8 @@ def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | 
     if model_name == "contact-graspnet":
         from grasplab_models.contact_train import train_contact
 
-        m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features is not None)
+        m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features is not None,
+                          snapshot_every=snapshot_every)
         if "rank" in m:  # a non-zero rank of a torchrun launch: rank 0 reports
             return
         click.echo(f"contact-graspnet {preset}: held-out loss {m['test_total']:.3f} (bce {m['test_bce']:.3f}, "

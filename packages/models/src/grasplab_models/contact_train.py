@@ -41,8 +41,12 @@ def _batch(ds: ViewDataset, idx: np.ndarray) -> dict[str, Any]:
 
 
 def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetConfig = "cpu-small", steps: int = 200,
-                  seed: int = 0, log_every: int = 10, progress: bool = True, features: bool = False) -> dict[str, Any]:
+                  seed: int = 0, log_every: int = 10, progress: bool = True, features: bool = False,
+                  snapshot_every: int = 0) -> dict[str, Any]:
     """Train (or resume) Contact-GraspNet; returns the held-out metrics (loss terms, positive recall).
+
+    Every logged row carries ``cpu_seconds``, the training process' CPU time so far (resumes
+    included). ``snapshot_every`` keeps a checkpoint copy every so many steps (``snapshots/``).
 
     Args:
         features: feed the store's ``point_features`` channels (e.g. curvature RGB) as input
@@ -76,6 +80,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     model = ContactGraspNet(cfg)
     net, model, opt, step = runs.start(model, out, ctx, cfg.lr)
     t0 = time.perf_counter()
+    clock = runs.CpuClock(out)
     bar = tqdm(total=steps, initial=step, desc=f"train contact-graspnet {preset}",
                disable=not (progress and ctx.is_main), dynamic_ncols=True)
     while step < steps:
@@ -94,15 +99,16 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
         opt.step()
         step += 1
         bar.update()
-        if step % log_every == 0 or step == steps:
+        if runs.should_log(step, steps, log_every, snapshot_every):
             row = {"step": step, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()},
                    "accuracy": dist.mean_scalar(float(((pred["logit"] > 0) == lab["positive"]).float().mean()), ctx)}
             row["loss"] = row["total"]
             bar.set_postfix(loss=f"{row['loss']:.3f}")
-            runs.log_step(ctx, out, row, model, opt, cfg, preset, "contact-graspnet")
+            row["cpu_seconds"] = clock()
+            runs.log_step(ctx, out, row, model, opt, cfg, preset, "contact-graspnet", snapshot_every)
     bar.close()
     held = test_idx if len(test_idx) else train_idx[:2]
-    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps},
+    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps, "cpu_seconds": clock()},
                        lambda m: evaluate_contact(m, ds, held), f"contact-graspnet {preset}")
 
 

@@ -71,13 +71,17 @@ class _RootData:
 
 def train_graspnet(data: str | Path | None, out: str | Path, preset: str | GraspNetConfig = "cpu-small",
                    steps: int = 200, seed: int = 0, log_every: int = 10, progress: bool = True,
-                   graspnet_root: str | Path | None = None, camera: str = "realsense") -> dict[str, Any]:
+                   graspnet_root: str | Path | None = None, camera: str = "realsense",
+                   snapshot_every: int = 0) -> dict[str, Any]:
     """Train (or resume) the GraspNet baseline; returns held-out losses and objectness accuracy.
 
     Args:
         data: a views store (labels derived from its grasps), or None with ``graspnet_root``.
         graspnet_root: train on a GraspNet-1Billion root's frames of scenes 0-99 with the
             dataset's own grasp and collision labels (:mod:`grasplab_models.graspnet_root`).
+
+    Logged rows carry ``cpu_seconds`` (the process' CPU time, resumes included); ``snapshot_every``
+    keeps a checkpoint copy every so many steps (``snapshots/``).
 
     The learning rate drops by ``lr_gamma`` at the config's milestones (fractions of ``steps``:
     the release's epochs 8, 12 and 16 of 18).
@@ -111,6 +115,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
     model = GraspNet(cfg)
     net, model, opt, step = runs.start(model, out, ctx, cfg.lr)
     t0 = time.perf_counter()
+    clock = runs.CpuClock(out)
     bar = tqdm(total=steps, initial=step, desc=f"train graspnet {preset}", disable=not (progress and ctx.is_main),
                dynamic_ncols=True)
     while step < steps:
@@ -132,16 +137,17 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
         opt.step()
         step += 1
         bar.update()
-        if step % log_every == 0 or step == steps:
+        if runs.should_log(step, steps, log_every, snapshot_every):
             row = {"step": step, "lr": lr, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()}}
             row["loss"] = row["total"]
             row["accuracy"] = dist.mean_scalar(float((pred["objectness"].argmax(-1) == lab["objectness"])
                                                      .float().mean()), ctx)
             bar.set_postfix(loss=f"{row['loss']:.3f}")
-            runs.log_step(ctx, out, row, model, opt, cfg, preset, "graspnet")
+            row["cpu_seconds"] = clock()
+            runs.log_step(ctx, out, row, model, opt, cfg, preset, "graspnet", snapshot_every)
     bar.close()
     held = test_idx if len(test_idx) else train_idx[:2]
-    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps},
+    return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps, "cpu_seconds": clock()},
                        lambda m: evaluate_graspnet(m, ds, held, root), f"graspnet {preset}")
 
 

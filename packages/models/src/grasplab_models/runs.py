@@ -103,8 +103,10 @@ def step_rng(seed: int, step: int, ctx: dist.DistContext) -> np.random.Generator
 
 
 def log_step(ctx: dist.DistContext, out: Path, row: dict[str, Any], model: torch.nn.Module,
-             opt: torch.optim.Optimizer, cfg: Any, preset: str, model_type: str | None) -> None:
-    """Rank 0 appends ``row`` to ``log.jsonl`` and writes the checkpoint."""
+             opt: torch.optim.Optimizer, cfg: Any, preset: str, model_type: str | None,
+             snapshot_every: int = 0) -> None:
+    """Rank 0 appends ``row`` to ``log.jsonl`` and writes the checkpoint; every ``snapshot_every``
+    steps also a copy as ``snapshots/step_%06d.pt`` (learning curves evaluate them)."""
     if not ctx.is_main:
         return
     with open(out / "log.jsonl", "a") as f:
@@ -113,6 +115,33 @@ def log_step(ctx: dist.DistContext, out: Path, row: dict[str, Any], model: torch
              "config": cfg.to_dict(), "schema_version": SCHEMA_VERSION, "preset": preset,
              "model_type": model_type or "collision-graspnet"}
     save_checkpoint(state, out / "checkpoint.pt")
+    if snapshot_every and row["step"] % snapshot_every == 0:
+        (out / "snapshots").mkdir(exist_ok=True)
+        save_checkpoint(state, out / "snapshots" / f"step_{row['step']:06d}.pt")
+
+
+def should_log(step: int, steps: int, log_every: int, snapshot_every: int = 0) -> bool:
+    """Whether step ``step`` (after the update) is logged and checkpointed."""
+    return step % log_every == 0 or step == steps or bool(snapshot_every and step % snapshot_every == 0)
+
+
+class CpuClock:
+    """The training process' CPU seconds (``time.process_time``: every thread of this process),
+    carried over a resume from the last ``cpu_seconds`` of the run's ``log.jsonl``."""
+
+    def __init__(self, out: Path) -> None:
+        self.before = 0.0
+        log = out / "log.jsonl"
+        if log.exists():
+            for line in log.read_text().splitlines():
+                try:
+                    self.before = float(json.loads(line).get("cpu_seconds", self.before))
+                except (ValueError, AttributeError):
+                    continue
+        self.t0 = time.process_time()
+
+    def __call__(self) -> float:
+        return self.before + time.process_time() - self.t0
 
 
 def finish(ctx: dist.DistContext, model: torch.nn.Module, out: Path, t0: float, metrics: dict[str, Any],
