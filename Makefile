@@ -23,6 +23,9 @@ test: setup ## set up, then lint (ruff, whole tree), the imports contract and th
 	.venv/bin/lint-imports --no-cache
 	$(PY) -m pytest -q tests
 
+test-isolated: setup ## models, then evaluation, each installed alone beside core in a fresh venv (.venv-isolated/), its tests run there
+	bash scripts/test_isolated.sh models evaluation
+
 test-slow: setup ## the tests marked slow (long end-to-end runs), opt-in
 	$(PY) -m pytest -q -m slow tests
 
@@ -84,7 +87,7 @@ docs: setup ## regenerate docs/schema.md from the schema definition
 	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"
 
 clean: ## remove the venv and generated data
-	rm -rf .venv $(DATA) .pytest_cache
+	rm -rf .venv .venv-isolated $(DATA) .pytest_cache
 
 .PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean reproduce-collision \
-	reproduce-baseline reproduce-curvature lint-docker docker-test test-slow readme-figures experiment-collision
+	reproduce-baseline reproduce-curvature lint-docker docker-test test-slow test-isolated readme-figures experiment-collision

@@ -1,10 +1,27 @@
-"""Shared fixtures: tiny meshes built in code (regenerable, no files to download)."""
+"""Shared fixtures: tiny meshes built in code (regenerable, no files to download), and the packages a test needs.
+
+Data that only datagen writes comes from :func:`built` (``tests/datagen_fixtures.py``), so the
+models and evaluation tests also run in venvs without datagen (``make test-isolated``). A test that
+imports another grasplab package than its own says so with ``@pytest.mark.needs("evaluation")``:
+it is skipped, with that reason, where the package is not installed; anything else that is missing
+fails.
+"""
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
-import trimesh
+from datagen_fixtures import from_environment
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        for mark in item.iter_markers("needs"):
+            missing = [f"grasplab_{p}" for p in mark.args if importlib.util.find_spec(f"grasplab_{p}") is None]
+            if missing:
+                item.add_marker(pytest.mark.skip(reason=f"needs {', '.join(missing)}, not installed here"))
 
 
 @pytest.fixture
@@ -13,41 +30,20 @@ def rng() -> np.random.Generator:
 
 
 @pytest.fixture(scope="session")
-def lib_and_grasps(tmp_path_factory):
-    """Ten small solids with sampled grasps (labels by a fixed rule: no physics, fast)."""
-    from grasplab_datagen.config import LibraryConfig
-    from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, write_grasps
-    from grasplab_datagen.grasps.sampling import sample_antipodal
-    from grasplab_datagen.objects.library import build_library
-    from grasplab_datagen.scenes.assets import library_index
-
-    root = tmp_path_factory.mktemp("scenes")
-    meshes = root / "meshes"
-    meshes.mkdir()
-    for i in range(10):
-        if i % 2:
-            m = trimesh.creation.box([0.03 + 0.004 * i, 0.04, 0.05 + 0.003 * i])
-        else:
-            m = trimesh.creation.cylinder(radius=0.02 + 0.002 * i, height=0.06 + 0.005 * i, sections=24)
-        m.export(meshes / f"solid_{i}.obj")
-    lib = root / "lib"
-    build_library(LibraryConfig(source=str(meshes), similar_fraction=0.0, hulls=False), lib, progress=False)
-    grasps = root / "grasps"
-    grasps.mkdir()
-    for name, row in library_index(str(lib)).items():
-        m = trimesh.load(lib / row["mesh_path"], force="mesh", process=False)
-        s = sample_antipodal(m.vertices, m.faces, 150, seed=1)
-        success = (np.arange(len(s.obj_from_grasp)) % 5 != 0).astype(np.int64)
-        write_grasps(grasps / f"{name}.h5", ObjectGrasps(transforms=s.obj_from_grasp, success=success,
-                                                          simulator="pybullet", object_file=row["mesh_path"],
-                                                          object_scale=1.0))
-    return lib, grasps
+def built(tmp_path_factory):
+    """``built(name)`` -> the path of the named datagen build (tests/datagen_fixtures.py: BUILDERS)."""
+    return from_environment(lambda: tmp_path_factory.mktemp("built"))
 
 
 @pytest.fixture(scope="session")
-def graspnet_layout(tmp_path_factory):
+def lib_and_grasps(built):
+    """Ten small solids with sampled grasps (labels by a fixed rule: no physics, fast): (library, grasps folder)."""
+    root = built("lib_and_grasps")
+    return root / "lib", root / "grasps"
+
+
+@pytest.fixture(scope="session")
+def graspnet_layout(built):
     """A GraspNet-1Billion root (scene 100, 2 frames) with depth, label, meta, crv, models and
     annotations (tests/graspnet_layout.py, from the committed parity fixture)."""
-    from graspnet_layout import make_graspnet_layout
-
-    return make_graspnet_layout(tmp_path_factory.mktemp("graspnet") / "root", frames=2)
+    return built("graspnet_layout")

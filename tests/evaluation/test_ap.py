@@ -201,19 +201,11 @@ def test_graspnet_layout_end_to_end(tmp_path):
     assert (out / "report.md").exists() and (out / "precision_at_k.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_embedded_dataset_oracle_beats_the_same_grasps_pushed_into_the_scene(lib_and_grasps, tmp_path):
+def test_embedded_dataset_oracle_beats_the_same_grasps_pushed_into_the_scene(built, tmp_path):
     from click.testing import CliRunner
-    from grasplab_datagen.render.build import RenderConfig, render_dataset
-    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
     from grasplab_evaluation.cli import cli
 
-    lib, grasps = lib_and_grasps
-    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=2, min_objects=4,
-                              max_objects=5, seed=1), tmp_path / "ds", progress=False)
-    cam = tmp_path / "cam.json"
-    cam.write_text(json.dumps({"width": 160, "height": 120, "fx": 150.0, "fy": 150.0, "cx": 79.5, "cy": 59.5}))
-    views = render_dataset(RenderConfig(dataset=str(tmp_path / "ds"), views_per_scene=1, camera=str(cam),
-                                        points=2000), tmp_path / "v.zarr", progress=False)
+    views = built("views_fork01_oracle")  # 2 FORK01 scenes, 1 view each (tests/datagen_fixtures.py)
     run = CliRunner()
     assert run.invoke(cli, ["oracle", "--data", str(views), "--out", str(tmp_path / "oracle")]).exit_code == 0
     r = run.invoke(cli, ["ap", "--split", "seen", "--data", str(views), "--predictions", str(tmp_path / "oracle"),

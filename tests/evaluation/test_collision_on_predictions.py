@@ -12,7 +12,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 from click.testing import CliRunner
 from grasplab_core.version import SCHEMA_VERSION
 
@@ -56,6 +55,7 @@ def _cli(module, *args):
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Two untrained Collision-GraspNet checkpoints (a fast and a faithful tiny one), as `models train` writes them."""
+    import torch
     from grasplab_models.checkpoints import save_checkpoint
     from grasplab_models.collision_net import PRESETS as COL
     from grasplab_models.collision_net import SALayer, build_model
@@ -80,6 +80,7 @@ def runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.needs("models")
 def test_stages_2_and_3_run_end_to_end_on_a_graspnet_root_and_every_method_sees_the_same_samples(graspnet_layout, runs,
                                                                                                  tmp_path, monkeypatch):
     from grasplab_core.grasps import pose_to_graspnet

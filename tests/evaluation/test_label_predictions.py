@@ -3,7 +3,6 @@ GraspNet-1Billion root; checked against trimesh's collision manager and graspnet
 
 from __future__ import annotations
 
-import json
 import shutil
 import warnings
 from pathlib import Path
@@ -27,18 +26,9 @@ def _run(*args):
 
 
 @pytest.fixture(scope="module")
-def views(lib_and_grasps, tmp_path_factory):
-    from grasplab_datagen.render.build import RenderConfig, render_dataset
-    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
-
-    lib, grasps = lib_and_grasps
-    root = tmp_path_factory.mktemp("label")
-    build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=2, min_objects=4,
-                              max_objects=5, seed=5), root / "ds", progress=False)
-    cam = root / "cam.json"
-    cam.write_text(json.dumps({"width": 160, "height": 120, "fx": 150.0, "fy": 150.0, "cx": 79.5, "cy": 59.5}))
-    return render_dataset(RenderConfig(dataset=str(root / "ds"), views_per_scene=1, camera=str(cam), points=1500,
-                                       seed=2), root / "v.zarr", progress=False)
+def views(built):
+    """2 FORK01 scenes, 1 view each (tests/datagen_fixtures.py)."""
+    return built("views_fork01_label")
 
 
 def _predictions(views, out):

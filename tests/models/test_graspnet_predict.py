@@ -75,6 +75,7 @@ def _ap(root, dump, out):
     return json.loads((out / "report.json").read_text())
 
 
+@pytest.mark.needs("evaluation")
 @pytest.mark.parametrize("model", ["contact", "crv", "graspnet"])
 def test_every_model_dumps_the_split_where_graspnet_ap_reads_it(graspnet_layout, checkpoints, tmp_path, model):
     dump = tmp_path / "dump"
@@ -160,6 +161,7 @@ def test_the_crv_model_reads_the_graspnet_crv_images_and_names_the_command_when_
     assert r.exit_code != 0 and "datagen curvature" in _msg(r) and "0001.png" in _msg(r)
 
 
+@pytest.mark.needs("evaluation")
 def test_graspnet_splits_of_the_models_and_of_the_evaluation_are_the_same_table():
     from grasplab_evaluation.sources import GRASPNET_SPLITS
     from grasplab_models.graspnet_root import SPLITS

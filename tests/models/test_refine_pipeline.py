@@ -14,18 +14,9 @@ from grasplab_core.reader import ViewReader
 
 
 @pytest.fixture(scope="module")
-def col_views(lib_and_grasps, tmp_path_factory):
-    from grasplab_datagen.render.build import RenderConfig, render_dataset
-    from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
-
-    lib, grasps = lib_and_grasps
-    root = tmp_path_factory.mktemp("refine")
-    build_scenes(ScenesConfig(variant="col", library=str(lib), grasps=str(grasps), scenes=4, min_objects=4,
-                              max_objects=6, seed=3), root / "ds", progress=False)
-    cam = root / "cam.json"
-    cam.write_text(json.dumps({"width": 160, "height": 120, "fx": 150.0, "fy": 150.0, "cx": 79.5, "cy": 59.5}))
-    return render_dataset(RenderConfig(dataset=str(root / "ds"), views_per_scene=2, camera=str(cam), points=2000,
-                                       seed=1), root / "v.zarr", progress=False)
+def col_views(built):
+    """4 COL scenes, 2 views each (tests/datagen_fixtures.py)."""
+    return built("views_col_refine")
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +52,7 @@ def test_baseline_scores_are_mfcm_on_exactly_the_samples_a_training_run_tests_on
     assert m["accuracy"] == pytest.approx(np.mean(colliding == (z["label"] == 1)))
 
 
+@pytest.mark.needs("evaluation")
 def test_refine_loop_then_recheck_on_the_full_meshes_then_the_table_counts(col_views, run, tmp_path, monkeypatch):
     import grasplab_models.collision_net as cn
     import trimesh
