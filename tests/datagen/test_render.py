@@ -65,6 +65,7 @@ def test_only_the_window_is_cast_and_nothing_outside_it_could_be_hit(rng):
     meshes = _two_meshes()
     rc = SceneRaycaster(meshes)
     full = SceneRaycaster(meshes)
+    rc._box = full._box = None  # the triangle cast of every mesh (the analytic support: test_render_fast.py)
     full.image_window = lambda K, pose: (slice(0, K.height), slice(0, K.width))  # cast every pixel
     poses = sample_camera_poses(12, rng, (0.7, 1.3), (30.0, 90.0), (0.0, 360.0))
     smaller = 0

@@ -1,5 +1,8 @@
 """GraspNet-CRV: a curvature RGB image for every annotated frame of a GraspNet-1Billion root (§4.2.2).
 
+A renderer of :mod:`grasplab_datagen.curvature`'s colours (so it lives in ``render``: ``curvature``
+imports nothing of ``render``, which keeps the package free of import cycles).
+
 For each frame the scene is rebuilt from the frame's annotation (model -> camera poses of
 ``scenes/scene_%04d/<camera>/annotations/%04d.xml``), every model (``models/%03d/textured.obj``)
 decimated by quadric error metrics to about ``target_vertices`` (1000 in the thesis) and coloured

@@ -1,0 +1,61 @@
+"""The analytic support in rendering gives the triangle cast's images: the same segmentation and
+hit or miss at every pixel, depth within float rounding.
+
+The reference is the previous renderer: one Open3D cast of every mesh (support included) at
+every pixel of the image.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import trimesh
+from grasplab_datagen.render.cameras import Intrinsics, sample_camera_poses
+from grasplab_datagen.render.raycast import NO_HIT, SceneRaycaster, _as_box
+
+K = Intrinsics(640, 480, 616.0, 616.0, 319.5, 239.5)
+
+
+def _scene(rng: np.random.Generator):
+    """A tilted support slab and objects resting on it, touching it and each other."""
+    slab = trimesh.creation.box([0.6, 0.5, 0.04])
+    tilt = trimesh.transformations.rotation_matrix(0.05, [1.0, 0.3, 0.0])
+    slab.apply_translation([0, 0, -0.02])
+    slab.apply_transform(tilt)
+    meshes = [(slab.vertices, slab.faces, 0)]
+    for k in range(6):
+        m = trimesh.creation.icosphere(2, 0.04) if k % 2 else trimesh.creation.box(rng.uniform(0.03, 0.1, 3))
+        m.apply_translation([*rng.uniform(-0.2, 0.2, 2), 0.04 if k % 2 else m.extents[2] / 2])
+        m.apply_transform(tilt)
+        meshes.append((m.vertices, m.faces, k + 1))
+    return meshes
+
+
+def test_a_box_mesh_is_recognised_and_other_meshes_are_not(rng):
+    box = trimesh.creation.box([0.3, 0.2, 0.1])
+    box.apply_transform(trimesh.transformations.random_rotation_matrix(rng.uniform(size=3)))
+    centre, rot, half, _ = _as_box(box.vertices, box.faces)
+    np.testing.assert_allclose(half, [0.15, 0.1, 0.05])
+    np.testing.assert_allclose(rot.T @ rot, np.eye(3), atol=1e-12)
+    ball = trimesh.creation.icosphere(1, 0.1)
+    assert _as_box(ball.vertices, ball.faces) is None
+    squashed = box.vertices.copy()
+    squashed[0] += 0.01  # eight corners, but not a box
+    assert _as_box(squashed, box.faces) is None
+
+
+def test_analytic_support_renders_what_the_triangle_cast_renders(rng):
+    meshes = _scene(rng)
+    fast, full = SceneRaycaster(meshes), SceneRaycaster(meshes)
+    assert fast._box is not None
+    full._box = None  # the previous renderer: every mesh cast at every pixel
+    full.image_window = lambda K, pose, corners=None: (slice(0, K.height), slice(0, K.width))
+    poses = sample_camera_poses(10, rng, (0.5, 1.3), (10.0, 90.0), (0.0, 360.0))
+    edge_views = 0
+    for pose in poses:
+        d, s = fast.render(K, pose)
+        d_ref, s_ref = full.render(K, pose)
+        np.testing.assert_array_equal(s, s_ref)
+        np.testing.assert_array_equal(d > 0, d_ref > 0)
+        np.testing.assert_allclose(d, d_ref, rtol=0, atol=1e-5)
+        edge_views += bool(((s_ref == 0) & (np.roll(s_ref, 1, 1) == NO_HIT)).any())
+    assert edge_views >= 3  # the support's edge is in view: the close calls are exercised
