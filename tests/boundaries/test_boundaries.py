@@ -16,18 +16,48 @@ def test_no_heavy_import_at_startup(module):
     assert out == "", f"{module} imports {out} at start-up"
 
 
-def test_import_contracts_hold():
-    """import-linter: models/evaluation never import datagen; core imports none of the heavy stack."""
+def _lint_imports():
     import shutil
     from pathlib import Path
 
     exe = Path(sys.executable).with_name("lint-imports")
-    if not exe.exists():
-        exe = shutil.which("lint-imports")
+    return str(exe) if exe.exists() else shutil.which("lint-imports")
+
+
+def test_import_contracts_hold():
+    """import-linter: models/evaluation never import datagen nor each other; core imports none of the heavy
+    stack; no import cycle in any package."""
+    from pathlib import Path
+
     root = Path(__file__).resolve().parents[2]
-    r = subprocess.run([str(exe), "--no-cache"], cwd=root, capture_output=True, text=True)
+    r = subprocess.run([_lint_imports(), "--no-cache"], cwd=root, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "3 kept, 0 broken" in r.stdout
+    assert "4 kept, 0 broken" in r.stdout
+
+
+def test_the_no_cycles_contract_breaks_on_a_cycle_between_modules_of_a_subpackage(tmp_path):
+    """The contract of the root pyproject.toml, applied to a package whose subpackage has a cycle made of
+    imports inside functions (what the three cycles of issue 19 were): broken, naming the imports."""
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    contract = next(c for c in tomllib.loads((root / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+                    if c["type"] == "acyclic_siblings")
+    assert sorted(contract["ancestors"]) == sorted(f"grasplab_{p}" for p in ("core", "datagen", "models", "evaluation"))
+    pkg = tmp_path / "cyc" / "grasps"
+    pkg.mkdir(parents=True)
+    (tmp_path / "cyc" / "__init__.py").write_text("")
+    (pkg / "__init__.py").write_text("")
+    (pkg / "label.py").write_text("def f():\n    from cyc.grasps.register import g\n    return g\n")
+    (pkg / "register.py").write_text("def g():\n    from cyc.grasps import label\n    return label\n")
+    (tmp_path / "pyproject.toml").write_text(
+        '[tool.importlinter]\nroot_packages = ["cyc"]\n\n[[tool.importlinter.contracts]]\n'
+        f'name = "{contract["name"]}"\ntype = "acyclic_siblings"\nancestors = ["cyc"]\n')
+    r = subprocess.run([_lint_imports(), "--no-cache", "pyproject.toml"], cwd=tmp_path, capture_output=True,
+                       text=True, env={"PYTHONPATH": str(tmp_path), "PATH": ""})
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "0 kept, 1 broken" in r.stdout and "No cycles are allowed in cyc.grasps" in r.stdout, r.stdout
 
 
 def test_models_and_evaluation_info_open_stores_through_the_schema_and_refuse_another_version(tmp_path):

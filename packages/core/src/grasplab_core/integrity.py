@@ -15,7 +15,7 @@ Three layers, from the cheapest (paid on every read) to the most thorough (``dat
 3. **Content digest.** The header's ``content_digest`` hashes the manifest and the header
    itself, so a store is identified by its content: stores built from others record the digests of
    their inputs in ``references`` (a views store its scenes store, a scenes store its library and
-   grasps), and a rebuilt or changed input is detected (:func:`check_references`).
+   grasps), and a rebuilt or changed input is detected (:func:`grasplab_core.store.check_references`).
 
 Files outside the store that it depends on (a library's meshes and hulls) are listed under
 ``external`` in the manifest, with paths relative to the store's parent folder.
@@ -319,31 +319,3 @@ def _describe(key: Any) -> str:
             return "its rows"
         return f"rows {0 if k.start is None else k.start}:{'end' if k.stop is None else k.stop}"
     return "the rows read"
-
-
-def reference(path: str | Path) -> dict[str, Any]:
-    """``{"path", "content_digest", "kind"}`` of a complete store, for the ``references`` of a store built from it."""
-    from grasplab_core.store import read_header
-
-    h = read_header(path)
-    return {"path": str(Path(path).resolve()) if not (isinstance(path, str) and "://" in path) else path,
-            "content_digest": h.get("content_digest"), "kind": h.get("kind")}
-
-
-def check_references(where: str, header: Mapping[str, Any]) -> list[str]:
-    """Problems of a store's inputs: missing, or with another content digest than when it was built."""
-    from grasplab_core.store import read_header
-
-    out = []
-    for role, ref in (header.get("references") or {}).items():
-        path = ref.get("path")
-        try:
-            h = read_header(path)
-        except StoreError as e:
-            out.append(f"{where}: its {role} store {path} cannot be opened ({e}); it was built from it")
-            continue
-        if ref.get("content_digest") and h.get("content_digest") != ref["content_digest"]:
-            out.append(f"{where}: its {role} store {path} changed since it was built from it (content digest "
-                       f"{h.get('content_digest')} vs {ref['content_digest']}: rebuilt or modified); "
-                       f"{rebuild_hint(header)}")
-    return out

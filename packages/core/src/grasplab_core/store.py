@@ -116,7 +116,7 @@ class StoreWriter:
         kind: one of :data:`grasplab_core.spec.KINDS`.
         dims: values of the letter dimensions (``{"H": 480, "W": 640, "N": 20000}``).
         attrs: extra JSON-serialisable metadata (config, provenance, reports) kept in the header;
-            ``references`` = ``{role: integrity.reference(path)}`` names the stores it was built from.
+            ``references`` = ``{role: reference(path)}`` names the stores it was built from.
         overwrite: replace an existing complete store at ``path`` on commit.
         external: files outside the store it depends on, relative to its parent folder (a
             library's meshes); their sizes and hashes go into the manifest.
@@ -677,6 +677,30 @@ def read_header(path: str | Path) -> dict[str, Any]:
     return dict(header)
 
 
+def reference(path: str | Path) -> dict[str, Any]:
+    """``{"path", "content_digest", "kind"}`` of a complete store, for the ``references`` of a store built from it."""
+    h = read_header(path)
+    return {"path": str(Path(path).resolve()) if not (isinstance(path, str) and "://" in path) else path,
+            "content_digest": h.get("content_digest"), "kind": h.get("kind")}
+
+
+def check_references(where: str, header: Mapping[str, Any]) -> list[str]:
+    """Problems of a store's inputs: missing, or with another content digest than when it was built."""
+    out = []
+    for role, ref in (header.get("references") or {}).items():
+        path = ref.get("path")
+        try:
+            h = read_header(path)
+        except StoreError as e:
+            out.append(f"{where}: its {role} store {path} cannot be opened ({e}); it was built from it")
+            continue
+        if ref.get("content_digest") and h.get("content_digest") != ref["content_digest"]:
+            out.append(f"{where}: its {role} store {path} changed since it was built from it (content digest "
+                       f"{h.get('content_digest')} vs {ref['content_digest']}: rebuilt or modified); "
+                       f"{integrity.rebuild_hint(header)}")
+    return out
+
+
 _WARNED: set[str] = set()
 
 
@@ -811,7 +835,7 @@ def validate_store(path: str | Path, allow_incomplete: bool = False,
             problems.append(f"{r.parent}/{r.ends}: ends at {last}, but {r.child} has {lengths[r.child]} rows")
     if references and header.get("complete", False):
         seen = _seen if _seen is not None else {str(path.resolve())}
-        problems.extend(integrity.check_references(str(path), header))
+        problems.extend(check_references(str(path), header))
         for role, ref in (header.get("references") or {}).items():
             rp = ref.get("path")
             if not rp or not Path(rp).exists() or str(Path(rp).resolve()) in seen:

@@ -399,7 +399,7 @@ def curvature(target: str, scene: tuple[int, ...], graspnet: bool, camera: str, 
 
     p = Path(target)
     if graspnet:
-        from grasplab_datagen.curvature.graspnet import graspnet_crv
+        from grasplab_datagen.render.graspnet_crv import graspnet_crv
 
         if not scene:
             raise click.UsageError("give the GraspNet scene ids with --scene")

@@ -123,9 +123,8 @@ class EmbeddedSource:
 
     def __post_init__(self) -> None:
         from grasplab_core.errors import StoreError
-        from grasplab_core.integrity import check_references
         from grasplab_core.reader import ViewReader
-        from grasplab_core.store import open_store
+        from grasplab_core.store import check_references, open_store
 
         r = ViewReader(self.views)  # files checked against the manifest, camera poses rigid
         self.n = len(r)

@@ -239,32 +239,6 @@ def simple_metrics(label: np.ndarray, score: np.ndarray, thr: float = 0.5) -> di
             "precision_valid": float(tn / max(tn + fn, 1)), "recall_valid": float(tn / max(tn + fp, 1))}
 
 
-def plot_curves(log_path: Path, png: Path, title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if not log_path.exists():
-        return
-    rows = [json.loads(x) for x in log_path.read_text().splitlines() if x.strip()]
-    if not rows:
-        return
-    s = [r["step"] for r in rows]
-    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
-    ax[0].plot(s, [r["loss"] for r in rows])
-    ax[0].set_title("BCE loss")
-    ax[1].plot(s, [r["accuracy"] for r in rows])
-    ax[1].set_title("batch accuracy")
-    for a in ax:
-        a.set_xlabel("step")
-        a.grid(alpha=0.3)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(png, dpi=100)
-    plt.close(fig)
-
-
 def baseline_scores(method: str, data: str | Path, out: str | Path, test_fraction: float = 0.1,
                     max_test: int = 4000, seed: int = 0, **params: float) -> dict[str, Any]:
     """MFCM or the occlusion-aware check on exactly the held-out samples a training run tests on."""

@@ -139,28 +139,6 @@ def load_contact(path: str | Path) -> ContactGraspNet:
     return model
 
 
-def collision_post_filter(method: str) -> Any:
-    """A function ``(points (N, 3), cam_from_grasp (P, 4, 4), width (P,)) -> (P,) bool colliding``.
-
-    Args:
-        method: 'mfcm' (graspnet-baseline's model-free detector, §4.1.1.3) or a Collision-GraspNet
-            run folder / checkpoint (colliding when its probability is >= 0.5).
-    """
-    from grasplab_core.grasps import pose_to_graspnet
-
-    if method == "mfcm":
-        from grasplab_models.filters import mfcm_filter
-
-        return lambda pts, pose, w: mfcm_filter(pts, pose_to_graspnet(pose, w)) if len(pose) else np.zeros(0, bool)
-    if not Path(method).exists():
-        raise InputError(f"--collision {method}: neither 'mfcm' nor a Collision-GraspNet run folder / checkpoint")
-    from grasplab_models.collision_net import classify
-    from grasplab_models.collision_train import load_checkpoint
-
-    net = load_checkpoint(method)
-    return lambda pts, pose, w: classify(net, pts, pose) >= 0.5 if len(pose) else np.zeros(0, bool)
-
-
 def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_grasps: int = 2048,
                   progress: bool = True, s_high: float = 0.23, s_low: float = 0.19,
                   collision: str | None = None, opening: float | str | None = 0.08) -> dict[str, Any]:
@@ -183,7 +161,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
     from tqdm import tqdm
 
     from grasplab_models.contact_net import apply_opening
-    from grasplab_models.observe import save_grasps
+    from grasplab_models.observe import collision_post_filter, save_grasps
 
     model = load_contact(checkpoint)
     check = collision_post_filter(collision) if collision else None

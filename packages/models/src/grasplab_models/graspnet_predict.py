@@ -152,7 +152,7 @@ def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str,
 
     check = None
     if collision:
-        from grasplab_models.contact_train import collision_post_filter
+        from grasplab_models.observe import collision_post_filter
 
         check = collision_post_filter(collision)
     todo = [k for k in keys if not _frame_done(paths[k])]

@@ -208,8 +208,7 @@ def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | 
     from grasplab_core.predictions import clear_predictions, write_manifest
     from tqdm import tqdm
 
-    from grasplab_models.contact_train import collision_post_filter
-    from grasplab_models.observe import save_grasps
+    from grasplab_models.observe import collision_post_filter, save_grasps
 
     model = load_graspnet(checkpoint)
     check = collision_post_filter(collision) if collision else None

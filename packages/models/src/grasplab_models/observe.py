@@ -21,6 +21,28 @@ REGION_EDGE = (0.3, 0.6)
 """Clamp of the local-region cube edge, m."""
 
 
+def collision_post_filter(method: str) -> Any:
+    """A function ``(points (N, 3), cam_from_grasp (P, 4, 4), width (P,)) -> (P,) bool colliding``.
+
+    Args:
+        method: 'mfcm' (graspnet-baseline's model-free detector, §4.1.1.3) or a Collision-GraspNet
+            run folder / checkpoint (colliding when its probability is >= 0.5).
+    """
+    from grasplab_core.grasps import pose_to_graspnet
+
+    if method == "mfcm":
+        from grasplab_models.filters import mfcm_filter
+
+        return lambda pts, pose, w: mfcm_filter(pts, pose_to_graspnet(pose, w)) if len(pose) else np.zeros(0, bool)
+    if not Path(method).exists():
+        raise InputError(f"--collision {method}: neither 'mfcm' nor a Collision-GraspNet run folder / checkpoint")
+    from grasplab_models.collision_net import classify
+    from grasplab_models.collision_train import load_checkpoint
+
+    net = load_checkpoint(method)
+    return lambda pts, pose, w: classify(net, pts, pose) >= 0.5 if len(pose) else np.zeros(0, bool)
+
+
 def region_boxes(points: np.ndarray, labels: np.ndarray) -> dict[int, tuple[np.ndarray, float]]:
     """Segment id -> (cube centre (3,), edge) for every segment > 0 of a labelled cloud."""
     out = {}
@@ -42,7 +64,7 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
         obs: the observation; ``local_regions`` needs its segmentation.
         n_grasps: per scene, or per segment with local regions (the thesis fills up to 2048).
         collision: optional post-filter: 'mfcm', a Collision-GraspNet run, or a function from
-            :func:`~grasplab_models.contact_train.collision_post_filter`.
+            :func:`collision_post_filter`.
         points: cloud size sampled from the depth image (the thesis' 20000).
         opening: the ``width`` written (:func:`~grasplab_models.contact_net.apply_opening`): a
             fixed opening (the Panda approaches open, 0.08), 'predicted' or 'contact'; the
@@ -59,7 +81,6 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
     from scipy.spatial import cKDTree
 
     from grasplab_models.contact_net import apply_opening, predict_view
-    from grasplab_models.contact_train import collision_post_filter
 
     pix = obs.sample_pixels(points, seed=seed)
     pts, labels = obs.points(points, seed=seed)

@@ -147,8 +147,6 @@ class CpuClock:
 def finish(ctx: dist.DistContext, model: torch.nn.Module, out: Path, t0: float, metrics: dict[str, Any],
            evaluate: Any, title: str) -> dict[str, Any]:
     """End a run: non-zero ranks return their digest; rank 0 evaluates and writes metrics and curves."""
-    from grasplab_models.collision_train import plot_curves
-
     train_s = time.perf_counter() - t0
     dist.barrier(ctx)
     if not ctx.is_main:
@@ -161,3 +159,29 @@ def finish(ctx: dist.DistContext, model: torch.nn.Module, out: Path, t0: float, 
     plot_curves(out / "log.jsonl", out / "curves.png", title)
     dist.teardown(ctx)
     return metrics
+
+
+def plot_curves(log_path: Path, png: Path, title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not log_path.exists():
+        return
+    rows = [json.loads(x) for x in log_path.read_text().splitlines() if x.strip()]
+    if not rows:
+        return
+    s = [r["step"] for r in rows]
+    fig, ax = plt.subplots(1, 2, figsize=(9, 3.5))
+    ax[0].plot(s, [r["loss"] for r in rows])
+    ax[0].set_title("BCE loss")
+    ax[1].plot(s, [r["accuracy"] for r in rows])
+    ax[1].set_title("batch accuracy")
+    for a in ax:
+        a.set_xlabel("step")
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(png, dpi=100)
+    plt.close(fig)

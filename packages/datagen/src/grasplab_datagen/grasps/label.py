@@ -22,10 +22,10 @@ from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
-from grasplab_core.store import open_store
 from pydantic import Field
 
 from grasplab_datagen.config import Config
+from grasplab_datagen.objects.library import library_rows
 
 SIMULATOR = "pybullet"
 
@@ -45,27 +45,6 @@ class GraspsConfig(Config):
 def object_seed(seed: int, name: str) -> np.random.SeedSequence:
     """Per-object seed from the run seed and the object name."""
     return np.random.SeedSequence([seed, int.from_bytes(hashlib.sha256(name.encode()).digest()[:8], "big")])
-
-
-def library_rows(library: str | Path) -> tuple[Path, list[dict[str, Any]]]:
-    """The library folder and one dict per object (name, split, paths, physical properties)."""
-    lib = Path(library)
-    store_path = lib / "library.zarr"
-    if not store_path.exists():
-        raise InputError(f"--library {lib}: no library.zarr there; build one with `datagen objects --out {lib}`")
-    st = open_store(store_path, kind="library")
-    o = st["objects"]
-    names, splits = o.strings("name"), o.strings("split")
-    meshes, hulls = o.strings("mesh_path"), o.strings("hull_path")
-    mass, friction, com = o["mass"][:], o["friction"][:], o["com"][:]
-    rows = [
-        {"index": i, "name": names[i], "split": splits[i], "mesh_path": meshes[i], "hull_path": hulls[i],
-         "mass": float(mass[i]), "friction": float(friction[i]), "com": com[i].tolist(),
-         "scale": float(o["scale"][i]), "density": float(o["density"][i]), "volume": float(o["volume"][i]),
-         "inertia": o["inertia"][i].tolist()}
-        for i in range(len(names))
-    ]
-    return lib, rows
 
 
 def label_object(args: tuple[dict[str, Any], dict[str, Any], str]) -> dict[str, Any]:

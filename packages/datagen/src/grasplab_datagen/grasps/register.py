@@ -45,7 +45,7 @@ def register_grasps(folder: str | Path, library: str | Path | None = None,
                          f"`datagen grasps --out {folder}` or copy ACRONYM's grasps/*.h5 there")
     splits: dict[str, str] = {}
     if library is not None:
-        from grasplab_datagen.grasps.label import library_rows
+        from grasplab_datagen.objects.library import library_rows
 
         splits = {r["name"]: r["split"] for r in library_rows(library)[1]}
     objects: dict[str, list[Any]] = {k: [] for k in ("name", "split", "grasp_file", "simulator", "success_rate")}

@@ -350,3 +350,24 @@ def library_summary(path: str | Path) -> dict[str, Any]:
 
 def _stats(x: np.ndarray) -> dict[str, float]:
     return {"min": float(x.min()), "median": float(np.median(x)), "max": float(x.max())}
+
+
+def library_rows(library: str | Path) -> tuple[Path, list[dict[str, Any]]]:
+    """The library folder and one dict per object (name, split, paths, physical properties)."""
+    lib = Path(library)
+    store_path = lib / "library.zarr"
+    if not store_path.exists():
+        raise InputError(f"--library {lib}: no library.zarr there; build one with `datagen objects --out {lib}`")
+    st = open_store(store_path, kind="library")
+    o = st["objects"]
+    names, splits = o.strings("name"), o.strings("split")
+    meshes, hulls = o.strings("mesh_path"), o.strings("hull_path")
+    mass, friction, com = o["mass"][:], o["friction"][:], o["com"][:]
+    rows = [
+        {"index": i, "name": names[i], "split": splits[i], "mesh_path": meshes[i], "hull_path": hulls[i],
+         "mass": float(mass[i]), "friction": float(friction[i]), "com": com[i].tolist(),
+         "scale": float(o["scale"][i]), "density": float(o["density"][i]), "volume": float(o["volume"][i]),
+         "inertia": o["inertia"][i].tolist()}
+        for i in range(len(names))
+    ]
+    return lib, rows

@@ -340,7 +340,7 @@ def _saved_digest(path: Path) -> str | None:
 def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path, n_scenes: int, workers: int,
                        scheduler: str | None, progress: bool) -> None:
     """Render the tasks not done yet, then write the small arrays and the view grasps and commit."""
-    from grasplab_core.integrity import reference
+    from grasplab_core.store import reference
 
     from grasplab_datagen.parallel import run_tasks
 

@@ -255,7 +255,7 @@ def assemble_store(cfg: ScenesConfig, out: Path, n_parts: int, names: list[str],
     wfs = support_pose(ext)
     stats: list[dict[str, Any]] = []
     obj_end = grasp_end = 0
-    from grasplab_core.integrity import reference
+    from grasplab_core.store import reference
 
     store_path = out / STORE_NAME
     refs = {"library": reference(Path(cfg.library) / "library.zarr")}
