@@ -15,6 +15,11 @@ CPU second, i.e. per core. Checks:
 
 The analytic checks' agreement with the full-mesh labels is reported; the models' accuracy after
 training is in the collision experiment (``reports/experiment_collision.json``), not here.
+
+MFCM and the fast model are also timed in their previous versions (``benchmarks/_previous.py``:
+the numpy MFCM over chunks of grasps with the ``np.unique`` voxel grid; the cKDTree + conv-BN
+fast model) on the same proposals, outputs compared (MFCM scores bit for bit, probabilities to
+float rounding). The fast model's floor: its point MLP alone on prepared neighbourhoods.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from _report import write_report  # noqa: E402
 
 
 def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: int = 1000) -> None:
+    import _previous
     from grasplab_core.grasps import pose_to_graspnet
     from grasplab_core.reader import ViewReader
     from grasplab_evaluation.meshcheck import SceneMeshChecker
@@ -69,10 +75,16 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
         return float(np.mean(np.concatenate([p == t[:len(p)] for p, t in zip(pred, truth, strict=True)])))
 
     thr = MFCMConfig().collision_thresh  # MFCM's threshold on its score (graspnet-baseline's default)
+    mfcm_scores(items[0]["points"].astype(np.float64), pose_to_graspnet(props[0][:2], 0.08))  # warm-up (kernel load)
     res, s = timed(lambda: [mfcm_scores(it["points"].astype(np.float64), pose_to_graspnet(p, 0.08))
                             for it, p in zip(items, props, strict=True)])
     rows["mfcm"] = {"what": "graspnet-baseline's model-free collision detector (vectorised), 0.08 m opening",
                     "per_cpu_second": n / s, "agreement_with_fcl": agreement([x > thr for x in res])}
+    prev, s_prev = timed(lambda: [_previous.mfcm_scores(it["points"].astype(np.float64), pose_to_graspnet(p, 0.08))
+                                  for it, p in zip(items, props, strict=True)])
+    rows["mfcm"].update(previous_per_cpu_second=n / s_prev, speedup_vs_previous=s_prev / s,
+                        scores_identical_to_previous=bool(all(np.array_equal(a, b) for a, b in zip(res, prev,
+                                                                                                      strict=True))))
     res, s = timed(lambda: [occlusion_scores(it["points"].astype(np.float64), pose_to_graspnet(p, 0.08), it["depth"],
                                              it["intrinsics"]) for it, p in zip(items, props, strict=True)])
     rows["occlusion_aware"] = {"what": "MFCM plus gripper volume hidden behind the observed depth",
@@ -87,6 +99,14 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
         rows[f"collision_graspnet_{name}"] = {
             "what": f"Collision-GraspNet {name}, untrained weights", "proposals": views * limit,
             "per_cpu_second": views * limit / s, "outputs": int(sum(len(x) for x in res))}
+        if name == "cpu-small-fast":
+            prev, s_prev = timed(lambda m=model: [_previous.classify_fast(m, it["points"], p) for it, p in
+                                                  zip(items, props, strict=True)])
+            rows[f"collision_graspnet_{name}"].update(
+                previous_per_cpu_second=n / s_prev, speedup_vs_previous=s_prev / s,
+                max_abs_probability_difference_vs_previous=float(max(np.abs(a - b).max() for a, b in
+                                                                     zip(res, prev, strict=True))))
+            rows[f"collision_graspnet_{name}"]["floor"] = _fast_floor(model, items, props)
     rep["checks"] = rows
     rep["fast_model_vs_mfcm"] = rows["collision_graspnet_cpu-small-fast"]["per_cpu_second"] / rows["mfcm"]["per_cpu_second"]
     rep["fast_vs_faithful_cgn_baseline"] = (rows["collision_graspnet_cpu-small-fast"]["per_cpu_second"]
@@ -94,6 +114,35 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
     rep["projection_1_8M_proposals_cpu_hours"] = {k: 1.8e6 / v["per_cpu_second"] / 3600 for k, v in rows.items()}
     write_report(out, rep)
     print(rep)
+
+
+def _fast_floor(model: torch.nn.Module, items: list, props: list) -> dict:
+    """The fast model's point MLP alone (folded, on neighbourhoods gathered outside the timing), and the
+    exact k-NN alone: what one proposal costs at least."""
+    from grasplab_models.collision_net import ANCHORS, anchor_points
+    from grasplab_models.pointnet2 import knn, points_in_frames
+
+    per = model.cfg.k_neighbours // len(ANCHORS)
+    locs, t_knn = [], 0.0
+    for it, p in zip(items, props, strict=True):
+        pts = np.asarray(it["points"], np.float32)
+        anc = anchor_points(torch.from_numpy(p.astype(np.float32))).numpy().reshape(-1, 3)
+        t = time.process_time()
+        idx = knn(pts, anc, per).reshape(len(p), -1)
+        t_knn += time.process_time() - t
+        locs.append(torch.from_numpy(points_in_frames(pts, idx, p)))
+    n = sum(len(x) for x in locs)
+    with torch.no_grad():
+        for x in locs:
+            model(x)
+        t = time.process_time()
+        for x in locs:
+            model(x)
+        t_mlp = time.process_time() - t
+    flop = 2 * model.cfg.k_neighbours * sum(a * b for a, b in zip((3, *model.cfg.fast_mlp[:-1]), model.cfg.fast_mlp,
+                                                                    strict=True))
+    return {"mlp_per_cpu_second": n / t_mlp, "knn_per_cpu_second": n / t_knn,
+            "mlp_gflop_per_proposal": flop / 1e9, "mlp_gflop_per_s": flop * n / t_mlp / 1e9}
 
 
 if __name__ == "__main__":

@@ -16,6 +16,12 @@ Zarr's included), ``workers=1`` (the tasks run in this process, one core):
   points queried by the contacts), and the dense distance matrices of Contact-GraspNet's
   formulation as a labelled extra row; outputs compared.
 
+The end-to-end figure is also measured for the previous renderer (``benchmarks/_previous.py``:
+every pixel of the meshes' common window cast against every mesh, the support included) in the
+same process, and the two stores are compared: segmentation, point samples and labels identical,
+depth and points within float rounding. The floor: Open3D's cost per ray measured alone (a whole
+640x480 image against one scene), times the rays still cast (the objects' windows).
+
 The 10,000-scene figures are projections (per-view cost x 40,000 views).
 """
 
@@ -29,6 +35,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
+import _previous  # noqa: E402
 from _report import write_report  # noqa: E402
 
 
@@ -48,6 +55,59 @@ def _kd_nearest(points: np.ndarray, contacts: np.ndarray, radius: float,
         point_grasp[hit] = owner[keep][j[hit]]
     d, _ = cKDTree(points).query(flat, distance_upper_bound=radius)
     return point_grasp, np.isfinite(d).reshape(g, 2).any(axis=1)
+
+
+def _compare_stores(a: Path, b: Path) -> dict:
+    """Every view of two stores of the same scenes: identical labels, largest depth / point difference."""
+    from grasplab_core.reader import ViewReader
+
+    ra, rb = ViewReader(a, images=True), ViewReader(b, images=True)
+    same = {k: True for k in ("segmentation", "point_instance", "point_grasp", "grasps")}
+    dd = dp = 0.0
+    for i in range(len(ra)):
+        x, y = ra[i], rb[i]
+        for k in ("segmentation", "point_instance", "point_grasp"):
+            same[k] &= bool(np.array_equal(x[k], y[k]))
+        same["grasps"] &= all(np.array_equal(x["grasps"][k], y["grasps"][k]) for k in x["grasps"])
+        dd = max(dd, float(np.abs(x["depth"].astype(np.float64) - y["depth"]).max()))
+        dp = max(dp, float(np.abs(x["points"].astype(np.float64) - y["points"]).max()))
+    return {"views": len(ra), **{f"{k}_identical": v for k, v in same.items()}, "max_depth_difference_m": dd,
+            "max_point_difference_m": dp}
+
+
+def _cast_floor(r, sc, K) -> dict:  # noqa: ANN001
+    """Open3D's CPU cost per ray (a whole image against one scene's BVH, built outside the timing) and
+    the share of the image the renderer still casts (the union of the objects' box windows)."""
+    import open3d as o3d
+    from grasplab_datagen.render.build import scene_geometries
+    from grasplab_datagen.render.raycast import SceneRaycaster
+
+    v0 = r[0]
+    meshes, _, _ = scene_geometries(sc, range(int(v0["scene_index"]), int(v0["scene_index"]) + 1))[0]
+    rc = SceneRaycaster(meshes, threads=1)
+    wfc = v0["world_from_cam"]
+    to_rays = np.zeros((4, 6), np.float32)
+    to_rays[3, :3] = wfc[:3, 3]
+    to_rays[:3, 3:] = wfc[:3, :3].T
+    rays = o3d.core.Tensor((rc._cam_pixels(K).reshape(-1, 4) @ to_rays).astype(np.float32))
+    rc.scene.cast_rays(rays[:10], nthreads=1)  # BVH built
+    t = time.process_time()
+    rc.scene.cast_rays(rays, nthreads=1)
+    per_ray = (time.process_time() - t) / rays.shape[0]
+    share = []
+    for i in range(0, len(r), 4):
+        v = r[i]
+        m, _, _ = scene_geometries(sc, range(int(v["scene_index"]), int(v["scene_index"]) + 1))[0]
+        c = SceneRaycaster(m, threads=1)
+        w = np.zeros((K.height, K.width), bool)
+        for corners in c._obj_corners.reshape(-1, 8, 3):
+            rows, cols = c.image_window(K, v["world_from_cam"], corners)
+            w[rows, cols] = True
+        share.append(w.mean())
+    return {"open3d_cpu_ns_per_ray": 1e9 * per_ray, "share_of_pixels_cast": float(np.mean(share)),
+            "cast_cpu_ms_per_view": 1e3 * per_ray * K.height * K.width * float(np.mean(share)),
+            "what": "Open3D RaycastingScene.cast_rays alone, one thread, on the whole image; times the share "
+                    "of pixels inside the objects' windows, the rays that still need it"}
 
 
 def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: int = 5) -> None:
@@ -93,6 +153,16 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
         "views_per_second_per_core": float(np.median([t["views_per_second_per_core"] for t in tm])),
         "stage_ms_per_view": {k.replace("_seconds_per_view", ""): 1e3 * float(np.median([t[k] for t in tm]))
                               for k in tm[0] if k.endswith("_seconds_per_view") and tm[0][k] is not None}}
+    with _previous.previous_raycaster():
+        prev_runs = [render(Path(f"data/bench/col-views-prev{i}.zarr")) for i in range(3)]
+    prev_rates = [n / c for c, _ in prev_runs]
+    rep["end_to_end"].update(previous_views_per_cpu_second=float(np.median(prev_rates)),
+                             previous_views_per_cpu_second_runs=prev_rates,
+                             speedup_vs_previous=float(np.median(warm)) / float(np.median(prev_rates)),
+                             same_as_previous=_compare_stores(Path(f"data/bench/col-views-run{repeats - 1}.zarr"),
+                                                              Path("data/bench/col-views-prev2.zarr")))
+    for i in range(3):
+        shutil.rmtree(f"data/bench/col-views-prev{i}.zarr", ignore_errors=True)
     noisy = [render(Path(f"data/bench/col-views-noise{i}.zarr"), depth_noise=True) for i in range(3)]
     rep["end_to_end_depth_noise"] = {"views_per_cpu_second": float(np.median([n / c for c, _ in noisy])),
                                      "views_per_cpu_second_runs": [n / c for c, _ in noisy],
@@ -188,6 +258,7 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
         "point_labels_agreeing_with_baseline": agree_kd / n_pts,
         "point_labels_agreeing_with_dense": agree_dense / n_pts,
         "visibility_agreeing_with_baseline": vis_kd / n_g, "visibility_agreeing_with_dense": vis_dense / n_g}
+    rep["floor"] = _cast_floor(r, sc, K)
     e2e = rep["end_to_end"]["views_per_cpu_second"]
     rep["projection_10000_scenes_4_views"] = {"cpu_hours": 40000 / e2e / 3600,
                                               "bytes": 40000 * rep["end_to_end"]["bytes_per_view"]}

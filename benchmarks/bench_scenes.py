@@ -11,6 +11,10 @@ Writes reports/bench_scenes.json (through ``_report.write_report``). CPU time of
 
 "CGN-style seconds per scene" is that filter measured on whole scenes, not a projection.
 
+Whole scenes and the filter are also timed with the previous collider (``benchmarks/_previous.py``:
+a float32 box broad phase and python-fcl on every (grasp, object) pair it leaves), the grasp
+arrays of every scene compared for identity.
+
 The library is built once into ``data/bench/`` from the embedded pybullet_data objects (no hulls,
 which scenes do not need); each object gets 1000 antipodal grasps, all taken as successful (the
 number of successful grasps per ACRONYM object: 2000 sampled at about 50 % success).
@@ -53,6 +57,7 @@ def _fixture(root: Path, n_objects: int = 14, per_object: int = 1000) -> tuple[P
 
 
 def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes: int = 2) -> None:
+    import _previous
     import trimesh
     from grasplab_core import gripper as G
     from grasplab_datagen.scenes import build
@@ -73,7 +78,23 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
         make_scene(cfg, names, 0)  # warm the per-process object cache (as a long run does)
         t = time.process_time()
         res = [make_scene(cfg, names, k) for k in range(n_scenes)]
-        per_variant[variant] = {"cpu_seconds_per_scene": (time.process_time() - t) / n_scenes,
+        cur = (time.process_time() - t) / n_scenes
+        with _previous.previous_scene_collider():
+            t = time.process_time()
+            prev = [make_scene(cfg, names, k) for k in range(n_scenes)]
+            prev_s = (time.process_time() - t) / n_scenes
+        same = all(set(a["grasps"]) == set(b["grasps"]) and all(np.array_equal(a["grasps"][f], b["grasps"][f])
+                                                                 for f in a["grasps"]) for a, b in zip(res, prev,
+                                                                                                         strict=True))
+        st = [r["stats"] for r in res]
+        per_variant[variant] = {"cpu_seconds_per_scene": cur,
+                                "previous_cpu_seconds_per_scene": prev_s, "speedup_vs_previous": prev_s / cur,
+                                "grasps_identical_to_previous": bool(same),
+                                "wall_split_seconds_per_scene": {
+                                    k: float(np.median([x[f"{k}_seconds"] for x in st]))
+                                    for k in ("compose", "label", "collide")},
+                                "fcl_calls_per_scene": float(np.mean([x["fcl_calls"] for x in st])),
+                                "previous_fcl_calls_per_scene": float(np.mean([r["stats"]["fcl_calls"] for r in prev])),
                                 "grasps_per_scene": float(np.mean([len(r["grasps"]["width"]) for r in res])),
                                 "candidates_per_scene": float(np.mean([r["stats"]["candidates"] for r in res]))}
     rep["ours_whole_scene"] = per_variant
@@ -83,17 +104,24 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
     # query per grasp), on EVERY candidate of whole composed scenes: min_distance_single is what
     # Contact-GraspNet's generator calls, in_collision_single the cheaper query of the same manager
     pool = build._LazyPool(str(lib), str(grasps), names)
-    cpu = {"ours": 0.0, "in_collision_single": 0.0, "min_distance_single_cgn": 0.0}
+    cpu = {"ours": 0.0, "previous": 0.0, "in_collision_single": 0.0, "min_distance_single_cgn": 0.0}
+    agree_prev = 0
     n_checks, agree_in, agree_md, scenes_cand = 0, 0, 0, []
     for k in range(whole_scenes):
         rng, _ = build.scene_streams(0, k)
         comp = compose_scene(pool, int(rng.integers(8, 13)), ext, rng)
         poses = candidate_grasps(comp)["world_from_grasp"]
-        t = time.process_time()
-        col = SceneCollider(ext, wfs, [(a.vertices, a.bvh, p) for a, p in zip(comp.assets, comp.world_from_object,
-                                                                              strict=True)])
+        t = time.process_time()  # the BVHs and triangle trees (built once per object) inside the timing
+        col = SceneCollider(ext, wfs, [(a.vertices, a.bvh, p, a.box_tree)
+                                       for a, p in zip(comp.assets, comp.world_from_object, strict=True)])
         ours = col.collides(poses)  # every object checked, as the trimesh query does
         cpu["ours"] += time.process_time() - t
+        t = time.process_time()
+        old = _previous.SceneCollider(ext, wfs, [(a.vertices, a.bvh, p) for a, p in zip(comp.assets,
+                                                                                         comp.world_from_object,
+                                                                                         strict=True)]).collides(poses)
+        cpu["previous"] += time.process_time() - t
+        agree_prev += int((old == ours).sum())
         cm = trimesh.collision.CollisionManager()
         box = trimesh.creation.box(ext)
         box.apply_transform(wfs)
@@ -112,13 +140,17 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
         agree_md += int(((md < 1e-6) == ours).sum())
     rep["filter_whole_scenes"] = {
         "scenes": whole_scenes, "candidates": scenes_cand,
-        "ours": "SceneCollider: vectorised broad phase + python-fcl on BVHs built once",
+        "ours": "SceneCollider: compiled pass (part boxes down each object's triangle tree, fcl's triangle test "
+                "with a 1 um guard band) + python-fcl for the close calls",
+        "previous": "the previous SceneCollider: float32 box broad phase + python-fcl on every pair left",
         "baseline": "trimesh CollisionManager (objects added once): min_distance_single per grasp, as "
                     "Contact-GraspNet's generator; in_collision_single as the cheaper query",
         "checks_per_cpu_second": {k: n_checks / v for k, v in cpu.items()},
         "cpu_seconds_per_scene": {k: v / whole_scenes for k, v in cpu.items()},
         "speedup_vs_min_distance_single_cgn": cpu["min_distance_single_cgn"] / cpu["ours"],
         "speedup_vs_in_collision_single": cpu["in_collision_single"] / cpu["ours"],
+        "speedup_vs_previous": cpu["previous"] / cpu["ours"],
+        "labels_agreeing_with_previous": agree_prev / n_checks,
         "labels_agreeing_with_in_collision_single": agree_in / n_checks,
         "labels_agreeing_with_min_distance_single": agree_md / n_checks,
     }

@@ -1,0 +1,252 @@
+"""The implementations issue 24 replaced, kept so that every benchmark times them in the same run.
+
+Each is the previous code's semantics (and, where it matters for speed, its code): the
+benchmarks report the current version against it and against the external reference, on the
+same inputs, with the outputs compared. Not used by the packages.
+"""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from typing import Any
+
+import numpy as np
+
+# --- PointNet++ ops (grasplab_models.pointnet2 before the compiled kernels and the folded path) ----
+
+
+def fps(xyz: Any, npoint: int) -> Any:
+    """Farthest point sampling as a loop of tensor ops on (3, B, N) rows."""
+    import torch
+
+    b, n, _ = xyz.shape
+    npoint = min(npoint, n)
+    idx = torch.zeros(b, npoint, dtype=torch.long)
+    dist = torch.full((b, n), float("inf"), dtype=xyz.dtype)
+    far = torch.zeros(b, dtype=torch.long)
+    ar = torch.arange(b)
+    rows = xyz.permute(2, 0, 1).contiguous()
+    for i in range(npoint):
+        idx[:, i] = far
+        c = xyz[ar, far]
+        d = (rows[0] - c[:, 0:1]) ** 2
+        d += (rows[1] - c[:, 1:2]) ** 2
+        d += (rows[2] - c[:, 2:3]) ** 2
+        torch.minimum(dist, d, out=dist)
+        far = dist.argmax(-1)
+    return idx
+
+
+def ball_query(radius: float, nsample: int, xyz: Any, new_xyz: Any, chunk: int = 256) -> Any:
+    """Ball query from ``cdist`` and a top-k of candidate indices, one radius at a time."""
+    import torch
+
+    b, n, _ = xyz.shape
+    s = new_xyz.shape[1]
+    out = torch.empty(b, s, nsample, dtype=torch.long)
+    ar = torch.arange(n)
+    k = min(nsample, n)
+    for c0 in range(0, s, chunk):
+        d2 = torch.cdist(new_xyz[:, c0:c0 + chunk], xyz) ** 2
+        cand = torch.where(d2 < radius ** 2, ar, n)
+        first = torch.topk(cand, k, dim=-1, largest=False, sorted=True).values
+        if k < nsample:
+            first = torch.cat([first, first.new_full((*first.shape[:-1], nsample - k), n)], -1)
+        pad = torch.where(first[..., :1] < n, first[..., :1], torch.zeros_like(first[..., :1]))
+        out[:, c0:c0 + chunk] = torch.where(first < n, first, pad)
+    return out
+
+
+@contextmanager
+def previous_pointnet2():  # noqa: ANN201
+    """Within the block, the PointNet++ modules run as before: tensor-op FPS and ball query, the
+    conv-BN path at inference (no folding), for every model built on them."""
+    from grasplab_models import contact_net, pointnet2
+
+    saved = (pointnet2.farthest_point_sample, pointnet2.ball_query_multi, pointnet2._fast_inference,
+             contact_net.farthest_point_sample)
+    pointnet2.farthest_point_sample = fps
+    contact_net.farthest_point_sample = fps
+    pointnet2.ball_query_multi = lambda radii, ns, xyz, c: [ball_query(r, k, xyz, c) for r, k in zip(radii, ns,
+                                                                                                      strict=True)]
+    pointnet2._fast_inference = lambda module: False
+    try:
+        yield
+    finally:
+        (pointnet2.farthest_point_sample, pointnet2.ball_query_multi, pointnet2._fast_inference,
+         contact_net.farthest_point_sample) = saved
+
+
+# --- the fast Collision-GraspNet check -----------------------------------------------------------
+
+
+def classify_fast(model: Any, scene: np.ndarray, cam_from_grasp: np.ndarray, batch: int = 512) -> np.ndarray:
+    """scipy cKDTree around the anchors, torch gather + batched matmul into the gripper frame, conv-BN MLP."""
+    import torch
+    from grasplab_models.collision_net import ANCHORS, anchor_points
+    from scipy.spatial import cKDTree
+
+    with torch.no_grad():
+        s = torch.from_numpy(np.asarray(scene, np.float32))
+        poses = torch.from_numpy(np.asarray(cam_from_grasp, np.float32))
+        tree = cKDTree(np.asarray(scene, np.float32))
+        per = min(max(1, model.cfg.k_neighbours // len(ANCHORS)), len(s))
+        _, idx = tree.query(anchor_points(poses).numpy().reshape(-1, 3), k=per)
+        idx = torch.from_numpy(np.asarray(idx, np.int64).reshape(len(poses), -1))
+        out = []
+        for i in range(0, len(poses), batch):
+            p = poses[i:i + batch]
+            local = (s[idx[i:i + batch]] - p[:, None, :3, 3]) @ p[:, :3, :3]
+            f = model.point_mlp(local.transpose(1, 2) / 0.1).amax(-1)
+            out.append(torch.sigmoid(model.head(f)[:, 0]))
+        return torch.cat(out).numpy()
+
+
+# --- MFCM ------------------------------------------------------------------------------------------
+
+
+def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
+    """The mean point per voxel by np.unique over rows and np.add.at."""
+    points = np.asarray(points, np.float64).reshape(-1, 3)
+    origin = points.min(axis=0) - voxel / 2
+    key = np.floor((points - origin) / voxel).astype(np.int64)
+    _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+    out = np.zeros((len(counts), 3))
+    np.add.at(out, inv.reshape(-1), points)
+    return out / counts[:, None]
+
+
+def mfcm_scores(points: np.ndarray, rows: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """graspnet-baseline's detector vectorised over chunks of grasps (the union of their neighbourhoods)."""
+    from grasplab_models.filters import MFCMConfig, _gripper_frame, _volume_masks, _volume_voxels
+    from scipy.spatial import cKDTree
+
+    cfg = MFCMConfig()
+    scene = voxel_downsample(np.asarray(points, np.float64), cfg.voxel)
+    out = np.zeros(len(rows))
+    tree = cKDTree(scene)
+    reach = np.sqrt((rows[:, 1] / 2 + cfg.finger_width) ** 2 + rows[:, 2] ** 2 / 4 +
+                    np.maximum(np.abs(rows[:, 3]), np.abs(rows[:, 3] - cfg.finger_length - cfg.finger_width -
+                                                          max(cfg.approach_dist, cfg.finger_width))) ** 2)
+    vol = _volume_voxels(rows, cfg)
+    for s in range(0, len(rows), chunk):
+        r = rows[s:s + chunk]
+        near = tree.query_ball_point(r[:, 13:16], reach[s:s + chunk] + 1e-9)
+        idx = np.unique(np.concatenate([np.asarray(n, np.int64) for n in near]))
+        if not len(idx):
+            continue
+        hit, _ = _volume_masks(_gripper_frame(r, scene[idx]), r, cfg)
+        out[s:s + chunk] = hit.sum(axis=1) / (vol[s:s + chunk] + 1e-6)
+    return out
+
+
+# --- scene collisions -------------------------------------------------------------------------------
+
+
+class SceneCollider:
+    """Float32 gripper-vertex boxes in the support frame, python-fcl on every (pose, object) pair left."""
+
+    def __init__(self, support_extents: np.ndarray, world_from_support: np.ndarray, meshes: list,
+                 support_clearance: float = 0.0) -> None:
+        import fcl
+        from grasplab_core import gripper as G
+        from grasplab_core.grasps import invert_transform, transform_points
+        from grasplab_datagen.grasps.sampling import _bvh
+
+        self.fcl = fcl
+        grip = G.collision_mesh()
+        self.gv32t = np.ascontiguousarray(np.asarray(grip.vertices).T, dtype=np.float32)
+        self.grip = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform())
+        self.half = np.asarray(support_extents, np.float64) / 2
+        t = np.array(world_from_support, np.float64)
+        t[2, 3] -= support_clearance
+        self.s_from_w = invert_transform(t)
+        self.support = fcl.CollisionObject(fcl.Box(*np.asarray(support_extents, np.float64)),
+                                           fcl.Transform(t[:3, :3], t[:3, 3]))
+        self.objects, boxes = [], []
+        for v, bvh, pose, *_ in meshes:
+            self.objects.append(fcl.CollisionObject(bvh, fcl.Transform(pose[:3, :3], pose[:3, 3])))
+            w = transform_points(self.s_from_w @ pose, v)
+            boxes.append(np.stack([w.min(0) - 1e-6, w.max(0) + 1e-6]))
+        self.boxes = np.array(boxes).reshape(-1, 2, 3)
+        from grasplab_datagen.scenes.collide import CollisionStats
+
+        self.stats = CollisionStats()
+
+    def _collide(self, other: Any, pose: np.ndarray) -> bool:
+        fcl = self.fcl
+        self.stats.object_fcl += 1
+        self.grip.setTransform(fcl.Transform(pose[:3, :3], pose[:3, 3]))
+        return fcl.collide(self.grip, other, fcl.CollisionRequest(), fcl.CollisionResult()) > 0
+
+    def collides(self, poses: np.ndarray, skip_object: np.ndarray | None = None, chunk: int = 2048) -> np.ndarray:
+        import time
+
+        t0 = time.perf_counter()
+        poses = np.asarray(poses, np.float64)
+        skip_all = np.full(len(poses), -1) if skip_object is None else np.asarray(skip_object)
+        out = np.zeros(len(poses), bool)
+        for s0 in range(0, len(poses), chunk):
+            p, skip = poses[s0:s0 + chunk], skip_all[s0:s0 + chunk]
+            q = (self.s_from_w @ p).astype(np.float32)
+            local = q[:, :3, :3] @ self.gv32t + q[:, :3, 3:4]
+            lo, hi = local.min(axis=2), local.max(axis=2)
+            near = np.all((lo <= self.half + 1e-6) & (hi >= -self.half - 1e-6), axis=1)
+            hit = np.zeros(len(p), bool)
+            ni = np.flatnonzero(near)
+            if len(ni):
+                a = np.abs(local[ni]) - self.half.astype(np.float32)[:, None]
+                depth = np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2]).min(axis=1)
+                hit[ni] = depth < -1e-6
+                for i in ni[depth >= -1e-6]:
+                    hit[i] = self._collide(self.support, p[i])
+            if len(self.objects):
+                pair = np.all((lo[:, None] <= self.boxes[None, :, 1]) & (hi[:, None] >= self.boxes[None, :, 0]), axis=2)
+                valid = skip >= 0
+                pair[np.flatnonzero(valid), skip[valid]] = False
+                pair[hit] = False
+                for i in np.flatnonzero(pair.any(axis=1)):
+                    for k in np.flatnonzero(pair[i]):
+                        if self._collide(self.objects[k], p[i]):
+                            hit[i] = True
+                            break
+            out[s0:s0 + chunk] = hit
+        self.stats.poses += len(poses)
+        self.stats.seconds += time.perf_counter() - t0
+        return out
+
+
+@contextmanager
+def previous_scene_collider():  # noqa: ANN201
+    """Within the block, scene labelling uses the previous collider."""
+    from grasplab_datagen.scenes import label
+
+    saved = label.SceneCollider
+    label.SceneCollider = lambda ext, wfs, meshes, support_clearance=0.0: SceneCollider(ext, wfs, meshes,
+                                                                                     support_clearance)
+    try:
+        yield
+    finally:
+        label.SceneCollider = saved
+
+
+# --- rendering ---------------------------------------------------------------------------------------
+
+
+@contextmanager
+def previous_raycaster():  # noqa: ANN201
+    """Within the block, every view is cast against every mesh (support included) in the image
+    window of all meshes' boxes, as before the analytic support."""
+    from grasplab_datagen.render import raycast
+
+    init = raycast.SceneRaycaster.__init__
+
+    def old_init(self, *a, **k) -> None:  # noqa: ANN001, ANN002, ANN003
+        init(self, *a, **k)
+        self._box = None
+
+    raycast.SceneRaycaster.__init__ = old_init
+    try:
+        yield
+    finally:
+        raycast.SceneRaycaster.__init__ = init
