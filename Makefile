@@ -83,8 +83,8 @@ docker-test: ## build the CPU image and run the test suite inside it (needs dock
 	docker build -f docker/Dockerfile.cpu -t grasplab:cpu .
 	docker run --rm grasplab:cpu make test
 
-docs: setup ## regenerate docs/schema.md from the schema definition
-	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s())"
+docs: setup ## regenerate docs/schema.md from the schema definition and the artefact kinds
+	$(PY) -c "from grasplab_core.spec import spec_as_markdown as s; from grasplab_core.artefacts import spec_as_markdown as f; import pathlib; p=pathlib.Path('docs/schema.md'); t=p.read_text(); a=t.index('<!-- spec -->'); p.write_text(t[:a]+'<!-- spec -->\n'+s()+'\n'+f())"
 
 clean: ## remove the venv and generated data
 	rm -rf .venv .venv-isolated $(DATA) .pytest_cache

@@ -12,7 +12,8 @@ PYTHON=${PYTHON:-python3}
 PACKAGES=("$@")
 [ ${#PACKAGES[@]} -gt 0 ] || PACKAGES=(models evaluation)
 # core's own tests run beside evaluation, which installs core with its meshes extra (models does not)
-CORE_TESTS=(tests/core/test_gripper.py tests/core/test_store.py tests/core/test_docs.py)
+CORE_TESTS=(tests/core/test_gripper.py tests/core/test_store.py tests/core/test_docs.py tests/core/test_artefacts.py
+            tests/core/test_graspnet_layout.py)
 
 rm -rf "$ISO"
 mkdir -p "$ISO"

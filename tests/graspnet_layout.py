@@ -24,8 +24,9 @@ def make_graspnet_layout(out: Path, frames: int = 2, camera: str = "realsense", 
     """Write the root to ``out`` (scene 100, ``frames`` annotated frames); returns ``out``."""
     import scipy.io
     import trimesh
+    from grasplab_core.graspnet import INTRINSICS, read_annotation
     from grasplab_datagen.render.cameras import Intrinsics
-    from grasplab_datagen.render.graspnet_crv import INTRINSICS, frame_poses, graspnet_crv
+    from grasplab_datagen.render.graspnet_crv import graspnet_crv
     from grasplab_datagen.render.raycast import SceneRaycaster
     from PIL import Image
 
@@ -46,7 +47,7 @@ def make_graspnet_layout(out: Path, frames: int = 2, camera: str = "realsense", 
     table.apply_translation([0, 0, -0.025])
     for a in range(frames):
         shutil.copy(src / "realsense" / "annotations" / f"{a:04d}.xml", d / "annotations" / f"{a:04d}.xml")
-        objs = frame_poses(d / "annotations" / f"{a:04d}.xml")
+        objs = [(oid, p.astype(np.float64)) for oid, p in read_annotation(d / "annotations" / f"{a:04d}.xml")]
         cam_from_table = np.linalg.inv(align @ cam_poses[a])
         meshes = [(np.asarray(table.vertices) @ cam_from_table[:3, :3].T + cam_from_table[:3, 3], table.faces, 0)]
         for oid, pose in objs:

@@ -102,8 +102,9 @@ def test_views_labels_are_the_full_mesh_truth_and_the_protocol_s_verdicts(views,
 
 
 def test_graspnet_root_labels_agree_with_graspnetapi_s_record_and_trimesh(graspnet_layout, tmp_path):
+    from grasplab_core.graspnet import read_annotation
     from grasplab_evaluation.label_predictions import GRASPNET_TABLE
-    from grasplab_evaluation.sources import GraspNetSource, read_annotation
+    from grasplab_evaluation.sources import GraspNetSource
 
     dump = tmp_path / "dump" / "scene_0100" / "realsense"
     dump.mkdir(parents=True)

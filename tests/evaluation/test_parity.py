@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from grasplab_core.graspnet import graspnet_pose
 from grasplab_evaluation.ap import eval_frame, nearest_points
 from grasplab_evaluation.geometry import SdfForceClosure, min_friction
 from grasplab_evaluation.protocol import Protocol
-from grasplab_evaluation.sources import GraspNetSource, graspnet_pose, load_rows
+from grasplab_evaluation.sources import GraspNetSource, load_rows
 
 FIXTURE = Path(__file__).parent / "fixtures" / "graspnet_parity"
 P = Protocol()

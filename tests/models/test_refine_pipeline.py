@@ -57,6 +57,7 @@ def test_refine_loop_then_recheck_on_the_full_meshes_then_the_table_counts(col_v
     import grasplab_models.collision_net as cn
     import trimesh
     from grasplab_core import gripper as G
+    from grasplab_core.artefacts import read_artefact
     from grasplab_core.store import open_store
     from grasplab_evaluation.cli import cli as ecli
     from grasplab_models.cli import cli as mcli
@@ -70,7 +71,7 @@ def test_refine_loop_then_recheck_on_the_full_meshes_then_the_table_counts(col_v
     res = CliRunner().invoke(mcli, ["refine", "--checkpoint", str(run), "--data", str(col_views), "--tries", "40",
                                     "--search", "random", "--accept", "0.5", "--max-test", "80", "--out", str(out)])
     assert res.exit_code == 0, res.output
-    z = np.load(out)
+    z = read_artefact(out, "refinements")  # core's kind, written by core's writer
     t = np.load(run / "test.npz")
     np.testing.assert_array_equal(z["view"], t["view"])
     np.testing.assert_array_equal(z["grasp"], t["grasp"])
@@ -87,12 +88,12 @@ def test_refine_loop_then_recheck_on_the_full_meshes_then_the_table_counts(col_v
     for i in acc:
         pts = r[int(z["view"][i])]["points"].astype(np.float64)
         assert points_between_fingers(pts, z["pose"][i][None])[0] >= 5
-    assert (z["search"].item(), z["accept"].item(), z["max_tries"].item()) == ("random", 0.5, 40)
+    assert (z.attrs["search"], z.attrs["accept"], z.attrs["max_tries"]) == ("random", 0.5, 40)
 
     checked = tmp_path / "checked.npz"
     res = CliRunner().invoke(ecli, ["recheck", "--data", str(col_views), "--refined", str(out), "--out", str(checked)])
     assert res.exit_code == 0, res.output
-    c = np.load(checked)
+    c = read_artefact(checked, "refinement_checks")
     # the originals are the store's own held-out grasps: their full-mesh verdict is the COL label
     np.testing.assert_array_equal(c["original_colliding"], z["label"] == 1)
     # refined poses, against an independent check: trimesh's collision manager on the same scene meshes

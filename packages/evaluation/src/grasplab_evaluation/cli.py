@@ -115,6 +115,7 @@ def collision(results: tuple[str, ...], out: str, threshold: float, also: tuple[
     evaluation collision --results cgn=runs/cgn/test.npz --results mfcm=runs/mfcm.npz --out report/
     """
     import numpy as np
+    from grasplab_core.artefacts import read_artefact
 
     from grasplab_evaluation.collision import collision_metrics, plot_pr, pr_curve
     from grasplab_evaluation.run import _atomic
@@ -128,13 +129,9 @@ def collision(results: tuple[str, ...], out: str, threshold: float, also: tuple[
         name, _, path = item.partition("=")
         if not path:
             name, path = Path(item).stem, item
-        try:
-            z = np.load(path)
-            label, score = z["label"], z["score"]
-            scene = z["scene"] if "scene" in z.files else None
-            analytic = "method" in z.files and str(z["method"]) in ("mfcm", "occlusion-aware")
-        except (OSError, KeyError, ValueError) as e:
-            raise click.UsageError(f"{path}: expected an .npz with 'label' and 'score' ({e})") from None
+        z = read_artefact(path, "collision_scores", ("label", "score", "scene"))
+        label, score, scene = z["label"], z["score"], z.get("scene")
+        analytic = str(z.attrs.get("method")) in ("mfcm", "occlusion-aware")
         key = (len(label), int(np.sum(label)))
         if samples is not None and key != samples:
             raise click.UsageError(f"{path}: {key[0]} samples ({key[1]} colliding), the first results file has "
@@ -243,25 +240,21 @@ def refine(results: str, out: str) -> None:
     \b
     evaluation refine --results runs/cgn/refined.npz --out report/
     """
-    import numpy as np
+    from grasplab_core.artefacts import read_artefact
 
     from grasplab_evaluation.collision import refinement_table
     from grasplab_evaluation.meshcheck import REFINE_SETTINGS
     from grasplab_evaluation.run import _atomic
 
-    z = np.load(results)
-    try:
-        t = refinement_table(z["attempted"], z["accepted"], z["collision_free"], z["grasping"],
-                             z["original_colliding"] if "original_colliding" in z.files else None)
-    except KeyError as e:
-        raise click.UsageError(f"{results}: missing {e}; needs attempted, accepted, collision_free, grasping") from None
-    t["settings"] = {k: z[k].item() for k in REFINE_SETTINGS if k in z.files}  # how `models refine` searched
-    if "label" in z.files:  # the classifier on the refinement subset: attempted = classified colliding
+    z = read_artefact(results, "refinement_checks")
+    t = refinement_table(z["attempted"], z["accepted"], z["collision_free"], z["grasping"], z.get("original_colliding"))
+    t["settings"] = {k: z.attrs[k] for k in REFINE_SETTINGS if k in z.attrs}  # how `models refine` searched
+    if "label" in z:  # the classifier on the refinement subset: attempted = classified colliding
         lab, att = z["label"] == 1, z["attempted"].astype(bool)
         t["classification"] = {"precision": float((lab & att).sum() / max(att.sum(), 1)),
                                "recall": float((lab & att).sum() / max(lab.sum(), 1)), "support": int(lab.sum()),
                                "proposals": int(len(lab))}
-    if "frame" in z.files:
+    if "frame" in z:
         t["proposals_from"] = "predictions"
     Path(out).mkdir(parents=True, exist_ok=True)
     _atomic(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
@@ -339,16 +332,13 @@ def recheck(data: str | None, graspnet_root: str | None, camera: str, split: str
     evaluation recheck --data data/col-views.zarr --refined runs/refined.npz --out runs/refined-checked.npz
     evaluation recheck --graspnet-root /data/graspnet --split test --refined refined.npz --out checked.npz
     """
-    import numpy as np
+    from grasplab_core.artefacts import check_artefact, read_artefact
 
     from grasplab_evaluation.label_predictions import recheck_frames
     from grasplab_evaluation.meshcheck import recheck as run
 
-    try:
-        with np.load(refined) as z:
-            per_frame = "frame" in z.files
-    except (OSError, ValueError) as e:
-        raise click.UsageError(f"--refined {refined}: not a `models refine` file ({e})") from None
+    check_artefact(refined, "refinements")
+    per_frame = "frame" in read_artefact(refined, "refinements", ("frame",))
     if per_frame:  # refined predictions (models refine --labels): frames of a views store or a GraspNet root
         s = recheck_frames(_frames_source(data, graspnet_root, camera, split), refined, out)
     else:  # refined held-out COL samples: views of a views store

@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import replace
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -47,15 +46,6 @@ GRASPNET_TABLE = (np.array([1.0, 1.0, 0.05]), 0.05)
 
 FIELDS = ("frame", "row", "scene", "score", "width", "label", "colliding", "grasping", "success", "object",
           "protocol_collision", "empty", "min_mu")
-
-
-@lru_cache(maxsize=256)
-def _graspnet_scene(root: str, scene: int, camera: str) -> tuple[np.ndarray, np.ndarray]:
-    d = Path(root) / "scenes" / f"scene_{scene:04d}" / camera
-    try:
-        return np.load(d / "camera_poses.npy"), np.load(d / "cam0_wrt_table.npy")
-    except (OSError, ValueError) as e:
-        raise InputError(f"{d}: needs camera_poses.npy and cam0_wrt_table.npy ({e})") from None
 
 
 def frame_meshes(source: Any, key: str, frame: Any, opening: float = G.MAX_OPENING) -> tuple[Any, np.ndarray]:
@@ -79,16 +69,13 @@ def frame_meshes(source: Any, key: str, frame: Any, opening: float = G.MAX_OPENI
         return MeshScene(meshes, box, opening), np.asarray(source.world_from_cam[v], np.float64)
     if isinstance(source, GraspNetSource):
         s, a = (int(x) for x in key.split("/"))
-        cam_poses, align = _graspnet_scene(source.root, s, source.camera)
-        cam_from_table = np.linalg.inv(np.matmul(align, cam_poses[a]))
+        cam_from_table = source.layout.cam_from_table(s, a)
         ext, thick = GRASPNET_TABLE
         table_from_box = np.eye(4)
         table_from_box[2, 3] = -thick / 2
         meshes = []
         for o in frame.objects:
-            p = Path(source.root) / "models" / f"{int(o.name):03d}" / "textured.obj"
-            if not p.exists():
-                raise InputError(f"{p}: missing; labelling needs the GraspNet-1Billion models")
+            p = source.layout.model_file(int(o.name), "textured.obj")
             meshes.append((str(p), np.asarray(o.cam_from_object, np.float64)))
         return MeshScene(meshes, (ext, cam_from_table @ table_from_box), opening), np.eye(4)
     raise TypeError(f"unknown source {type(source).__name__}")
@@ -169,12 +156,10 @@ def label_predictions(source: Any, predictions: str | Path, out: str | Path, pro
                 "protocol_digest": proto.digest(), "table": "support box" if not hasattr(source, "camera") else
                 "GraspNet-1Billion table: 1 m square, 0.05 m thick"}
     ident = {**(getattr(source, "identity", {}) or {}), "predictions": str(Path(predictions).resolve())}
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".tmp-{out.name}")
-    with open(tmp, "wb") as f:
-        np.savez(f, **cat, source=json.dumps(ident, default=str), settings=json.dumps(settings))
-    tmp.replace(out)
+    from grasplab_core.artefacts import write_artefact
+
+    out = write_artefact(out, "prediction_labels", cat, source=json.loads(json.dumps(ident, default=str)),
+                         settings=settings)
     n = len(cat["row"])
     return {"frames": len(source.keys()), "predictions": n, "colliding": int(cat["colliding"].sum()),
             "grasping": int(cat["grasping"].sum()), "success": int(cat["success"].sum()),
@@ -189,14 +174,17 @@ def recheck_frames(source: Any, refined: str | Path, out: str | Path, opening: f
     Raises:
         InputError: the file lacks its fields, or names frames the source does not have.
     """
+    from grasplab_core.artefacts import read_artefact, write_artefact
+
     from grasplab_evaluation.meshcheck import REFINE_SETTINGS
 
-    try:
-        z = dict(np.load(refined, allow_pickle=False))
-        frames = z["frame"].astype(str)
-        pose, orig = z["pose"], z["original"]
-    except (OSError, ValueError, KeyError) as e:
-        raise InputError(f"--refined {refined}: not a `models refine --labels` file ({e})") from None
+    a = read_artefact(refined, "refinements")
+    if "frame" not in a:
+        raise InputError(f"--refined {refined}: refined held-out COL samples, not predictions (no frame keys); "
+                         "re-check it with --data and the COL store")
+    z = a.arrays
+    frames = z["frame"].astype(str)
+    pose, orig = z["pose"], z["original"]
     unknown = sorted(set(frames) - set(source.keys()))
     if unknown:
         raise InputError(f"--refined {refined}: frame {unknown[0]} is not a frame of this source; re-check it "
@@ -213,7 +201,7 @@ def recheck_frames(source: Any, refined: str | Path, out: str | Path, opening: f
         orig_coll[m] = scene.collides(scene_from_cam @ orig[m])
     res = {"attempted": z["attempted"], "accepted": z["accepted"], "collision_free": free, "grasping": grasp,
            "original_colliding": orig_coll, "label": z["label"], "frame": frames,
-           **{k: z[k] for k in (*REFINE_SETTINGS, "classifier_score", "scene", "row") if k in z}}
-    np.savez(out, **res)
+           **{k: z[k] for k in ("classifier_score", "scene", "row") if k in z}}
+    write_artefact(out, "refinement_checks", res, **{k: a.attrs[k] for k in REFINE_SETTINGS if k in a.attrs})
     return {"proposals": n, "attempted": int(z["attempted"].sum()),
             "attempted_truly_colliding": int((z["attempted"] & orig_coll).sum())}

@@ -193,11 +193,13 @@ REFINE_SETTINGS = ("search", "accept", "max_tries", "checkpoint", "preset", "ste
 
 def recheck(views: str | Path, refined: str | Path, out: str | Path) -> dict[str, int]:
     """Re-check a ``models refine`` file on the full meshes; writes the inputs of ``evaluation refine``."""
+    from grasplab_core.artefacts import read_artefact, write_artefact
     from grasplab_core.reader import ViewReader
 
     r = ViewReader(views)
     scenes = r.store.header["scenes_store"]
-    z = dict(np.load(refined))
+    a = read_artefact(refined, "refinements")
+    z = a.arrays
     n = len(z["view"])
     free = np.zeros(n, bool)
     grasp = np.zeros(n, bool)
@@ -211,8 +213,8 @@ def recheck(views: str | Path, refined: str | Path, out: str | Path) -> dict[str
         grasp[m] = chk.grasping(pose)
         orig_coll[m] = chk.collides(wfc @ z["original"][m])
     res = {"attempted": z["attempted"], "accepted": z["accepted"], "collision_free": free, "grasping": grasp,
-           "original_colliding": orig_coll, "label": z["label"],
-           **{k: z[k] for k in REFINE_SETTINGS if k in z}}  # the search settings travel to `evaluation refine`
-    np.savez(out, **res)
+           "original_colliding": orig_coll, "label": z["label"]}
+    # the search settings travel to `evaluation refine`
+    write_artefact(out, "refinement_checks", res, **{k: a.attrs[k] for k in REFINE_SETTINGS if k in a.attrs})
     return {"proposals": n, "attempted": int(z["attempted"].sum()), "attempted_truly_colliding":
             int((z["attempted"] & orig_coll).sum())}

@@ -13,99 +13,33 @@ refuses, naming the file and what to do:
   the wrong shape, or with more than ``max_rows`` grasps (the cap keeps a runaway file from
   taking the machine's memory; the protocol's NMS reduces the rows, 1e5 take seconds).
 
-Only the headers are read (``.npy`` headers, ``.npz`` member headers and CRCs), so checking a
-folder costs far less than scoring it. Rows with NaN or a non-orthonormal rotation are a matter
+Only the headers are read (``.npy`` headers, ``.npz`` member headers and CRCs:
+:func:`grasplab_core.artefacts.check_artefact`), so checking a folder costs far less than scoring it. Rows with NaN or a non-orthonormal rotation are a matter
 for :func:`grasplab_evaluation.sources.load_rows` (dropped with a warning naming the rows).
 """
 
 from __future__ import annotations
 
 import json
-import zipfile
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from grasplab_core.artefacts import check_artefact
 from grasplab_core.errors import InputError
 from grasplab_core.predictions import MANIFEST
 
 MAX_ROWS = 250_000
 """Default cap on grasps per prediction file (``--max-rows``)."""
-NPZ_KEYS = {"cam_from_grasp": (4, 4), "width": (), "score": ()}
-
-
-def _npy_header(f: Any) -> tuple[tuple[int, ...], np.dtype, int]:
-    fmt = np.lib.format
-    version = fmt.read_magic(f)
-    read = {(1, 0): fmt.read_array_header_1_0, (2, 0): fmt.read_array_header_2_0}.get(version)
-    if read is None:
-        raise ValueError(f".npy format version {version} (1.0 and 2.0 are read)")
-    shape, _fortran, dtype = read(f)
-    return tuple(shape), dtype, f.tell()
-
-
-def _shape_dtype(path: Path) -> dict[str, tuple[tuple[int, ...], np.dtype]]:
-    """``{name: (shape, dtype)}`` of an ``.npy`` (name '') or of every member of an ``.npz``, checking
-    that the data is all there."""
-    if path.suffix == ".npy":
-        size = path.stat().st_size
-        with open(path, "rb") as f:
-            shape, dtype, offset = _npy_header(f)
-        if dtype.hasobject:
-            raise ValueError("it holds Python objects (refused: loading them could run code)")
-        need = offset + int(np.prod(shape)) * dtype.itemsize
-        if size < need:
-            raise ValueError(f"truncated: {size} bytes, its header promises {need}")
-        return {"": (shape, dtype)}
-    out = {}
-    with zipfile.ZipFile(path) as z:
-        bad = z.testzip()
-        if bad is not None:
-            raise ValueError(f"member {bad} fails its CRC check (damaged)")
-        for info in z.infolist():
-            if not info.filename.endswith(".npy"):
-                continue
-            with z.open(info) as f:
-                shape, dtype, _ = _npy_header(f)
-            if dtype.hasobject:
-                raise ValueError(f"{info.filename[:-4]} holds Python objects (refused: loading them could run code)")
-            out[info.filename[:-4]] = (shape, dtype)
-    return out
 
 
 def check_file(path: Path, max_rows: int = MAX_ROWS) -> int:
-    """Check one prediction file's structure; returns its number of grasps.
+    """Check one prediction file's structure (core's ``grasps`` / ``graspnet_rows`` kinds, every byte,
+    without loading it); returns its number of grasps.
 
     Raises:
         InputError: naming the file, what is wrong and what is expected.
     """
-    try:
-        arrays = _shape_dtype(path)
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
-        raise InputError(f"{path}: not a readable prediction file ({(str(e).strip().splitlines() or [type(e).__name__])[0][:120]}); rerun the "
-                         "predictor for it") from None
-    if path.suffix == ".npy":
-        shape, dtype = arrays[""]
-        if dtype.kind not in "fiu":
-            raise InputError(f"{path}: dtype {dtype}, expected numeric GraspNet rows (n, 17)")
-        if len(shape) != 2 or shape[1] != 17:
-            if int(np.prod(shape)) == 0:
-                return 0
-            raise InputError(f"{path}: shape {shape}, expected GraspNet rows (n, 17)")
-        n = shape[0]
-    else:
-        missing = sorted(set(NPZ_KEYS) - set(arrays))
-        if missing:
-            raise InputError(f"{path}: missing {missing}; a grasps .npz holds cam_from_grasp (n, 4, 4), width (n,) "
-                             "and score (n,)")
-        n = arrays["score"][0][0] if arrays["score"][0] else -1
-        for key, trailing in NPZ_KEYS.items():
-            shape, dtype = arrays[key]
-            if dtype.kind not in "fiu":
-                raise InputError(f"{path}: {key} has dtype {dtype}, expected numbers")
-            if len(shape) != 1 + len(trailing) or tuple(shape[1:]) != trailing or shape[0] != n:
-                raise InputError(f"{path}: {key} has shape {shape}, expected ({n}, {', '.join(map(str, trailing))})"
-                                 .replace(", )", ")"))
+    n = check_artefact(path, "graspnet_rows" if path.suffix == ".npy" else "grasps")
     if n > max_rows:
         raise InputError(f"{path}: {n} grasps, more than the cap of {max_rows} per frame; keep the best ones (e.g. "
                          "the top 10000 by score) or raise --max-rows")

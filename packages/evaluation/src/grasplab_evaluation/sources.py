@@ -24,14 +24,15 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.graspnet import SPLITS, GraspNetLayout, model_file
 from grasplab_core.sampling import voxel_downsample
 
 from grasplab_evaluation.ap import Frame, FrameObject
 from grasplab_evaluation.geometry import ForceClosure, SdfForceClosure, table_points
 from grasplab_evaluation.protocol import Protocol
 
-GRASPNET_SPLITS = {"seen": range(100, 130), "similar": range(130, 160), "novel": range(160, 190),
-                   "test": range(100, 190), "train": range(0, 100)}
+GRASPNET_SPLITS = SPLITS
+"""GraspNet-1Billion's splits (:data:`grasplab_core.graspnet.SPLITS`)."""
 
 
 # --- predictions ----------------------------------------------------------------------------------
@@ -42,6 +43,8 @@ def load_rows(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
     The rows keep the file's dtype when it is float32 or float64 (graspnetAPI clips the widths in
     the array as loaded, so a float32 dump clips to float32(0.1)); anything else becomes float64.
     """
+    from grasplab_core.artefacts import read_artefact
+    from grasplab_core.errors import InputError
     from grasplab_core.grasps import pose_to_graspnet
 
     none = np.zeros((0, 17)), np.zeros(0, np.int64)
@@ -49,14 +52,13 @@ def load_rows(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
         return *none, [f"{path}: missing, the frame scores 0"]
     try:
         if path.suffix == ".npz":
-            with np.load(path, allow_pickle=False) as z:
-                missing = [k for k in ("cam_from_grasp", "width", "score") if k not in z.files]
-                if missing:
-                    return *none, [f"{path}: missing keys {missing}, the frame scores 0"]
-                rows = pose_to_graspnet(z["cam_from_grasp"], z["width"], z["score"])
+            z = read_artefact(path, "grasps", ("cam_from_grasp", "width", "score"))
+            rows = pose_to_graspnet(z["cam_from_grasp"], z["width"], z["score"])
         else:
-            rows = np.load(path, allow_pickle=False)
-    except Exception as e:  # any unreadable file: the frame scores zero
+            rows = read_artefact(path, "graspnet_rows")[""]
+    except InputError as e:  # any unreadable or malformed file: the frame scores zero
+        return *none, [f"{e}; the frame scores 0"]
+    except Exception as e:  # noqa: BLE001 - e.g. a non-rotation in the poses: the frame scores zero
         return *none, [f"{path}: unreadable ({type(e).__name__}: {e}), the frame scores 0"]
     rows = np.asarray(rows)
     if rows.dtype not in (np.float32, np.float64):
@@ -184,66 +186,6 @@ class EmbeddedSource:
 
 # --- GraspNet-1Billion root -----------------------------------------------------------------------
 
-def graspnet_pose(position: list[float], quaternion: list[float]) -> np.ndarray:
-    """(4, 4) float32 model -> camera pose as graspnetAPI parses an annotation ``<obj>``.
-
-    graspnetAPI turns the quaternion (w, x, y, z) into static-xyz Euler angles, to degrees and
-    back, then into a rotation matrix, and stores the pose in float32 (``xmlReader`` +
-    ``parse_posevector``, with transforms3d's formulas). The same arithmetic here, operation for
-    operation, so that both evaluators see the same object poses to the last bit.
-    """
-    import math
-
-    w, x, y, z = (float(v) for v in quaternion)
-    nq = w * w + x * x + y * y + z * z
-    if nq < np.finfo(np.float64).eps:
-        m = np.eye(3)
-    else:
-        s = 2.0 / nq
-        X, Y, Z = x * s, y * s, z * s
-        wX, wY, wZ = w * X, w * Y, w * Z
-        xX, xY, xZ = x * X, x * Y, x * Z
-        yY, yZ, zZ = y * Y, y * Z, z * Z
-        m = np.array([[1.0 - (yY + zZ), xY - wZ, xZ + wY], [xY + wZ, 1.0 - (xX + zZ), yZ - wX],
-                      [xZ - wY, yZ + wX, 1.0 - (xX + yY)]])
-    cy = math.sqrt(m[0, 0] * m[0, 0] + m[1, 0] * m[1, 0])
-    if cy > np.finfo(float).eps * 4.0:
-        ax, ay, az = math.atan2(m[2, 1], m[2, 2]), math.atan2(-m[2, 0], cy), math.atan2(m[1, 0], m[0, 0])
-    else:
-        ax, ay, az = math.atan2(-m[1, 2], m[1, 1]), math.atan2(-m[2, 0], cy), 0.0
-    ai, aj, ak = (a * (180.0 / np.pi) / 180.0 * np.pi for a in (ax, ay, az))
-    si, sj, sk = math.sin(ai), math.sin(aj), math.sin(ak)
-    ci, cj, ck = math.cos(ai), math.cos(aj), math.cos(ak)
-    cc, cs, sc, ss = ci * ck, ci * sk, si * ck, si * sk
-    pose = np.zeros((4, 4), np.float32)
-    pose[:3, :3] = [[cj * ck, sj * sc - cs, sj * cc + ss], [cj * sk, sj * ss + cc, sj * cs - sc], [-sj, cj * si, cj * ci]]
-    pose[:3, 3] = [float(v) for v in position]
-    pose[3, 3] = 1
-    return pose
-
-
-def read_annotation(path: Path) -> list[tuple[int, np.ndarray]]:
-    """(object id, 4x4 float32 model->camera pose) per ``<obj>`` of a GraspNet annotation xml (see :func:`graspnet_pose`)."""
-    import xml.etree.ElementTree as ET
-
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as e:
-        raise InputError(f"{path}: not a GraspNet annotation xml ({e})") from None
-    out = []
-    for obj in root.iter("obj"):
-        try:
-            oid = int(obj.findtext("obj_id"))
-            pos = [float(x) for x in obj.findtext("pos_in_world").split()]
-            quat = [float(x) for x in obj.findtext("ori_in_world").split()]
-            if len(pos) != 3 or len(quat) != 4:
-                raise ValueError
-        except (TypeError, ValueError, AttributeError):
-            raise InputError(f"{path}: an <obj> lacks obj_id / pos_in_world (3 numbers) / ori_in_world (4)") from None
-        out.append((oid, graspnet_pose(pos, quat)))
-    return out
-
-
 def transform_points(points: np.ndarray, pose: np.ndarray) -> np.ndarray:
     """(n, 3) ``pose @ [p, 1]`` computed as graspnetAPI's ``transform_points`` (one matrix product)."""
     homog = np.concatenate([points, np.ones((len(points), 1), points.dtype)], axis=-1)
@@ -264,13 +206,9 @@ def _read_ply_points(path: Path) -> np.ndarray:
 
 @lru_cache(maxsize=512)
 def _graspnet_model(root: str, oid: int, voxel: float) -> tuple[np.ndarray, ForceClosure | SdfForceClosure]:
-    d = Path(root) / "models" / f"{oid:03d}"
-    ply, obj = d / "nontextured.ply", d / "textured.obj"
-    for p in (ply, obj):
-        if not p.exists():
-            raise InputError(f"{p}: missing; a GraspNet-1Billion root needs models/{oid:03d}/nontextured.ply and textured.obj")
+    ply, obj = model_file(root, oid, "nontextured.ply"), model_file(root, oid, "textured.obj")
     pts = voxel_downsample(_read_ply_points(ply), voxel)
-    sdf = d / "textured.sdf"
+    sdf = model_file(root, oid, "textured.sdf", required=False)
     if sdf.exists():  # the reference's contact model: dexnet on the signed-distance grid
         return pts, SdfForceClosure.from_file(str(sdf))
     v, f = _mesh(str(obj))
@@ -324,7 +262,7 @@ class GraspNetSource:
     """Frames of a GraspNet-1Billion root: every annotated frame of the split's scenes found on disk.
 
     Frames are built as graspnetAPI's ``eval_scene`` builds them: the objects and their order
-    from annotation 0, poses from each frame's annotation (float32, :func:`graspnet_pose`), model
+    from annotation 0, poses from each frame's annotation (float32, :func:`grasplab_core.graspnet.graspnet_pose`), model
     points voxelised once and moved by ``transform_points``, the table grid moved by the inverse
     of ``cam0_wrt_table @ camera_poses[frame]`` (only the part that can reach an object's crop).
     """
@@ -334,70 +272,51 @@ class GraspNetSource:
     split: str
 
     def __post_init__(self) -> None:
-        if self.split not in GRASPNET_SPLITS:
-            raise InputError(f"--split {self.split}: GraspNet-1Billion splits are {sorted(GRASPNET_SPLITS)}")
-        if self.camera not in ("realsense", "kinect"):
-            raise InputError(f"--camera {self.camera}: GraspNet-1Billion cameras are realsense and kinect")
-        base = Path(self.root) / "scenes"
-        if not base.is_dir():
-            raise InputError(f"--graspnet-root {self.root}: no scenes/ folder; expected the published layout")
-        self.scenes = [s for s in GRASPNET_SPLITS[self.split] if (base / f"scene_{s:04d}" / self.camera).is_dir()]
-        missing = len(GRASPNET_SPLITS[self.split]) - len(self.scenes)
+        self.layout = GraspNetLayout(self.root, self.camera)
+        self.scenes = self.layout.split_scenes(self.split)
+        missing = len(SPLITS[self.split]) - len(self.scenes)
         if not self.scenes:
             raise InputError(f"--graspnet-root {self.root}: none of the {self.split} scenes "
-                             f"{GRASPNET_SPLITS[self.split].start}-{GRASPNET_SPLITS[self.split].stop - 1} is there")
+                             f"{SPLITS[self.split].start}-{SPLITS[self.split].stop - 1} is there")
         if missing:
-            warnings.warn(f"{missing} scenes of the {self.split} split are missing under {base}; evaluating "
-                          f"{len(self.scenes)}", stacklevel=2)
+            warnings.warn(f"{missing} scenes of the {self.split} split are missing under {self.layout.root / 'scenes'}; "
+                          f"evaluating {len(self.scenes)}", stacklevel=2)
         self.identity = {"graspnet_root": str(Path(self.root).resolve()), "camera": self.camera, "split": self.split,
                          "scenes": self.scenes}
-        self._scene_cache: dict[int, tuple] = {}
+        self._order: dict[int, list[int]] = {}
 
     def _dir(self, scene: int) -> Path:
-        return Path(self.root) / "scenes" / f"scene_{scene:04d}" / self.camera
+        return self.layout.camera_dir(scene)
 
     def keys(self) -> list[str]:
-        out = []
-        for s in self.scenes:
-            anns = sorted(self._dir(s).glob("annotations/*.xml"))
-            out.extend(f"{s:04d}/{int(a.stem):04d}" for a in anns)
-        return out
+        return [f"{s:04d}/{a:04d}" for s in self.scenes for a in self.layout.frames(s)]
 
-    def _scene(self, s: int) -> tuple:
-        """Per scene, once: camera poses, the table alignment and the object order (annotation 0)."""
-        if s not in self._scene_cache:
-            d = self._dir(s)
-            try:
-                cam_poses = np.load(d / "camera_poses.npy")
-                align = np.load(d / "cam0_wrt_table.npy")
-            except (OSError, ValueError) as e:
-                raise InputError(f"{d}: needs camera_poses.npy and cam0_wrt_table.npy ({e})") from None
-            order = [oid for oid, _ in read_annotation(d / "annotations" / "0000.xml")]
-            self._scene_cache = {s: (cam_poses, align, order)}  # scenes come one after the other
-        return self._scene_cache[s]
+    def _scene_order(self, s: int) -> list[int]:
+        """The object order of a scene (annotation 0), read once."""
+        if s not in self._order:
+            self._order = {s: [oid for oid, _ in self.layout.annotation(s, 0)]}  # scenes come one after the other
+        return self._order[s]
 
     def frame(self, key: str, proto: Protocol) -> Frame:
         s, a = (int(x) for x in key.split("/"))
-        cam_poses, align, order = self._scene(s)
-        ann = read_annotation(self._dir(s) / "annotations" / f"{a:04d}.xml")
+        order = self._scene_order(s)
+        ann = self.layout.annotation(s, a)
         if [oid for oid, _ in ann] != order:
-            raise InputError(f"{self._dir(s) / 'annotations' / f'{a:04d}.xml'}: its objects {[o for o, _ in ann]} are "
+            raise InputError(f"{self.layout.frame_file(s, 'annotations', a)}: its objects {[o for o, _ in ann]} are "
                              f"not those of annotation 0000 {order} in the same order (graspnetAPI pairs them by position)")
         objects = []
         for oid, pose in ann:
             pts, fc = _graspnet_model(self.root, oid, proto.model_voxel)
             objects.append(FrameObject(str(oid), transform_points(pts, pose), pose, fc))
-        if a >= len(cam_poses):
-            raise InputError(f"{self._dir(s) / 'camera_poses.npy'}: {len(cam_poses)} poses, no pose for frame {a}")
-        cam_from_table = np.linalg.inv(np.matmul(align, cam_poses[a]))
+        cam_from_table = self.layout.cam_from_table(s, a)
         m = proto.crop_margin
         boxes = [(o.model_points.min(0) - m, o.model_points.max(0) + m) for o in objects]
         table, near = _TABLES.setdefault(proto.table_grid, _Table(proto)).near(cam_from_table, boxes)
         return Frame(key, objects, table, near)
 
     def prediction_path(self, predictions: str, key: str) -> Path:
-        s, a = key.split("/")
-        return Path(predictions) / f"scene_{s}" / self.camera / f"{a}.npy"
+        s, a = (int(x) for x in key.split("/"))
+        return self.layout.dump_path(predictions, s, a)
 
     def group_of(self, key: str) -> str:
         return f"scene_{key.split('/')[0]}"
@@ -413,8 +332,7 @@ def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = 0.
     seeded random score; returns the number of files written. The AP of this oracle is the
     ceiling a perfect predictor of the dataset's labels reaches under the GraspNet protocol.
     """
-    import os
-
+    from grasplab_core.artefacts import write_artefact
     from grasplab_core.predictions import clear_predictions
     from grasplab_core.reader import ViewReader
 
@@ -426,12 +344,9 @@ def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = 0.
     for i in range(len(r)):
         g = r[i]["grasps"]
         ok = g["col_label"] <= 0
-        path = out / f"{i:06d}.npz"
-        tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-        with open(tmp, "wb") as f:
-            np.savez(f, cam_from_grasp=g["cam_from_grasp"][ok].astype(np.float64), width=np.full(int(ok.sum()), opening),
-                     score=rng.random(int(ok.sum())))
-        tmp.replace(path)
+        write_artefact(out / f"{i:06d}.npz", "grasps", {
+            "cam_from_grasp": g["cam_from_grasp"][ok].astype(np.float64), "width": np.full(int(ok.sum()), opening),
+            "score": rng.random(int(ok.sum()))})
     from grasplab_core.predictions import write_manifest
 
     write_manifest(out, [f"{i:06d}" for i in range(len(r))], views, r.store.header.get("content_digest"),

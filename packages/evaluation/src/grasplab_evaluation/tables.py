@@ -40,17 +40,17 @@ def _json(path: Path) -> dict[str, Any] | None:
         return None
 
 
-def _npz_text(path: Path, key: str) -> str | None:
-    """A 0-d string entry of an ``.npz`` (None when the file or the entry is not there)."""
+def _scores_attr(path: Path, key: str) -> str | None:
+    """An attribute of a ``collision_scores`` file (None when the file or the attribute is not there)."""
     if path.suffix != ".npz" or not path.is_file():
         return None
-    import numpy as np
+    from grasplab_core.artefacts import read_artefact
 
     try:
-        with np.load(path, allow_pickle=False) as z:
-            return str(z[key]) if key in z.files and z[key].ndim == 0 else None
-    except (OSError, ValueError):
+        v = read_artefact(path, "collision_scores", ()).attrs.get(key)
+    except InputError:
         return None
+    return None if v is None else str(v)
 
 
 def run_info(results: str | Path) -> dict[str, Any]:
@@ -59,7 +59,7 @@ def run_info(results: str | Path) -> dict[str, Any]:
     p = Path(results).resolve()
     info: dict[str, Any] = {"results": str(p)}
     run = p if p.is_dir() else p.parent
-    ck = _npz_text(p, "checkpoint")
+    ck = _scores_attr(p, "checkpoint")
     if ck:  # `models classify-predictions` names the run it scored with
         run = Path(ck) if Path(ck).is_dir() else Path(ck).parent
     metrics, cfg = _json(run / "metrics.json"), _json(run / "config.json")
@@ -112,13 +112,16 @@ def _labels_data(labels: str | Path | None) -> dict[str, Any] | None:
     if labels is None:
         return None
     import numpy as np
+    from grasplab_core.artefacts import read_artefact
 
+    z = read_artefact(labels, "prediction_labels", ("label", "frame", "scene"))
+    lab, frames, scenes = z["label"], z["frame"], z["scene"]
+    src = z.attrs.get("source") or {}
     try:
-        with np.load(labels, allow_pickle=False) as z:
-            src = json.loads(str(z["source"]))
-            lab, frames, scenes = z["label"], z["frame"], z["scene"]
-    except (OSError, ValueError, KeyError) as e:
-        raise InputError(f"--labels {labels}: not an `evaluation label-predictions` file ({e})") from None
+        src = json.loads(src) if isinstance(src, str) else dict(src)  # a JSON string in files of before version 1
+    except (ValueError, TypeError):
+        raise InputError(f"--labels {labels}: its source attribute is damaged; write it with "
+                         "`evaluation label-predictions`") from None
     out: dict[str, Any] = {"labels": str(Path(labels).resolve()), "predictions": int(len(lab)),
                            "colliding": int(lab.sum()), "frames": int(len(np.unique(frames))),
                            "scenes": int(len(np.unique(scenes)))}

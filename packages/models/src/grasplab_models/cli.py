@@ -284,9 +284,12 @@ def refine(checkpoint: str, data: str | None, labels: str | None, predictions: s
 
     run_dir = Path(checkpoint) if Path(checkpoint).is_dir() else Path(checkpoint).parent
     run_cfg = json.loads((run_dir / "config.json").read_text()) if (run_dir / "config.json").exists() else {}
-    np.savez(out, **cat, search=search, accept=accept, max_tries=tries, checkpoint=str(Path(checkpoint).resolve()),
-             preset=str(run_cfg.get("preset")), steps=int(run_cfg.get("steps") or -1), threshold=threshold,
-             pivot=pivot, min_points=min_points)  # how this file was made
+    from grasplab_core.artefacts import write_artefact
+
+    write_artefact(out, "refinements", cat, search=search, accept=accept, max_tries=tries,
+                   checkpoint=str(Path(checkpoint).resolve()), preset=str(run_cfg.get("preset")),
+                   steps=int(run_cfg.get("steps") or -1), threshold=threshold, pivot=pivot,
+                   min_points=min_points)  # how this file was made
     att = int(cat["attempted"].sum())
     click.echo(f"refined {int(cat['accepted'].sum())} of {att} proposals classified colliding "
                f"({time.perf_counter() - t0:.1f} s) -> {out}; re-check them with `evaluation recheck`")
@@ -487,18 +490,11 @@ def show(grasps_path: str, depth: str | None, K: str | None, data: str | None, v
     models show --grasps g.npz --depth depth.npy --K K.txt --out grasps.png
     models show --grasps preds/contact/000003.npz --data data/novel-views.zarr --view 3 --out v3.png
     """
-    import numpy as np
+    from grasplab_core.artefacts import read_artefact
 
     from grasplab_models.observe import plot_grasps
 
-    try:
-        z = np.load(grasps_path)
-        g = {k: z[k] for k in z.files}
-        missing = {"cam_from_grasp", "width", "score"} - set(g)
-    except (OSError, ValueError) as e:
-        raise click.UsageError(f"--grasps {grasps_path}: not a grasps .npz ({e})") from None
-    if missing:
-        raise click.UsageError(f"--grasps {grasps_path}: missing {sorted(missing)}")
+    g = read_artefact(grasps_path, "grasps").arrays
     if data is not None:
         item = _view(data, view, images=True)
         d, intr = item["depth"], item["intrinsics"]
@@ -526,22 +522,19 @@ def _view(data: str, view: int, images: bool = False) -> dict:
 
 def _proposals(path: str) -> tuple[object, object]:
     """(cam_from_grasp (P, 4, 4), width (P,)) from a grasps .npz or a GraspNet (P, 17) .npy."""
-    import numpy as np
+    from pathlib import Path
+
+    from grasplab_core.artefacts import read_artefact
     from grasplab_core.grasps import graspnet_to_pose
 
-    try:
-        z = np.load(path)
-    except (OSError, ValueError) as e:
-        raise click.UsageError(f"--grasps {path}: cannot read it ({e})") from None
-    if isinstance(z, np.ndarray):
-        if z.ndim != 2 or z.shape[1] != 17:
-            raise click.UsageError(f"--grasps {path}: expected GraspNet rows (P, 17), got {z.shape}")
-        pose, width, _ = graspnet_to_pose(z)
+    if Path(path).suffix == ".npy":
+        pose, width, _ = graspnet_to_pose(read_artefact(path, "graspnet_rows")[""])
         return pose, width
-    if "cam_from_grasp" not in z.files:
-        raise click.UsageError(f"--grasps {path}: an .npz needs 'cam_from_grasp' (P, 4, 4) (and 'width')")
+    import numpy as np
+
+    z = read_artefact(path, "grasps", ("cam_from_grasp", "width"), require=("cam_from_grasp",))  # width: 0.08 m
     pose = z["cam_from_grasp"]
-    return pose, z["width"] if "width" in z.files else np.full(len(pose), 0.08)
+    return pose, z["width"] if "width" in z else np.full(len(pose), 0.08)
 
 
 @cli.command()

@@ -224,7 +224,11 @@ def test(model: torch.nn.Module, reader: ViewReader, test_s: Samples, out: Path,
         pts = np.asarray(reader.store["views"]["points"][int(v)])
         score[m] = classify(model, pts, np.asarray(read_rows(poses, sub.grasp[m])))
     secs = time.perf_counter() - t
-    np.savez(out / "test.npz", label=sub.label, score=score, scene=sub.scene, view=sub.view, grasp=sub.grasp)
+    from grasplab_core.artefacts import write_artefact
+
+    write_artefact(out / "test.npz", "collision_scores", {"label": sub.label, "score": score, "scene": sub.scene,
+                                                           "view": sub.view, "grasp": sub.grasp},
+                   method="collision-graspnet", checkpoint=str((out / "checkpoint.pt").resolve()))
     return {**simple_metrics(sub.label, score), "test_samples": int(len(sub.label)),
             "proposals_per_second": len(sub.label) / secs if secs else None}
 
@@ -265,6 +269,9 @@ def baseline_scores(method: str, data: str | Path, out: str | Path, test_fractio
             raise InputError(f"--method {method}: expected mfcm or occlusion-aware")
     secs = time.perf_counter() - t
     thr = cfg.collision_thresh
-    np.savez(out, label=sub.label, score=(score > thr).astype(float) * 0.5 + np.clip(score, 0, 1) * 0.5,
-             raw=score, scene=sub.scene, view=sub.view, grasp=sub.grasp)
+    from grasplab_core.artefacts import write_artefact
+
+    write_artefact(out, "collision_scores", {"label": sub.label, "score": (score > thr).astype(float) * 0.5
+                                             + np.clip(score, 0, 1) * 0.5, "raw": score, "scene": sub.scene,
+                                             "view": sub.view, "grasp": sub.grasp}, method=method)
     return {**simple_metrics(sub.label, (score > thr).astype(float)), "proposals_per_second": len(sub.label) / secs}

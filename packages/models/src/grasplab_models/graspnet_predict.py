@@ -48,11 +48,9 @@ def frame_seed(seed: int, key: str) -> int:
 
 
 def _save_rows(path: Path, rows: np.ndarray) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    with open(tmp, "wb") as f:
-        np.save(f, np.asarray(rows, np.float32).reshape(-1, 17))
-    tmp.replace(path)
+    from grasplab_core.artefacts import write_artefact
+
+    write_artefact(path, "graspnet_rows", {"": np.asarray(rows, np.float32).reshape(-1, 17)})
 
 
 def _frame_done(path: Path) -> bool:

@@ -149,14 +149,10 @@ def read_feature_image(path: str | Path, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def save_grasps(path: str | Path, grasps: dict[str, np.ndarray]) -> Path:
-    """Write a grasps ``.npz`` atomically (temporary name, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    with open(tmp, "wb") as f:
-        np.savez(f, **grasps)
-    tmp.replace(path)
-    return path
+    """Write a grasps ``.npz`` (core's ``grasps`` kind, :mod:`grasplab_core.artefacts`: validated, atomic)."""
+    from grasplab_core.artefacts import write_artefact
+
+    return write_artefact(path, "grasps", grasps)
 
 
 def fork_polylines(cam_from_grasp: np.ndarray, width: np.ndarray) -> np.ndarray:

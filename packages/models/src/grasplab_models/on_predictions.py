@@ -85,12 +85,9 @@ def read_labels(path: str | Path) -> dict[str, np.ndarray]:
     Raises:
         InputError: not such a file.
     """
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            out = {k: z[k] for k in ("frame", "row", "label", "scene")}
-    except (OSError, ValueError, KeyError) as e:
-        raise InputError(f"--labels {path}: not an `evaluation label-predictions` file ({e}); write it with "
-                         "`evaluation label-predictions`") from None
+    from grasplab_core.artefacts import read_artefact
+
+    out = read_artefact(path, "prediction_labels", ("frame", "row", "label", "scene")).arrays
     out["frame"] = out["frame"].astype(str)
     return out
 
@@ -114,17 +111,14 @@ def read_poses(path: Path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     Raises:
         InputError: the file is unreadable or has fewer rows than the labels name.
     """
+    from grasplab_core.artefacts import read_artefact
     from grasplab_core.grasps import graspnet_to_pose
 
-    try:
-        z = np.load(path, allow_pickle=False)
-        if isinstance(z, np.ndarray):
-            pose, width, _ = graspnet_to_pose(z)
-        else:
-            with z:
-                pose, width = z["cam_from_grasp"].astype(np.float64), z["width"].astype(np.float64)
-    except (OSError, ValueError, KeyError) as e:
-        raise InputError(f"{path}: unreadable prediction file ({e})") from None
+    if Path(path).suffix == ".npy":
+        pose, width, _ = graspnet_to_pose(read_artefact(path, "graspnet_rows")[""])
+    else:
+        z = read_artefact(path, "grasps", ("cam_from_grasp", "width"))
+        pose, width = z["cam_from_grasp"].astype(np.float64), z["width"].astype(np.float64)
     if len(rows) and int(rows.max()) >= len(pose):
         raise InputError(f"{path}: {len(pose)} grasps, the labels name row {int(rows.max())}; label the predictions "
                          "again (`evaluation label-predictions`) after predicting")
@@ -193,11 +187,13 @@ def classify_predictions(method: str, frames: Any, predictions: str | Path, labe
         score[k] = (r > cfg.collision_thresh) * 0.5 + np.clip(r, 0, 1) * 0.5  # >= 0.5 iff the method says colliding
     secs = time.perf_counter() - t
     lab = labels["label"][idx]
+    from grasplab_core.artefacts import write_artefact
+
     res = {"label": lab, "score": score, "scene": labels["scene"][idx], "frame": labels["frame"][idx],
-           "row": labels["row"][idx], "method": method if model is None else "collision-graspnet", **info}
+           "row": labels["row"][idx]}
     if model is None:
         res["raw"] = raw
-    np.savez(out, **res)
+    write_artefact(out, "collision_scores", res, method=method if model is None else "collision-graspnet", **info)
     return {"samples": int(len(idx)), "colliding": int(lab.sum()), "proposals_per_second": len(idx) / max(secs, 1e-9),
             "accuracy": float(((score >= 0.5) == (lab == 1)).mean()) if len(idx) else 0.0, "preset": info["preset"]}
 
@@ -248,9 +244,11 @@ def refine_predictions(checkpoint: str | Path, frames: Any, predictions: str | P
     cat = {k: np.concatenate(v) for k, v in parts.items()}
     order = np.argsort(cat.pop("index"), kind="stable")
     cat = {k: v[order] for k, v in cat.items()}
+    from grasplab_core.artefacts import write_artefact
+
     res = {"frame": labels["frame"][idx], "row": labels["row"][idx], "label": labels["label"][idx],
-           "scene": labels["scene"][idx], **cat, "search": search, "accept": accept, "max_tries": tries,
-           "threshold": threshold, "pivot": pivot, "min_points": min_points, **_run_info(checkpoint)}
-    np.savez(out, **res)
+           "scene": labels["scene"][idx], **cat}
+    write_artefact(out, "refinements", res, search=search, accept=accept, max_tries=tries, threshold=threshold,
+                   pivot=pivot, min_points=min_points, **_run_info(checkpoint))
     return {"proposals": int(len(idx)), "attempted": int(cat["attempted"].sum()), "accepted": int(cat["accepted"].sum()),
             "seconds": time.perf_counter() - t0}

@@ -4,7 +4,7 @@ A renderer of :mod:`grasplab_datagen.curvature`'s colours (so it lives in ``rend
 imports nothing of ``render``, which keeps the package free of import cycles).
 
 For each frame the scene is rebuilt from the frame's annotation (model -> camera poses of
-``scenes/scene_%04d/<camera>/annotations/%04d.xml``), every model (``models/%03d/textured.obj``)
+``scenes/scene_%04d/<camera>/annotations/%04d.xml``, read by :mod:`grasplab_core.graspnet`), every model (``models/%03d/textured.obj``)
 decimated by quadric error metrics to about ``target_vertices`` (1000 in the thesis) and coloured
 by the modified mean curvature measure, then ray cast with the camera's intrinsics: each pixel
 gets its hit triangle's interpolated vertex colour. Written as
@@ -14,32 +14,12 @@ gets its hit triangle's interpolated vertex colour. Written as
 from __future__ import annotations
 
 import os
-import xml.etree.ElementTree as ET
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
-from grasplab_core.grasps import quaternion_matrix
-
-INTRINSICS = {"realsense": (1280, 720, 927.17, 927.37, 651.32, 349.62),
-              "kinect": (1280, 720, 631.55, 631.21, 638.43, 366.50)}
-"""graspnetAPI's fixed intrinsics (utils.get_camera_intrinsic): width, height, fx, fy, cx, cy."""
-
-
-def frame_poses(xml: Path) -> list[tuple[int, np.ndarray]]:
-    """(object id, 4x4 ``cam_from_model``) of each ``<obj>`` of an annotation file."""
-    try:
-        root = ET.parse(xml).getroot()
-        out = []
-        for obj in root.iter("obj"):
-            t = np.eye(4)
-            t[:3, :3] = quaternion_matrix(np.array([float(x) for x in obj.findtext("ori_in_world").split()]))
-            t[:3, 3] = [float(x) for x in obj.findtext("pos_in_world").split()]
-            out.append((int(obj.findtext("obj_id")), t))
-        return out
-    except (ET.ParseError, OSError, AttributeError, ValueError) as e:
-        raise InputError(f"{xml}: not a GraspNet annotation ({type(e).__name__}: {e})") from None
+from grasplab_core.graspnet import INTRINSICS, GraspNetLayout, model_file
 
 
 @lru_cache(maxsize=128)
@@ -49,10 +29,7 @@ def model_colours(root: str, oid: int, target_vertices: int, radius: float, boun
 
     from grasplab_datagen.curvature.measure import curvature_colours, decimate, mean_curvature_measure
 
-    p = Path(root) / "models" / f"{oid:03d}" / "textured.obj"
-    if not p.exists():
-        raise InputError(f"{p}: missing; a GraspNet-1Billion root needs models/NNN/textured.obj")
-    m = trimesh.load(p, force="mesh", process=False)
+    m = trimesh.load(model_file(root, oid, "textured.obj"), force="mesh", process=False)
     v, f, _ = decimate(np.asarray(m.vertices), np.asarray(m.faces), target_vertices)
     return v, f, curvature_colours(mean_curvature_measure(v, f, radius), bound)
 
@@ -65,11 +42,10 @@ def render_crv_frame(root: str | Path, scene: int, camera: str, ann: int, target
     from grasplab_datagen.render.cameras import Intrinsics
     from grasplab_datagen.render.raycast import SceneRaycaster
 
-    d = Path(root) / "scenes" / f"scene_{scene:04d}" / camera
     meshes, cols = [], []
-    for j, (oid, t) in enumerate(frame_poses(d / "annotations" / f"{ann:04d}.xml")):
+    for j, (oid, t) in enumerate(GraspNetLayout(root, camera).annotation(scene, ann)):
         v, f, c = model_colours(str(root), oid, target_vertices, radius, bound)
-        meshes.append((transform_points(t, v), f, j + 1))
+        meshes.append((transform_points(t.astype(np.float64), v), f, j + 1))
         cols.append(c)
     K = Intrinsics(*INTRINSICS[camera])
     rc = SceneRaycaster(meshes, threads=0)
@@ -91,15 +67,14 @@ def graspnet_crv(root: str | Path, scenes: list[int], camera: str = "realsense",
     from PIL import Image
     from tqdm import tqdm
 
-    if camera not in INTRINSICS:
-        raise InputError(f"--camera {camera}: GraspNet-1Billion cameras are {sorted(INTRINSICS)}")
+    layout = GraspNetLayout(root, camera)
     jobs = []
     for s in scenes:
-        d = Path(root) / "scenes" / f"scene_{s:04d}" / camera
+        d = layout.camera_dir(s)
         if not (d / "annotations").is_dir():
             raise InputError(f"{d}/annotations: missing; expected GraspNet-1Billion's layout")
         (d / "crv").mkdir(exist_ok=True)
-        jobs += [(s, int(a.stem), d / "crv" / f"{a.stem}.png") for a in sorted((d / "annotations").glob("*.xml"))]
+        jobs += [(s, a, layout.frame_file(s, "crv", a)) for a in layout.frames(s)]
     done = 0
     for s, a, out in tqdm(jobs, desc="GraspNet-CRV frames", disable=not progress):
         if out.exists():
