@@ -104,30 +104,18 @@ def _tri_tri(p, q, eps):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _obb_box_separated(rot, c, e, blo, bhi, eps):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
-    """Whether the box centred ``c`` with axes ``rot`` columns and half extents ``e`` is farther
-    than ``eps`` from the axis-aligned box [blo, bhi] along one of the 15 separating axes."""
-    b0, b1, b2 = 0.5 * (bhi[0] - blo[0]), 0.5 * (bhi[1] - blo[1]), 0.5 * (bhi[2] - blo[2])
-    t0, t1, t2 = c[0] - 0.5 * (bhi[0] + blo[0]), c[1] - 0.5 * (bhi[1] + blo[1]), c[2] - 0.5 * (bhi[2] + blo[2])
-    a00, a01, a02 = abs(rot[0, 0]), abs(rot[0, 1]), abs(rot[0, 2])
-    a10, a11, a12 = abs(rot[1, 0]), abs(rot[1, 1]), abs(rot[1, 2])
-    a20, a21, a22 = abs(rot[2, 0]), abs(rot[2, 1]), abs(rot[2, 2])
-    # the box's axes
-    if abs(t0) > e[0] * a00 + e[1] * a01 + e[2] * a02 + b0 + eps:
-        return True
-    if abs(t1) > e[0] * a10 + e[1] * a11 + e[2] * a12 + b1 + eps:
-        return True
-    if abs(t2) > e[0] * a20 + e[1] * a21 + e[2] * a22 + b2 + eps:
-        return True
-    # the part's axes
-    if abs(t0 * rot[0, 0] + t1 * rot[1, 0] + t2 * rot[2, 0]) > e[0] + b0 * a00 + b1 * a10 + b2 * a20 + eps:
-        return True
-    if abs(t0 * rot[0, 1] + t1 * rot[1, 1] + t2 * rot[2, 1]) > e[1] + b0 * a01 + b1 * a11 + b2 * a21 + eps:
-        return True
-    if abs(t0 * rot[0, 2] + t1 * rot[1, 2] + t2 * rot[2, 2]) > e[2] + b0 * a02 + b1 * a12 + b2 * a22 + eps:
-        return True
-    # cross products e_i x u_j (not normalised: the guard band scales with their length)
-    for j in range(3):
+def _sat_axes(rot, e, eps, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
+    """The 15 separating axes of an oriented box (axes ``rot`` columns, half extents ``e``) against
+    axis-aligned boxes: ``ax`` (15, 3) the axes, ``ra`` (15,) the box's radius on each plus the
+    guard band scaled to the axis length (inf for a degenerate axis, which never separates)."""
+    for i in range(3):  # the axis-aligned boxes' axes
+        ax[i, 0], ax[i, 1], ax[i, 2] = 0.0, 0.0, 0.0
+        ax[i, i] = 1.0
+        ra[i] = e[0] * abs(rot[i, 0]) + e[1] * abs(rot[i, 1]) + e[2] * abs(rot[i, 2]) + eps
+    for j in range(3):  # the oriented box's axes
+        ax[3 + j, 0], ax[3 + j, 1], ax[3 + j, 2] = rot[0, j], rot[1, j], rot[2, j]
+        ra[3 + j] = e[j] + eps
+    for j in range(3):  # cross products e_i x u_j
         ux, uy, uz = rot[0, j], rot[1, j], rot[2, j]
         for i in range(3):
             if i == 0:
@@ -136,21 +124,33 @@ def _obb_box_separated(rot, c, e, blo, bhi, eps):  # noqa: ANN001, ANN202  # pra
                 lx, ly, lz = uz, 0.0, -ux
             else:
                 lx, ly, lz = -uy, ux, 0.0
+            k = 6 + 3 * j + i
+            ax[k, 0], ax[k, 1], ax[k, 2] = lx, ly, lz
             n = np.sqrt(lx * lx + ly * ly + lz * lz)
             if n < 1e-9:
+                ra[k] = np.inf
                 continue
-            ra = (e[0] * abs(lx * rot[0, 0] + ly * rot[1, 0] + lz * rot[2, 0])
-                  + e[1] * abs(lx * rot[0, 1] + ly * rot[1, 1] + lz * rot[2, 1])
-                  + e[2] * abs(lx * rot[0, 2] + ly * rot[1, 2] + lz * rot[2, 2]))
-            rb = b0 * abs(lx) + b1 * abs(ly) + b2 * abs(lz)
-            if abs(t0 * lx + t1 * ly + t2 * lz) > ra + rb + eps * n:
-                return True
+            ra[k] = (e[0] * abs(lx * rot[0, 0] + ly * rot[1, 0] + lz * rot[2, 0])
+                     + e[1] * abs(lx * rot[0, 1] + ly * rot[1, 1] + lz * rot[2, 1])
+                     + e[2] * abs(lx * rot[0, 2] + ly * rot[1, 2] + lz * rot[2, 2])) + eps * n
+
+
+@numba.njit(cache=True, nogil=True)
+def _sat_separated(c, blo, bhi, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
+    """Whether the oriented box centred ``c`` (axes prepared by :func:`_sat_axes`) is separated
+    from the axis-aligned box [blo, bhi] by more than the guard band along one of the axes."""
+    b0, b1, b2 = 0.5 * (bhi[0] - blo[0]), 0.5 * (bhi[1] - blo[1]), 0.5 * (bhi[2] - blo[2])
+    t0, t1, t2 = c[0] - 0.5 * (bhi[0] + blo[0]), c[1] - 0.5 * (bhi[1] + blo[1]), c[2] - 0.5 * (bhi[2] + blo[2])
+    for k in range(15):
+        lx, ly, lz = ax[k, 0], ax[k, 1], ax[k, 2]
+        if abs(t0 * lx + t1 * ly + t2 * lz) > ra[k] + b0 * abs(lx) + b1 * abs(ly) + b2 * abs(lz):
+            return True
     return False
 
 
 @numba.njit(cache=True, nogil=True)
-def _pair_status(ofg, gv, gf, part_c, part_h, part_f, lo, hi, left, right, first, count, tris, root, eps,
-                 stack, gvo, gbox, gt, c):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
+def _pair_status(ofg, gv, gf, part_c, part_h, part_g, group_f, lo, hi, left, right, first, count, tris, root, eps,
+                 stack, gvo, gbox, ggbox, gt, c, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
     """0: the gripper in pose ``ofg`` (object from hand) is free of the object, 1: a gripper
     triangle intersects an object triangle (fcl's test, decided with the guard band), 2: fcl must decide.
 
@@ -164,12 +164,13 @@ def _pair_status(ofg, gv, gf, part_c, part_h, part_f, lo, hi, left, right, first
     for p in range(part_c.shape[0]):
         for i in range(3):
             c[i] = (ofg[i, 0] * part_c[p, 0] + ofg[i, 1] * part_c[p, 1] + ofg[i, 2] * part_c[p, 2]) + ofg[i, 3]
+        _sat_axes(rot, part_h[p], eps, ax, ra)
         stack[0] = root
         top = 1
         while top > 0:
             top -= 1
             node = stack[top]
-            if _obb_box_separated(rot, c, part_h[p], lo[node], hi[node], eps):
+            if _sat_separated(c, lo[node], hi[node], ax, ra):
                 continue
             if left[node] >= 0:
                 stack[top] = left[node]
@@ -188,41 +189,62 @@ def _pair_status(ofg, gv, gf, part_c, part_h, part_f, lo, hi, left, right, first
                         a0, a1, a2 = gvo[gf[f, 0], i], gvo[gf[f, 1], i], gvo[gf[f, 2], i]
                         gbox[f, 0, i] = min(a0, min(a1, a2)) - eps
                         gbox[f, 1, i] = max(a0, max(a1, a2)) + eps
-                moved = True
-            for f in range(part_f[p], part_f[p + 1]):
-                if (gbox[f, 0, 0] > hi[node, 0] or gbox[f, 1, 0] < lo[node, 0] or gbox[f, 0, 1] > hi[node, 1]
-                        or gbox[f, 1, 1] < lo[node, 1] or gbox[f, 0, 2] > hi[node, 2] or gbox[f, 1, 2] < lo[node, 2]):
-                    continue
-                for k in range(3):
+                for g in range(group_f.shape[0] - 1):  # and the boxes of the parts' triangle groups
                     for i in range(3):
-                        gt[k, i] = gvo[gf[f, k], i]
-                for t in range(first[node], first[node] + count[node]):
-                    tt = tris[t]
-                    if (min(tt[0, 0], min(tt[1, 0], tt[2, 0])) > gbox[f, 1, 0]
-                            or max(tt[0, 0], max(tt[1, 0], tt[2, 0])) < gbox[f, 0, 0]
-                            or min(tt[0, 1], min(tt[1, 1], tt[2, 1])) > gbox[f, 1, 1]
-                            or max(tt[0, 1], max(tt[1, 1], tt[2, 1])) < gbox[f, 0, 1]
-                            or min(tt[0, 2], min(tt[1, 2], tt[2, 2])) > gbox[f, 1, 2]
-                            or max(tt[0, 2], max(tt[1, 2], tt[2, 2])) < gbox[f, 0, 2]):
-                        continue  # the triangles' boxes are apart by more than the guard band
-                    r = _tri_tri(gt, tt, eps)
-                    if r == 1:
-                        return 1
-                    if r == 2:
-                        status = 2
+                        ggbox[g, 0, i], ggbox[g, 1, i] = np.inf, -np.inf
+                        for f in range(group_f[g], group_f[g + 1]):
+                            ggbox[g, 0, i] = min(ggbox[g, 0, i], gbox[f, 0, i])
+                            ggbox[g, 1, i] = max(ggbox[g, 1, i], gbox[f, 1, i])
+                moved = True
+            for g in range(part_g[p], part_g[p + 1]):
+                if (ggbox[g, 0, 0] > hi[node, 0] or ggbox[g, 1, 0] < lo[node, 0] or ggbox[g, 0, 1] > hi[node, 1]
+                        or ggbox[g, 1, 1] < lo[node, 1] or ggbox[g, 0, 2] > hi[node, 2] or ggbox[g, 1, 2] < lo[node, 2]):
+                    continue
+                status = _group_leaf(gvo, gf, gbox, group_f[g], group_f[g + 1], lo, hi, first, count, tris, node, eps,
+                                     gt, status)
+                if status == 1:
+                    return 1
     return status
 
 
 @numba.njit(cache=True, nogil=True)
-def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_f, o_from_w, obox, lo, hi, left, right, first,
-               count, tris, roots, skip, eps, hit, need_support, pair_i, pair_k):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
+def _group_leaf(gvo, gf, gbox, f0, f1, lo, hi, first, count, tris, node, eps, gt, status):  # noqa: ANN001, ANN202  # pragma: no cover
+    """The gripper triangles ``f0:f1`` (moved) against an object leaf's triangles: 1 on a sure
+    intersection, else ``status`` raised to 2 on a close call."""
+    for f in range(f0, f1):
+        if (gbox[f, 0, 0] > hi[node, 0] or gbox[f, 1, 0] < lo[node, 0] or gbox[f, 0, 1] > hi[node, 1]
+                or gbox[f, 1, 1] < lo[node, 1] or gbox[f, 0, 2] > hi[node, 2] or gbox[f, 1, 2] < lo[node, 2]):
+            continue
+        for k in range(3):
+            for i in range(3):
+                gt[k, i] = gvo[gf[f, k], i]
+        for t in range(first[node], first[node] + count[node]):
+            tt = tris[t]
+            if (min(tt[0, 0], min(tt[1, 0], tt[2, 0])) > gbox[f, 1, 0]
+                    or max(tt[0, 0], max(tt[1, 0], tt[2, 0])) < gbox[f, 0, 0]
+                    or min(tt[0, 1], min(tt[1, 1], tt[2, 1])) > gbox[f, 1, 1]
+                    or max(tt[0, 1], max(tt[1, 1], tt[2, 1])) < gbox[f, 0, 1]
+                    or min(tt[0, 2], min(tt[1, 2], tt[2, 2])) > gbox[f, 1, 2]
+                    or max(tt[0, 2], max(tt[1, 2], tt[2, 2])) < gbox[f, 0, 2]):
+                continue  # the triangles' boxes are apart by more than the guard band
+            r = _tri_tri(gt, tt, eps)
+            if r == 1:
+                return 1
+            if r == 2:
+                status = 2
+    return status
+
+
+@numba.njit(cache=True, nogil=True)
+def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o_from_w, obox, lo, hi, left, right,
+               first, count, tris, roots, skip, eps, hit, need_support, pair_i, pair_k):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
     """Decide what can be decided without fcl; returns how many (pose, object) pairs fcl must check.
 
     Args:
         poses: (n, 4, 4) world from hand.  s_from_w: (4, 4) support from world.  half: (3,) support half extents.
-        gv: (V, 3) gripper vertices, hand frame; gf: (F, 3) its triangles, part by part (part ``p``:
-            ``gf[part_f[p]:part_f[p + 1]]``).  part_c, part_h: (P, 3) centres / half extents of the
-            gripper parts' boxes, hand frame.
+        gv: (V, 3) gripper vertices, hand frame; gf: (F, 3) its triangles in groups, part by part
+            (part ``p``: groups ``part_g[p]:part_g[p + 1]``; group ``g``: ``gf[group_f[g]:group_f[g + 1]]``).
+            part_c, part_h: (P, 3) centres / half extents of the gripper parts' boxes, hand frame.
         o_from_w: (K, 4, 4) object from world.  obox: (K, 2, 3) object boxes, support frame.
         lo, hi, left, right, first, count, tris: all objects' trees (:func:`triangle_tree`),
             concatenated; ``roots`` (K,) each object's root.
@@ -236,6 +258,9 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_f, o_from_w, 
     stack = np.empty(256, np.int64)
     gvo = np.empty_like(gv)
     gbox = np.empty((gf.shape[0], 2, 3))
+    ggbox = np.empty((group_f.shape[0] - 1, 2, 3))
+    ax = np.empty((15, 3))
+    ra = np.empty(15)
     gt = np.empty((3, 3))
     cen = np.empty(3)
     q = np.empty((4, 4))
@@ -296,8 +321,8 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_f, o_from_w, 
                 for c in range(4):
                     ofg[r, c] = (o_from_w[k, r, 0] * poses[i, 0, c] + o_from_w[k, r, 1] * poses[i, 1, c]) + (
                         o_from_w[k, r, 2] * poses[i, 2, c] + o_from_w[k, r, 3] * poses[i, 3, c])
-            st = _pair_status(ofg, gv, gf, part_c, part_h, part_f, lo, hi, left, right, first, count, tris, roots[k],
-                              eps, stack, gvo, gbox, gt, cen)
+            st = _pair_status(ofg, gv, gf, part_c, part_h, part_g, group_f, lo, hi, left, right, first, count, tris,
+                              roots[k], eps, stack, gvo, gbox, ggbox, gt, cen, ax, ra)
             if st == 0:
                 continue
             if st == 1:

@@ -41,6 +41,7 @@ class CollisionStats:
 
 
 _EPS = 1e-6  # m: guard band of every decision taken without fcl
+GRIPPER_GROUP = 16  # gripper triangles per group box
 
 
 def box_corners(extents: np.ndarray) -> np.ndarray:
@@ -120,10 +121,23 @@ class SceneCollider:
         parts = G.collision_parts(opening)  # hand, fingers: their boxes (hand frame) and triangles
         self._part_c = np.array([np.mean(m.bounds, axis=0) for m in parts], np.float64)
         self._part_h = np.array([np.ptp(m.bounds, axis=0) / 2 for m in parts], np.float64)
-        self._part_f = np.concatenate([[0], np.cumsum([len(m.faces) for m in parts])]).astype(np.int64)
-        self._grip_faces = np.asarray(grip.faces, np.int64)
-        if len(self._grip_faces) != self._part_f[-1]:
+        from grasplab_datagen.scenes._collide_kernels import triangle_tree
+
+        faces = np.asarray(grip.faces, np.int64)
+        if len(faces) != sum(len(m.faces) for m in parts):
             raise AssertionError("the Panda collision mesh is not its parts concatenated")
+        order, group_f, part_g, f0 = [], [0], [0], 0
+        for m in parts:  # each part's triangles in small groups (the leaves of its own tree), each with a box
+            _, _, left, _, first, count, _, leaf_order = triangle_tree(grip.vertices, faces[f0:f0 + len(m.faces)],
+                                                                       leaf=GRIPPER_GROUP, with_order=True)
+            base = len(order)
+            order.extend((f0 + leaf_order).tolist())
+            group_f.extend(base + int(first[j] + count[j]) for j in np.flatnonzero(left < 0))
+            part_g.append(len(group_f) - 1)
+            f0 += len(m.faces)
+        self._grip_faces = faces[np.array(order, np.int64)]
+        self._group_f = np.array(group_f, np.int64)
+        self._part_g = np.array(part_g, np.int64)
         self._request = fcl.CollisionRequest()
         self.stats = CollisionStats()
 
@@ -162,8 +176,8 @@ class SceneCollider:
         cap = n * len(self._objects)
         pair_i, pair_k = np.empty(cap, np.int64), np.empty(cap, np.int64)
         m = K.scene_pass(poses, self.support_from_world, self.support_half, self.grip_vertices, self._grip_faces,
-                         self._part_c, self._part_h, self._part_f, self._o_from_w, self.object_boxes, *self._tree,
-                         self._roots, skip, _EPS, hit, need_support, pair_i, pair_k)
+                         self._part_c, self._part_h, self._part_g, self._group_f, self._o_from_w, self.object_boxes,
+                         *self._tree, self._roots, skip, _EPS, hit, need_support, pair_i, pair_k)
         for i in np.flatnonzero(need_support & ~hit).tolist():
             self.stats.support_fcl += 1
             hit[i] = self._collide(self._support, poses[i])
