@@ -71,6 +71,8 @@ class CollisionNetConfig:
     k_neighbours: int = 64
     fast_mlp: tuple[int, ...] = (32, 64, 128)
     fast_fc: tuple[int, ...] = (64,)
+    anchors: str = "4"  # fast model: the anchor set (:data:`ANCHOR_SETS`)
+    camera_feature: bool = False  # fast model: the camera's position in the hand frame enters the head
     extra: dict = field(default_factory=dict, compare=False)
 
     def to_dict(self) -> dict:
@@ -172,15 +174,22 @@ class CollisionQueryNet(nn.Module):
         for a, b in zip(ch[:-1], ch[1:], strict=True):
             layers += [nn.Conv1d(a, b, 1, bias=False), nn.BatchNorm1d(b), nn.ReLU(inplace=True)]
         self.point_mlp = nn.Sequential(*layers)
-        self.head = nn.Sequential(_fc([cfg.fast_mlp[-1], *cfg.fast_fc], cfg.dropout), nn.Linear(cfg.fast_fc[-1], 1))
+        c = cfg.fast_mlp[-1] + (3 if cfg.camera_feature else 0)
+        self.head = nn.Sequential(_fc([c, *cfg.fast_fc], cfg.dropout), nn.Linear(cfg.fast_fc[-1], 1))
 
-    def forward(self, local: torch.Tensor) -> torch.Tensor:
+    def forward(self, local: torch.Tensor, camera: torch.Tensor | None = None) -> torch.Tensor:
+        """(P, k, 3) hand-frame neighbourhoods (+ (P, 3) the camera in the hand frame, m, for
+        ``camera_feature`` models) -> (P,) logits."""
         layers = _folded(self.point_mlp) if _fast_inference(self) else None
         if layers is not None:  # inference: BN folded, channels-last, cache-sized chunks (same outputs to rounding)
             w1, b1 = layers[0]
             f = grouped_mlp_max([(w1 / 0.1, b1), *layers[1:]], local)
         else:
             f = self.point_mlp(local.transpose(1, 2) / 0.1).amax(-1)
+        if self.cfg.camera_feature:
+            if camera is None:
+                raise ValueError("this model takes the camera's position in the hand frame (camera_feature)")
+            f = torch.cat([f, camera.to(f)], 1)
         return self.head(f)[:, 0]
 
 
@@ -206,11 +215,27 @@ ANCHORS = np.array([[0.0, 0.0, 0.1034], [0.045, 0.0, 0.085], [-0.045, 0.0, 0.085
                    np.float32)
 """Hand-frame points the fast model gathers scene points around: grasp centre, both fingers, palm."""
 
+HAND_ANCHORS = np.array([[0.0, 0.0, 0.1034],  # between the finger pads
+                         [0.05, 0.0, 0.105], [-0.05, 0.0, 0.105],  # finger tips
+                         [0.05, 0.0, 0.07], [-0.05, 0.0, 0.07],  # finger bases
+                         [0.0, 0.0, 0.075],  # between the fingers, near the palm
+                         [0.0, 0.0, 0.045], [0.08, 0.0, 0.04], [-0.08, 0.0, 0.04],  # palm centre and ends
+                         [0.0, 0.0, 0.01]], np.float32)  # the hand's back
+"""Ten anchors over the whole Panda hand (fingers 0.058-0.112 m deep at x = +-0.04-0.06, the hand body
+about x in [-0.1, 0.1], z in [0, 0.066]), for the ``anchors='hand'`` fast presets."""
 
-def anchor_points(cam_from_grasp: torch.Tensor) -> torch.Tensor:
-    """(P, A, 3) the :data:`ANCHORS` of each pose, camera frame."""
-    a = torch.from_numpy(ANCHORS).to(cam_from_grasp)
+ANCHOR_SETS = {"4": ANCHORS, "hand": HAND_ANCHORS}
+
+
+def anchor_points(cam_from_grasp: torch.Tensor, anchors: np.ndarray = ANCHORS) -> torch.Tensor:
+    """(P, A, 3) the anchors (default :data:`ANCHORS`) of each pose, camera frame."""
+    a = torch.from_numpy(anchors).to(cam_from_grasp)
     return a[None] @ cam_from_grasp[:, :3, :3].transpose(1, 2) + cam_from_grasp[:, None, :3, 3]
+
+
+def camera_in_hand(cam_from_grasp: torch.Tensor) -> torch.Tensor:
+    """(P, 3) the camera's origin in each pose's hand frame, ``-R^T t``, m."""
+    return -(cam_from_grasp[:, None, :3, 3] @ cam_from_grasp[:, :3, :3])[:, 0]
 
 
 def grasp_centre(cam_from_grasp: torch.Tensor) -> torch.Tensor:
@@ -231,20 +256,22 @@ def faithful_inputs(scene: torch.Tensor, cam_from_grasp: torch.Tensor, n_gripper
     return xyz, flags
 
 
-def query_inputs(scene: torch.Tensor, cam_from_grasp: torch.Tensor, k: int, chunk: int = 1024) -> torch.Tensor:
-    """``k / 4`` scene points (N, 3) nearest each of the 4 gripper anchors, in the gripper frame: (P, k, 3).
+def query_inputs(scene: torch.Tensor, cam_from_grasp: torch.Tensor, k: int, chunk: int = 1024,
+                 anchors: np.ndarray = ANCHORS) -> torch.Tensor:
+    """``k / A`` scene points (N, 3) nearest each of the A gripper anchors (default the 4 of
+    :data:`ANCHORS`), in the gripper frame: (P, k, 3).
 
     ``scene`` is (N, 3) shared by all poses, or (P, N, 3) one per pose.
     """
     poses = cam_from_grasp.to(scene)
-    per = max(1, k // len(ANCHORS))
+    per = max(1, k // len(anchors))
     out = []
     for s in range(0, len(poses), chunk):
         p = poses[s:s + chunk]
         sc = scene if scene.dim() == 2 else scene[s:s + chunk]
-        anc = anchor_points(p)  # (p, A, 3)
+        anc = anchor_points(p, anchors)  # (p, A, 3)
         if sc.dim() == 2:
-            d = torch.cdist(anc.reshape(-1, 3), sc).reshape(len(p), len(ANCHORS), -1)
+            d = torch.cdist(anc.reshape(-1, 3), sc).reshape(len(p), len(anchors), -1)
             idx = torch.topk(d, min(per, sc.shape[0]), dim=2, largest=False).indices.reshape(len(p), -1)
             pts = sc[idx]
         else:
@@ -265,11 +292,14 @@ def classify(model: nn.Module, scene: np.ndarray, cam_from_grasp: np.ndarray, ba
     if cfg.model == "fast":
         # the k / 4 nearest scene points of every anchor of every pose at once (an exact grid kNN),
         # moved into each pose's frame in the same pass
-        per = min(max(1, cfg.k_neighbours // len(ANCHORS)), len(s))
-        anc = anchor_points(poses).numpy().reshape(-1, 3)
+        anchors = ANCHOR_SETS[cfg.anchors]
+        per = min(max(1, cfg.k_neighbours // len(anchors)), len(s))
+        anc = anchor_points(poses, anchors).numpy().reshape(-1, 3)
         idx = knn(s.numpy(), anc, per).reshape(len(poses), -1)
         local = torch.from_numpy(points_in_frames(s.numpy(), idx, poses.numpy()))
-        out = [torch.sigmoid(model(local[i:i + batch])) for i in range(0, len(poses), batch)]
+        cam = camera_in_hand(poses) if cfg.camera_feature else None
+        out = [torch.sigmoid(model(local[i:i + batch], None if cam is None else cam[i:i + batch]))
+               for i in range(0, len(poses), batch)]
     else:
         n = cfg.scene_points
         rng = np.random.default_rng(0)

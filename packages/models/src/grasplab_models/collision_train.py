@@ -101,7 +101,10 @@ class SampleLoader:
         poses = torch.from_numpy(read_rows(self.poses, s.grasp).astype(np.float32))
         y = torch.from_numpy(s.label.astype(np.float32))
         if cfg.model == "fast":  # each sample against its own view's points, one batched top-k
-            return (query_inputs(scene, poses, cfg.k_neighbours),), y
+            from grasplab_models.collision_net import ANCHOR_SETS, camera_in_hand
+
+            local = query_inputs(scene, poses, cfg.k_neighbours, anchors=ANCHOR_SETS[cfg.anchors])
+            return ((local, camera_in_hand(poses)) if cfg.camera_feature else (local,)), y
         return faithful_inputs(scene, poses, cfg.gripper_points), y
 
 

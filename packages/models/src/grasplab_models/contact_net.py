@@ -23,7 +23,7 @@ Losses (eq. 4.10-4.15, weights 1 / 10 / 1):
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import torch
@@ -98,6 +98,9 @@ PRESETS: dict[str, ContactNetConfig] = {
         global_mlp=(128, 256), fp=((128, 128), (128, 64), (64, 64)), head_channels=64, topk=128, batch=4, lr=2e-3,
         decay=0.9, decay_samples=20000),
 }
+# the `cpu` training profile's model (docs/learning.md): cpu-small's layers on the support plane's
+# frame, at most 20 % of the points on the support, its sides left out
+PRESETS["cpu"] = replace(PRESETS["cpu-small"], name="cpu", frame="plane", support_share=0.2, drop_below=True)
 
 
 def gram_schmidt_torch(approach: torch.Tensor, baseline: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -18,7 +18,7 @@ beyond it along the approach. Shapes are channels-last: ``(B, M, ...)``.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 import torch
@@ -97,6 +97,9 @@ PRESETS: dict[str, GraspNetConfig] = {
                                 fp_mlps=((128, 128), (128, 128)), crop_nsample=32, crop_mlp=(32, 64, 128),
                                 op_mlp=(64, 64), tol_mlp=(64, 64), batch=2, lr=2e-3),
 }
+# the `cpu` training profile's model (docs/learning.md): cpu-small on the support plane's frame,
+# at most 20 % of the points on the support, its sides left out
+PRESETS["cpu"] = replace(PRESETS["cpu-small"], name="cpu", frame="plane", support_share=0.2, drop_below=True)
 
 
 def grasp_views(n: int = 300) -> np.ndarray:
