@@ -30,27 +30,20 @@ from _report import write_report  # noqa: E402
 def main(out: str = "reports/bench_curvature.json", n_scenes: int = 4) -> None:
     import trimesh
     from bench_scenes import _fixture
-    from grasplab_core.store import open_store
+    from grasplab_core.scenes import SceneReader
     from grasplab_datagen.curvature.measure import mean_curvature_measure
-    from grasplab_datagen.scenes.assets import library_index
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
 
     lib, grasps = _fixture(Path("data/bench"))
     ds = Path("data/bench/fork01")
     build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds,
                  progress=False)
-    st = open_store(ds / "scenes.zarr")
-    index = library_index(str(lib))
-    names = st["scene_objects"].strings("object_name")
+    reader = SceneReader(ds / "scenes.zarr")
     cpu = {"ours_modified": 0.0, "ours_unmodified": 0.0, "trimesh": 0.0}
     verts, agree, worst = [], [], 0.0
     r = 0.01
     for k in range(n_scenes):
-        sl = st.child_slice("scenes", "object_ends", k)
-        arrays = []
-        for n in names[sl]:
-            m = trimesh.load(lib / index[n]["mesh_path"], force="mesh", process=False)
-            arrays.append((np.asarray(m.vertices), np.asarray(m.faces)))
+        arrays = [reader.mesh(o.name) for o in reader.scene(k).objects]
         t = time.process_time()
         [mean_curvature_measure(v, f, r) for v, f in arrays]
         cpu["ours_modified"] += time.process_time() - t

@@ -254,7 +254,7 @@ def write_set(ps: ParitySet, out: Path, lib: Path, grasps: Path) -> Path:
 
     Skipped when the folder already holds the same set.
     """
-    from grasplab_core.store import open_store
+    from grasplab_core.scenes import SceneReader
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
 
     root = out / ps.name
@@ -265,13 +265,12 @@ def write_set(ps: ParitySet, out: Path, lib: Path, grasps: Path) -> Path:
     build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=ps.scenes,
                               split=ps.split, min_objects=ps.objects[0], max_objects=ps.objects[1], seed=ps.seed),
                  ds, progress=False)
-    st = open_store(ds / "scenes.zarr", kind="scenes")
-    all_names = st["scene_objects"].strings("object_name")
+    reader = SceneReader(ds / "scenes.zarr")
+    st = reader.store
     scenes = []
-    for k in range(ps.scenes):
-        os_ = st.child_slice("scenes", "object_ends", k)
-        gs = st.child_slice("scenes", "grasp_ends", k)
-        scenes.append((list(all_names[os_]), np.asarray(st["scene_objects"]["world_from_object"][os_]),
+    for scene in reader.scenes(range(ps.scenes)):
+        gs = st.child_slice("scenes", "grasp_ends", scene.index)
+        scenes.append(([o.name for o in scene.objects], np.stack([o.world_from_object for o in scene.objects]),
                        np.asarray(st["grasps"]["world_from_grasp"][gs], np.float64)))
     counts = write_root(root, lib, scenes, ps.per_frame, ps.edge, ps.dtype, ps.seed)
     done.write_text(json.dumps({"set": asdict(ps) | {"objects": list(ps.objects)}, "scenes": counts}, indent=2))

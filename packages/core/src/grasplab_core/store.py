@@ -22,6 +22,7 @@ Example:
 from __future__ import annotations
 
 import json
+import os
 import shutil
 import sys
 import uuid
@@ -52,6 +53,9 @@ def _seal(root: zarr.Group, tmp: Path, header: dict[str, Any], external: Collect
     """Hash every file of the finished temporary store and write the complete header with its
     manifest and content digest (one write of the root ``zarr.json``)."""
     header = json.loads(json.dumps({**header, "complete": True}, default=json_default))
+    for ref in (header.get("references") or {}).values():  # also where the input is from here: a moved tree still reads
+        if isinstance(ref, dict) and ref.get("path") and "://" not in str(ref["path"]):
+            ref["relative"] = os.path.relpath(Path(ref["path"]).resolve(), tmp.parent.resolve())
     manifest = integrity.build_manifest(tmp, external)
     header["content_digest"] = integrity.content_digest(header, manifest)
     root.attrs.update({ATTR: header, MANIFEST_ATTR: manifest})
@@ -684,20 +688,45 @@ def reference(path: str | Path) -> dict[str, Any]:
             "content_digest": h.get("content_digest"), "kind": h.get("kind")}
 
 
-def check_references(where: str, header: Mapping[str, Any]) -> list[str]:
-    """Problems of a store's inputs: missing, or with another content digest than when it was built."""
-    out = []
-    for role, ref in (header.get("references") or {}).items():
-        path = ref.get("path")
+def resolve_reference(where: str | Path, role: str, ref: Mapping[str, Any]) -> str:
+    """Where the ``role`` input of the store at ``where`` is now: its path relative to that store (a tree
+    moved or copied as a whole), else the absolute path it was built from. The first of the two that
+    holds a store is the input, and it must still have the content digest it had then (a rebuilt
+    input beside the store is refused, never passed over for an older copy elsewhere).
+
+    Raises:
+        StoreError: neither place holds the store, or it changed since (one line naming it).
+    """
+    places = []
+    if ref.get("relative") and "://" not in str(where):
+        places.append(os.path.normpath(Path(where).parent.resolve() / ref["relative"]))
+    if ref.get("path"):
+        places.append(str(ref["path"]))
+    errors = []
+    for place in dict.fromkeys(places):
         try:
-            h = read_header(path)
+            h = read_header(place)
         except StoreError as e:
-            out.append(f"{where}: its {role} store {path} cannot be opened ({e}); it was built from it")
+            errors.append(str(e))
             continue
         if ref.get("content_digest") and h.get("content_digest") != ref["content_digest"]:
-            out.append(f"{where}: its {role} store {path} changed since it was built from it (content digest "
-                       f"{h.get('content_digest')} vs {ref['content_digest']}: rebuilt or modified); "
-                       f"{integrity.rebuild_hint(header)}")
+            raise StoreError(f"{where}: its {role} store {place} changed since it was built from it (content digest "
+                             f"{h.get('content_digest')} vs {ref['content_digest']}: rebuilt or modified)")
+        return place
+    raise StoreError(f"{where}: its {role} store {ref.get('path')} cannot be opened ({errors[-1] if errors else 'no path'})"
+                     f"{f', nor {places[0]}' if len(places) > 1 else ''}; it was built from it")
+
+
+def check_references(where: str, header: Mapping[str, Any]) -> list[str]:
+    """Problems of a store's inputs: missing (at their relative and absolute paths), or with another content
+    digest than when it was built."""
+    out = []
+    for role, ref in (header.get("references") or {}).items():
+        try:
+            resolve_reference(where, role, ref)
+        except StoreError as e:
+            changed = "changed since" in str(e)
+            out.append(f"{e}; {integrity.rebuild_hint(header)}" if changed else str(e))
     return out
 
 
@@ -837,9 +866,12 @@ def validate_store(path: str | Path, allow_incomplete: bool = False,
         seen = _seen if _seen is not None else {str(path.resolve())}
         problems.extend(check_references(str(path), header))
         for role, ref in (header.get("references") or {}).items():
-            rp = ref.get("path")
-            if not rp or not Path(rp).exists() or str(Path(rp).resolve()) in seen:
-                continue  # a missing input is reported by check_references
+            try:
+                rp = resolve_reference(path, role, ref)
+            except StoreError:
+                continue  # a missing or changed input is reported by check_references
+            if "://" in rp or str(Path(rp).resolve()) in seen:
+                continue
             seen.add(str(Path(rp).resolve()))
             problems.extend(f"{role} store {rp} (an input of {path}): {q}"
                             for q in validate_store(rp, references=True, _seen=seen))

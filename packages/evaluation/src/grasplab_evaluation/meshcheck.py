@@ -17,11 +17,11 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from grasplab_core import gripper as G
 from grasplab_core.grasps import invert_transform, transform_points
-from grasplab_core.store import open_store
 
 SURFACE_SAMPLES = 3000
 """Surface samples per object mesh for the *grasping* test."""
@@ -165,24 +165,26 @@ def points_in_closing_region(points: np.ndarray, poses: np.ndarray, opening: flo
     return np.bincount(pose_of[inside], minlength=len(poses))
 
 
-def scene_meshes(scenes_store: str | Path, scene: int) -> tuple[list[tuple[str, np.ndarray]], tuple[np.ndarray, np.ndarray]]:
-    """The object meshes (path, world_from_object) and the support box (extents, world_from_support)
-    of one scene of a scenes store."""
-    st = open_store(scenes_store, kind="scenes")
-    lib = Path(st.header["library"])
-    libst = open_store(lib / "library.zarr", kind="library")
-    mesh_of = dict(zip(libst["objects"].strings("name"), libst["objects"].strings("mesh_path"), strict=True))
-    os_ = st.child_slice("scenes", "object_ends", scene)
-    names = st["scene_objects"].strings("object_name")[os_]
-    poses = np.asarray(st["scene_objects"]["world_from_object"][os_])
-    meshes = [(str(lib / mesh_of[name]), pose) for name, pose in zip(names, poses, strict=True)]
-    return meshes, (np.asarray(st["scenes"]["support_extents"][scene]), np.asarray(st["scenes"]["world_from_support"][scene]))
+@lru_cache(maxsize=8)
+def _scenes(scenes_store: str) -> Any:
+    from grasplab_core.scenes import SceneReader
+
+    return SceneReader(scenes_store)
+
+
+def scene_meshes(scenes: str | Path | Any, scene: int) -> tuple[list[tuple[str, np.ndarray]], tuple[np.ndarray, np.ndarray]]:
+    """The object meshes (checked path, world_from_object) and the support box (extents, world_from_support)
+    of one scene of a scenes store (a path, opened once per process, or a
+    :class:`~grasplab_core.scenes.SceneReader`)."""
+    reader = _scenes(str(scenes)) if isinstance(scenes, str | Path) else scenes
+    s = reader.scene(scene)
+    return [(str(o.mesh), o.world_from_object) for o in s.objects], (s.support_extents, s.world_from_support)
 
 
 class SceneMeshChecker(MeshScene):
     """Full-mesh checks for the grasps of one scene of a scenes store (world frame)."""
 
-    def __init__(self, scenes_store: str | Path, scene: int, opening: float = G.MAX_OPENING) -> None:
+    def __init__(self, scenes_store: str | Path | Any, scene: int, opening: float = G.MAX_OPENING) -> None:
         meshes, box = scene_meshes(scenes_store, scene)
         super().__init__(meshes, box, opening)
 
@@ -195,9 +197,10 @@ def recheck(views: str | Path, refined: str | Path, out: str | Path) -> dict[str
     """Re-check a ``models refine`` file on the full meshes; writes the inputs of ``evaluation refine``."""
     from grasplab_core.artefacts import read_artefact, write_artefact
     from grasplab_core.reader import ViewReader
+    from grasplab_core.scenes import SceneReader
 
     r = ViewReader(views)
-    scenes = r.store.header["scenes_store"]
+    scenes = SceneReader.of_views(r)
     a = read_artefact(refined, "refinements")
     z = a.arrays
     n = len(z["view"])

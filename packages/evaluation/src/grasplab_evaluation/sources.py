@@ -1,8 +1,8 @@
 """Where frames and predictions come from: our views stores, or a GraspNet-1Billion root on disk.
 
-**Embedded** (``--data SHARDS.zarr``): frame ``v`` is view ``v`` of a views store; its scene comes
-from the scenes store named in the views header, the meshes from that scene store's object
-library. Predictions live in a folder with one file per view, camera frame of that view:
+**Embedded** (``--data SHARDS.zarr``): frame ``v`` is view ``v`` of a views store; its scene and the
+meshes come from :class:`grasplab_core.scenes.SceneReader` (the scenes store the views were rendered
+from, its object library). Predictions live in a folder with one file per view, camera frame of that view:
 
 * ``%06d.npy``: (n, 17) GraspNet-1Billion rows (score, width, height, depth, R row-major with
   columns approach / width / height, translation, object id); or
@@ -107,16 +107,6 @@ def _model(path: str, voxel: float, density: float = 5e4) -> tuple[np.ndarray, F
     return voxel_downsample(np.concatenate([pts, v]), voxel), ForceClosure(v, f)
 
 
-@lru_cache(maxsize=8)
-def _scenes_and_meshes(scenes_path: str, library: str) -> tuple[object, dict[str, str]]:
-    """The scenes store and the library's name -> mesh path, opened once per process (not per frame)."""
-    from grasplab_core.store import open_store
-
-    lib = open_store(Path(library) / "library.zarr", kind="library")
-    return (open_store(scenes_path, kind="scenes"),
-            dict(zip(lib["objects"].strings("name"), lib["objects"].strings("mesh_path"), strict=True)))
-
-
 @dataclass
 class EmbeddedSource:
     """Frames = the views of one of our views stores."""
@@ -126,51 +116,43 @@ class EmbeddedSource:
     def __post_init__(self) -> None:
         from grasplab_core.errors import StoreError
         from grasplab_core.reader import ViewReader
-        from grasplab_core.store import check_references, open_store
+        from grasplab_core.scenes import SceneReader
+        from grasplab_core.store import check_references
 
         r = ViewReader(self.views)  # files checked against the manifest, camera poses rigid
         self.n = len(r)
         self.scene_index = r.scene_index
         self.world_from_cam = r.world_from_cam
-        scenes_path = r.store.header.get("scenes_store")
-        if not scenes_path or not Path(scenes_path).exists():
-            raise InputError(f"{self.views}: its scenes store {scenes_path!r} is not there; evaluation needs it")
-        self.scenes_path = scenes_path
-        sc = open_store(scenes_path, kind="scenes")
-        # the scenes (and their library) must still be what the views were rendered from
-        problems = check_references(str(self.views), r.store.header) + check_references(scenes_path, sc.header)
+        # the scenes and their library, found relative to the views (a moved tree) or where they were, and
+        # still what the views were rendered from (content digests; every mesh's hash before its first use)
+        self.scenes = SceneReader.of_views(r)
+        problems = check_references(self.scenes.path, self.scenes.header)
         if problems:
             raise StoreError(problems[0])
-        if self.n and int(self.scene_index.max()) >= sc.n("scenes"):
+        self.scenes_path = self.scenes.path
+        if self.n and int(self.scene_index.max()) >= len(self.scenes):
             raise StoreError(f"{self.views}: views/scene_index reaches scene {int(self.scene_index.max())}, but "
-                             f"{scenes_path} holds {sc.n('scenes')} scenes; render the views again")
-        self.split = sc.header.get("config", {}).get("split")
-        lib = Path(sc.header.get("library", ""))
-        if not (lib / "library.zarr").exists():
-            raise InputError(f"{scenes_path}: its library {lib} is not there; evaluation needs the meshes")
-        self.library = str(lib)
-        self.identity = {"views": str(Path(self.views).resolve()), "scenes": str(Path(scenes_path).resolve()),
+                             f"{self.scenes_path} holds {len(self.scenes)} scenes; render the views again")
+        self.split = self.scenes.split
+        self.library = str(self.scenes.library)
+        self.identity = {"views": str(Path(self.views).resolve()), "scenes": str(Path(self.scenes_path).resolve()),
                          "library": self.library, "split": self.split,
                          "views_digest": r.store.header.get("content_digest"),
-                         "render_config": r.store.header.get("config"), "variant": sc.header.get("variant")}
+                         "render_config": r.store.header.get("config"), "variant": self.scenes.header.get("variant")}
 
     def keys(self) -> list[str]:
         return [f"{v:06d}" for v in range(self.n)]
 
     def frame(self, key: str, proto: Protocol) -> Frame:
         v = int(key)
-        sc, mesh_of = _scenes_and_meshes(self.scenes_path, self.library)
-        k = int(self.scene_index[v])
+        scene = self.scenes.scene(int(self.scene_index[v]))
         cam_from_world = np.linalg.inv(self.world_from_cam[v])
-        os_ = sc.child_slice("scenes", "object_ends", k)
-        names = sc["scene_objects"].strings("object_name")[os_]
-        poses = np.asarray(sc["scene_objects"]["world_from_object"][os_])
         objects = []
-        for name, pose in zip(names, poses, strict=True):
-            pts, fc = _model(str(Path(self.library) / mesh_of[name]), proto.model_voxel)
-            t = cam_from_world @ pose
-            objects.append(FrameObject(name, pts @ t[:3, :3].T + t[:3, 3], t, fc))
-        ext = np.asarray(sc["scenes"]["support_extents"][k])
+        for o in scene.objects:
+            pts, fc = _model(str(o.mesh), proto.model_voxel)
+            t = cam_from_world @ o.world_from_object
+            objects.append(FrameObject(o.name, pts @ t[:3, :3].T + t[:3, 3], t, fc))
+        ext = scene.support_extents
         table = table_points(float(ext[0]), float(ext[1]), proto.table_thickness, proto.table_grid)
         table = table @ cam_from_world[:3, :3].T + cam_from_world[:3, 3]  # world = table frame (top at z = 0)
         return Frame(key, objects, table)

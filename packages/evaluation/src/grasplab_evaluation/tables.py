@@ -85,16 +85,14 @@ def _views_data(views: str | Path | None) -> dict[str, Any] | None:
         raise InputError(f"--data {views}: cannot open the views store ({e})") from None
     out: dict[str, Any] = {"views_store": str(Path(views).resolve()), "views": st.n("views"),
                            "variant": st.header.get("variant")}
-    sc = st.header.get("scenes_store")
-    if sc:
-        try:
-            scenes = open_store(sc)
-            out["scenes"] = scenes.n("scenes")
-            lib = Path(scenes.header.get("library", ""))
-            libh = open_store(lib / "library.zarr").header
-            out["library_source"] = (libh.get("config") or {}).get("source")
-        except Exception:  # noqa: BLE001 - identity is informative; a moved library leaves it unknown
-            pass
+    try:
+        from grasplab_core.scenes import SceneReader
+
+        scenes = SceneReader.of_views(views)
+        out["scenes"] = len(scenes)
+        out["library_source"] = (scenes.library_store.header.get("config") or {}).get("source")
+    except Exception:  # noqa: BLE001 - identity is informative; a missing or changed input leaves it unknown
+        pass
     return out
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from grasplab_core.grasps import transform_points
@@ -33,22 +34,15 @@ def mesh_curvature(path: str, radius: float = 0.01, bound: float = 0.1, modified
     return v, f, h, curvature_colours(h, bound)
 
 
-def scene_curvature(scenes_store: str | Path, k: int, radius: float = 0.01, bound: float = 0.1,
+def scene_curvature(scenes: Any, k: int, radius: float = 0.01, bound: float = 0.1,
                     modified: bool = True) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Per scene object: world-frame vertices, faces and colours (the support is not coloured)."""
-    from grasplab_core.store import open_store
+    """Per object of scene ``k`` of a scenes store (a path or a :class:`~grasplab_core.scenes.SceneReader`):
+    world-frame vertices (V, 3) m, faces and colours (V, 3) in [0, 1] (the support is not coloured)."""
+    from grasplab_core.scenes import SceneReader
 
-    st = open_store(scenes_store, kind="scenes")
-    lib = Path(st.header["library"])
-    libst = open_store(lib / "library.zarr", kind="library")
-    mesh_of = dict(zip(libst["objects"].strings("name"), libst["objects"].strings("mesh_path"), strict=True))
-    os_ = st.child_slice("scenes", "object_ends", k)
-    out = []
-    for name, pose in zip(st["scene_objects"].strings("object_name")[os_],
-                          np.asarray(st["scene_objects"]["world_from_object"][os_]), strict=True):
-        v, f, _, c = mesh_curvature(str(lib / mesh_of[name]), radius, bound, modified)
-        out.append((transform_points(pose, v), f, c))
-    return out
+    reader = scenes if isinstance(scenes, SceneReader) else SceneReader(scenes)
+    return [(transform_points(o.world_from_object, v), f, c) for o in reader.scene(k).objects
+            for v, f, _, c in [mesh_curvature(str(o.mesh), radius, bound, modified)]]
 
 
 def write_ply(path: str | Path, parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> Path:

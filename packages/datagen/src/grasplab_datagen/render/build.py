@@ -70,62 +70,39 @@ def scenes_store_path(dataset: str | Path) -> Path:
     return p / "scenes.zarr" if (p / "scenes.zarr").exists() else p
 
 
-_MESHES: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-
-
-def _mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    key = str(path)
-    if key not in _MESHES:
-        import trimesh
-
-        m = trimesh.load(path, force="mesh", process=False)
-        if len(_MESHES) > 2048:
-            _MESHES.pop(next(iter(_MESHES)))
-        _MESHES[key] = (np.asarray(m.vertices, np.float64), np.asarray(m.faces, np.int64))
-    return _MESHES[key]
-
-
 GRASP_KEYS = ("world_from_grasp", "contacts", "width", "col_label", "col_kind", "collision_free", "source_grasp")
 
 
-def scene_geometries(st: Any, scene_ids: range) -> list[tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]]:
+def scene_geometries(scenes: Any, scene_ids: range) -> list[tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]]:
     """World-frame meshes (support label 0, objects k+1) and the grasps of the scenes ``scene_ids``
-    (consecutive) of a scenes store, read with one read per array for all of them.
+    (consecutive) of a scenes store (a :class:`~grasplab_core.scenes.SceneReader`: meshes found and
+    checked as every package finds them), read with one read per array for all of them.
 
     Returns:
         per scene ``(meshes, grasps, grasp_rows)``: meshes ``[(vertices (V, 3), faces (F, 3),
-        label)]``, grasps ``{key: (G, ...)}`` (:data:`GRASP_KEYS`) and the scene's rows of the
-        ``grasps`` group.
+        label)]`` (m, world frame), grasps ``{key: (G, ...)}`` (:data:`GRASP_KEYS`) and the scene's
+        rows of the ``grasps`` group.
     """
     import trimesh
     from grasplab_core.grasps import transform_points
-
-    from grasplab_datagen.scenes.assets import library_index
 
     if len(scene_ids) == 0:
         return []
     if scene_ids.step != 1:
         raise ValueError("scene_geometries reads consecutive scenes")
-    lib = Path(st.header["library"])
-    index = library_index(str(lib))
-    rows = slice(scene_ids.start, scene_ids.stop)
-    sc = st["scenes"]
-    extents, supports = np.asarray(sc["support_extents"][rows]), np.asarray(sc["world_from_support"][rows])
-    o_rows, g_rows = st.child_slice("scenes", "object_ends", rows), st.child_slice("scenes", "grasp_ends", rows)
-    so = st["scene_objects"]
-    names, poses = so.strings("object_name", o_rows), np.asarray(so["world_from_object"][o_rows])
+    st = scenes.store
+    g_rows = st.child_slice("scenes", "grasp_ends", slice(scene_ids.start, scene_ids.stop))
     g = st["grasps"]
     grasps_all = {key: np.asarray(g[key][g_rows]) for key in GRASP_KEYS}
     out = []
-    for i, k in enumerate(scene_ids):
-        box = trimesh.creation.box(extents[i])
-        box.apply_transform(supports[i])
+    for scene in scenes.scenes(scene_ids):
+        box = trimesh.creation.box(scene.support_extents)
+        box.apply_transform(scene.world_from_support)
         meshes = [(np.asarray(box.vertices), np.asarray(box.faces), 0)]
-        os_ = st.child_slice("scenes", "object_ends", k)
-        for j in range(os_.start, os_.stop):
-            v, f = _mesh(lib / index[names[j - o_rows.start]]["mesh_path"])
-            meshes.append((transform_points(poses[j - o_rows.start], v), f, j - os_.start + 1))
-        gs = st.child_slice("scenes", "grasp_ends", k)
+        for j, o in enumerate(scene.objects):
+            v, f = scenes.mesh(o.name)
+            meshes.append((transform_points(o.world_from_object, v), f, j + 1))
+        gs = st.child_slice("scenes", "grasp_ends", scene.index)
         local = slice(gs.start - g_rows.start, gs.stop - g_rows.start)
         out.append((meshes, {key: a[local] for key, a in grasps_all.items()}, gs))
     return out
@@ -205,15 +182,16 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
     global _WARM
     cfg_dict, out, t, scene_ids = args
     cold = not _WARM
-    from grasplab_core.store import RegionWriter, open_store
+    from grasplab_core.scenes import SceneReader
+    from grasplab_core.store import RegionWriter
 
     from grasplab_datagen.render.raycast import SceneRaycaster
 
     cfg = RenderConfig(**cfg_dict)
     out_p = Path(out)
     t0, c0 = time.perf_counter(), time.process_time()
-    st = open_store(scenes_store_path(cfg.dataset), kind="scenes")
-    geoms = scene_geometries(st, range(scene_ids[0], scene_ids[-1] + 1))
+    scenes = SceneReader(scenes_store_path(cfg.dataset))
+    geoms = scene_geometries(scenes, range(scene_ids[0], scene_ids[-1] + 1))
     load = (time.perf_counter() - t0) / len(scene_ids)  # store open and reads, shared by the scenes
     views = []
     for k, (meshes, grasps, gs) in zip(scene_ids, geoms, strict=True):
@@ -223,7 +201,7 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
         if cfg.features == "curvature":
             from grasplab_datagen.curvature.scene import scene_curvature
 
-            colours = [None] + [c for _, _, c in scene_curvature(st.path, k, cfg.crv_radius, cfg.crv_bound)]
+            colours = [None] + [c for _, _, c in scene_curvature(scenes, k, cfg.crv_radius, cfg.crv_bound)]
         scene_s = (load + time.perf_counter() - ts) / cfg.views_per_scene
         for j in range(cfg.views_per_scene):
             v = render_view(rc, grasps, gs.start, cfg, k, j, colours)
@@ -270,17 +248,16 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
 
 def _render_dataset(cfg: RenderConfig, out: Path, workers: int, scheduler: str | None, overwrite: bool,
                     progress: bool) -> Path:
-    from grasplab_core.store import RegionWriter, open_store, read_header
+    from grasplab_core.store import RegionWriter, read_header
 
     from grasplab_datagen.render.cameras import load_intrinsics
 
     src = scenes_store_path(cfg.dataset)
     if not src.exists():
         raise InputError(f"--dataset {cfg.dataset}: no scenes store there; make one with `datagen scenes --out ...`")
-    st = open_store(src, kind="scenes")
-    lib = Path(st.header.get("library", ""))
-    if not (lib / "library.zarr").exists():
-        raise InputError(f"{src}: its library {lib} is not there; rendering needs the meshes")
+    from grasplab_core.scenes import SceneReader
+
+    st = SceneReader(src).store  # its library found (relative, then absolute) and still what it was composed from
     n_avail = st.n("scenes")
     if cfg.scenes is not None and cfg.scenes > n_avail:
         raise InputError(f"--scenes {cfg.scenes}: the dataset {cfg.dataset} holds only {n_avail} scenes")

@@ -25,50 +25,38 @@ import os
 from pathlib import Path
 
 import numpy as np
-from grasplab_core.errors import InputError
 from grasplab_core.grasps import invert_transform
-from grasplab_core.store import open_store
 from tqdm import tqdm
 
 
 def export_cgn(store_path: str | Path, out: str | Path, progress: bool = True) -> int:
     """Write one ``.npz`` per scene into ``out/scene_contacts``; returns the number written."""
-    import trimesh
+    from grasplab_core.scenes import SceneReader
 
-    st = open_store(store_path, kind="scenes")
-    lib = Path(st.header.get("library", ""))
-    if not (lib / "library.zarr").exists():
-        raise InputError(f"{store_path}: its library {lib} is not there; the export needs the meshes")
+    reader = SceneReader(store_path)  # the library found and checked as every package finds it
+    st = reader.store
     folder = Path(out) / "scene_contacts"
     folder.mkdir(parents=True, exist_ok=True)
-    from grasplab_datagen.scenes.assets import library_index
-
-    index = library_index(str(lib))
     centres: dict[str, np.ndarray] = {}
-    so, gr, sc = st["scene_objects"], st["grasps"], st["scenes"]
-    names = so.strings("object_name")
-    obj_pose = np.asarray(so["world_from_object"][:])
-    wfs = np.asarray(sc["world_from_support"][:])
+    gr = st["grasps"]
     free = np.asarray(gr["collision_free"][:])
     n = st.n("scenes")
     for i in tqdm(range(n), desc="export", disable=not progress):
-        os_, gs = st.child_slice("scenes", "object_ends", i), st.child_slice("scenes", "grasp_ends", i)
-        cgn_from_world = invert_transform(wfs[i])  # support centre -> identity
+        scene = reader.scene(i)
+        gs = st.child_slice("scenes", "grasp_ends", i)
+        cgn_from_world = invert_transform(scene.world_from_support)  # support centre -> identity
         paths, transforms, ends = [], [], []
         g_pose = np.asarray(gr["world_from_grasp"][gs], np.float64)
         g_c = np.asarray(gr["contacts"][gs], np.float64)
         g_obj = np.asarray(gr["scene_object"][gs])
         keep = free[gs]
-        for local, k in enumerate(range(os_.start, os_.stop)):
-            name = names[k]
-            row = index[name]
-            if name not in centres:
-                m = trimesh.load(lib / row["mesh_path"], force="mesh", process=False)
-                centres[name] = np.asarray(m.vertices).mean(axis=0)
+        for local, o in enumerate(scene.objects):
+            if o.name not in centres:
+                centres[o.name] = reader.mesh(o.name)[0].mean(axis=0)
             shift = np.eye(4)
-            shift[:3, 3] = centres[name]
-            paths.append(row["mesh_path"])
-            transforms.append(cgn_from_world @ obj_pose[k] @ shift)
+            shift[:3, 3] = centres[o.name]
+            paths.append(reader.mesh_relative(o.name))
+            transforms.append(cgn_from_world @ o.world_from_object @ shift)
             ends.append(int((keep & (g_obj <= local)).sum()))
         sel = np.flatnonzero(keep)
         c = g_c[sel] @ cgn_from_world[:3, :3].T + cgn_from_world[:3, 3]

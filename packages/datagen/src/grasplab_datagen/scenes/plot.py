@@ -7,7 +7,6 @@ from pathlib import Path
 import numpy as np
 from grasplab_core.errors import InputError
 from grasplab_core.grasps import transform_points
-from grasplab_core.store import open_store
 
 COLOURS = {0: "tab:green", 1: "tab:red", 2: "tab:orange", -1: "tab:green"}
 LEGEND = {0: "valid", 1: "colliding in clutter", 2: "perturbed into collision", -1: "collision-free"}
@@ -31,23 +30,19 @@ def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: 
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import trimesh
+    from grasplab_core.scenes import SceneReader
     from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     from grasplab_datagen.grasps.plot import gripper_lines
-    from grasplab_datagen.scenes.assets import library_index
 
-    st = open_store(store_path, kind="scenes")
+    reader = SceneReader(store_path)  # the library found and checked as every package finds it
+    st = reader.store
     n = st.n("scenes")
     if not 0 <= scene < n:
         raise InputError(f"{store_path}: scene {scene} out of range; it holds scenes 0..{n - 1}")
-    lib = Path(st.header.get("library", ""))
-    if not (lib / "library.zarr").exists():
-        raise InputError(f"{store_path}: its library {lib} is not there; the picture needs the meshes")
-    index = library_index(str(lib))
-    os_, gs = st.child_slice("scenes", "object_ends", scene), st.child_slice("scenes", "grasp_ends", scene)
-    names = st["scene_objects"].strings("object_name")[os_]
-    poses = np.asarray(st["scene_objects"]["world_from_object"][os_])
+    objects = reader.scene(scene).objects
+    names = [o.name for o in objects]
+    gs = st.child_slice("scenes", "grasp_ends", scene)
     g = st["grasps"]
     kind = np.asarray(g["col_kind"][gs])
     pose = np.asarray(g["world_from_grasp"][gs], np.float64)
@@ -58,19 +53,19 @@ def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: 
     ax.add_collection3d(Poly3DCollection([[(-hx, -hy, 0), (hx, -hy, 0), (hx, hy, 0), (-hx, hy, 0)]],
                                          facecolor="0.85", edgecolor="0.5", alpha=0.6))
     cmap = plt.get_cmap("tab20")
-    for j, (name, p) in enumerate(zip(names, poses, strict=True)):
+    for j, o in enumerate(objects):
+        p = o.world_from_object
         if crv:  # per-face colour = mean of its vertices' curvature colours (grey where flat)
             from grasplab_datagen.curvature.scene import mesh_curvature
 
-            v, f, _, c = mesh_curvature(str(lib / index[name]["mesh_path"]))
+            v, f, _, c = mesh_curvature(str(o.mesh))
             fc = c[f].mean(axis=1)
             a = np.clip(fc.max(axis=1, keepdims=True) * 2, 0, 1)  # strength of the curvature colour
             col = fc / np.maximum(fc.max(axis=1, keepdims=True), 1e-9)
             fc = np.clip((1 - a) * 0.6 + a * col, 0, 1)  # grey where flat, pure red / green where curved
             ax.add_collection3d(Poly3DCollection(transform_points(p, v)[f], facecolors=fc, edgecolor="none"))
             continue
-        m = trimesh.load(lib / index[name]["mesh_path"], force="mesh", process=False)
-        v, f = _decimated(np.asarray(m.vertices), np.asarray(m.faces), 1500)
+        v, f = _decimated(*reader.mesh(o.name), 1500)
         tri = transform_points(p, v)[f]
         ax.add_collection3d(Poly3DCollection(tri, facecolor=cmap(j % 20), edgecolor="none", alpha=0.9))
     rng = np.random.default_rng(seed)
