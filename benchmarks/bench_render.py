@@ -75,7 +75,7 @@ def _compare_stores(a: Path, b: Path) -> dict:
             "max_point_difference_m": dp}
 
 
-def _cast_floor(r, sc, K) -> dict:  # noqa: ANN001
+def _cast_floor(r, scenes, K) -> dict:  # noqa: ANN001
     """Open3D's CPU cost per ray (a whole image against one scene's BVH, built outside the timing) and
     the share of the image the renderer still casts (the union of the objects' box windows)."""
     import open3d as o3d
@@ -83,7 +83,7 @@ def _cast_floor(r, sc, K) -> dict:  # noqa: ANN001
     from grasplab_datagen.render.raycast import SceneRaycaster
 
     v0 = r[0]
-    meshes, _, _ = scene_geometries(sc, range(int(v0["scene_index"]), int(v0["scene_index"]) + 1))[0]
+    meshes, _, _ = scene_geometries(scenes, range(int(v0["scene_index"]), int(v0["scene_index"]) + 1))[0]
     rc = SceneRaycaster(meshes, threads=1)
     wfc = v0["world_from_cam"]
     to_rays = np.zeros((4, 6), np.float32)
@@ -97,7 +97,7 @@ def _cast_floor(r, sc, K) -> dict:  # noqa: ANN001
     share = []
     for i in range(0, len(r), 4):
         v = r[i]
-        m, _, _ = scene_geometries(sc, range(int(v["scene_index"]), int(v["scene_index"]) + 1))[0]
+        m, _, _ = scene_geometries(scenes, range(int(v["scene_index"]), int(v["scene_index"]) + 1))[0]
         c = SceneRaycaster(m, threads=1)
         w = np.zeros((K.height, K.width), bool)
         for corners in c._obj_corners.reshape(-1, 8, 3):
@@ -117,7 +117,7 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
     from bench_scenes import _fixture
     from grasplab_core.grasps import invert_transform, transform_points
     from grasplab_core.reader import ViewReader
-    from grasplab_core.store import open_store
+    from grasplab_core.scenes import SceneReader
     from grasplab_datagen.render.build import RenderConfig, render_dataset, scene_geometries, views_summary
     from grasplab_datagen.render.cameras import load_intrinsics
     from grasplab_datagen.render.points import map_contacts, map_contacts_brute_force
@@ -177,9 +177,10 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
 
     # ray casting: Open3D vs trimesh's ray engine on the same rays of view 0
     r = ViewReader(views)
-    sc = open_store(ds / "scenes.zarr")
+    scenes = SceneReader(ds / "scenes.zarr")
+    sc = scenes.store
     v0 = r[0]
-    meshes, _, _ = scene_geometries(sc, range(int(v0["scene_index"]), int(v0["scene_index"]) + 1))[0]
+    meshes, _, _ = scene_geometries(scenes, range(int(v0["scene_index"]), int(v0["scene_index"]) + 1))[0]
     K = load_intrinsics("realsense")
     wfc = v0["world_from_cam"]
     depth, _ = SceneRaycaster(meshes).render(K, wfc)
@@ -258,7 +259,7 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
         "point_labels_agreeing_with_baseline": agree_kd / n_pts,
         "point_labels_agreeing_with_dense": agree_dense / n_pts,
         "visibility_agreeing_with_baseline": vis_kd / n_g, "visibility_agreeing_with_dense": vis_dense / n_g}
-    rep["floor"] = _cast_floor(r, sc, K)
+    rep["floor"] = _cast_floor(r, scenes, K)
     e2e = rep["end_to_end"]["views_per_cpu_second"]
     rep["projection_10000_scenes_4_views"] = {"cpu_hours": 40000 / e2e / 3600,
                                               "bytes": 40000 * rep["end_to_end"]["bytes_per_view"]}
