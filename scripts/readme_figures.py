@@ -59,6 +59,14 @@ def fig_scenes(_: str) -> str:
     rate = f["checks_per_cpu_second"]
     cand = ", ".join(f"{n:,}" for n in f["candidates"])
     p = r["projection_10000_scenes_cpu_hours"]
+    prev = ""
+    if "previous" in rate:
+        same = all(o[v].get("grasps_identical_to_previous") for v in ("fork01", "col"))
+        prev = (f" The previous collider (python-fcl on every pair its box test left) made {_k(rate['previous'])}/s "
+                f"and {o['col']['previous_cpu_seconds_per_scene']:.2f} s per COL scene "
+                f"({'the same grasp arrays' if same else 'different grasp arrays'}; "
+                f"{o['col']['previous_fcl_calls_per_scene']:,.0f} fcl calls per COL scene then, "
+                f"{o['col']['fcl_calls_per_scene']:,.0f} now).")
     return (f"Measured on this 2-core machine (`reports/bench_scenes.json`, CPU time, one process), on every "
             f"candidate grasp of {f['scenes']} whole scenes ({cand} candidates): {_k(rate['ours'])} checks per CPU "
             f"second vs {_k(rate['min_distance_single_cgn'])}/s for trimesh's `min_distance_single`, the query "
@@ -66,15 +74,27 @@ def fig_scenes(_: str) -> str:
             f"{_k(rate['in_collision_single'])}/s for `in_collision_single` ({f['speedup_vs_in_collision_single']:.0f}x), "
             f"{_same(min(f['labels_agreeing_with_in_collision_single'], f['labels_agreeing_with_min_distance_single']))}. "
             f"A whole scene takes {o['fork01']['cpu_seconds_per_scene']:.3f} s (fork01) / "
-            f"{o['col']['cpu_seconds_per_scene']:.2f} s (col) of CPU, against "
+            f"{o['col']['cpu_seconds_per_scene']:.3f} s (col) of CPU, against "
             f"{c['cgn_style_filter_cpu_seconds_per_scene']:.0f} s measured for the Contact-GraspNet-style filter "
-            f"alone on the same scenes; 10,000 scenes project to {p['fork01']:.2f} h / {p['col']:.2f} h on one core.")
+            f"alone on the same scenes; 10,000 scenes project to {p['fork01']:.2f} h / {p['col']:.2f} h on one core."
+            + prev)
 
 
 def fig_render(_: str) -> str:
     r = _load("bench_render")
     e, n, s = r["end_to_end"], r["end_to_end_depth_noise"], r["per_task_steady_state_extra_row"]
     ray, cm = r["ray_casting"], r["contact_mapping"]
+    prev = ""
+    if "previous_views_per_cpu_second" in e:
+        sp = e["same_as_previous"]
+        same = all(sp[k] for k in ("segmentation_identical", "point_instance_identical", "point_grasp_identical",
+                                   "grasps_identical"))
+        prev = (f" The previous renderer (every pixel of the meshes' window cast, the support included) made "
+                f"{e['previous_views_per_cpu_second']:.1f} views/s in the same run "
+                f"({'the same segmentation, points and labels' if same else 'different images'}, depth within "
+                f"{sp['max_depth_difference_m'] * 1e6:.0f} um); Open3D's cast alone costs "
+                f"{r['floor']['open3d_cpu_ns_per_ray']:.0f} ns per ray, {r['floor']['cast_cpu_ms_per_view']:.1f} ms "
+                f"per view for the {100 * r['floor']['share_of_pixels_cast']:.0f} % of pixels still cast.")
     return (f"End to end, the whole `render_dataset` call on one core (every task, the first included, and the "
             f"final commit) makes {e['views_per_cpu_second']:.1f} views per CPU second at 640x480 "
             f"({n['views_per_cpu_second']:.1f} with depth noise), {e['bytes_per_view'] / 1000:.0f} kB per view; "
@@ -83,16 +103,25 @@ def fig_render(_: str) -> str:
             f"Ray casting is {ray['speedup_vs_baseline']:.0f}x trimesh's own ray engine (no embree) on the same rays "
             f"({100 * ray['same_hit_or_miss']:.1f} % the same hit or miss), contact mapping "
             f"{cm['speedup_vs_baseline']:.1f}x plain scipy KD-tree queries with "
-            f"{_same(cm['point_labels_agreeing_with_baseline'])} (`reports/bench_render.json`).")
+            f"{_same(cm['point_labels_agreeing_with_baseline'])} (`reports/bench_render.json`)." + prev)
 
 
 def fig_collision_speed(_: str) -> str:
     c = _load("bench_collision")["checks"]
+    fast, mf = c["collision_graspnet_cpu-small-fast"], c["mfcm"]
+    prev = ""
+    if "previous_per_cpu_second" in fast and "previous_per_cpu_second" in mf:
+        fl = fast["floor"]
+        prev = (f" Previous versions in the same run: the fast model {_k(fast['previous_per_cpu_second'])} "
+                f"(probabilities within {fast['max_abs_probability_difference_vs_previous']:.0e}), MFCM "
+                f"{_k(mf['previous_per_cpu_second'])} ({'the same scores bit for bit' if mf['scores_identical_to_previous'] else 'other scores'}); "
+                f"the fast model's point MLP alone runs {_k(fl['mlp_per_cpu_second'])}/s "
+                f"({fl['mlp_gflop_per_s']:.0f} GFLOP/s) and its exact k-NN alone {_k(fl['knn_per_cpu_second'])}/s.")
     return (f"Speed (`reports/bench_collision.json`, proposals per CPU second, the same proposals of the same "
-            f"views): the fast model {_k(c['collision_graspnet_cpu-small-fast']['per_cpu_second'])}, MFCM "
-            f"{_k(c['mfcm']['per_cpu_second'])}, the occlusion-aware check {_k(c['occlusion_aware']['per_cpu_second'])}, "
+            f"views): the fast model {_k(fast['per_cpu_second'])}, MFCM "
+            f"{_k(mf['per_cpu_second'])}, the occlusion-aware check {_k(c['occlusion_aware']['per_cpu_second'])}, "
             f"python-fcl on the full meshes (the ground truth) {_k(c['fcl_full_mesh']['per_cpu_second'])}, the "
-            f"faithful cgn-baseline {c['collision_graspnet_cgn-baseline']['per_cpu_second']:.2f}.")
+            f"faithful cgn-baseline {c['collision_graspnet_cgn-baseline']['per_cpu_second']:.2f}." + prev)
 
 
 def fig_collision_quality(_: str) -> str:
@@ -137,13 +166,23 @@ def fig_contact(_: str) -> str:
     r = _load("bench_contact")
     f, b, t = r["fps"], r["ball_query"], r["three_nn"]
     ok = f["same_points_chosen"] and b["identical_indices"] and t["same_neighbours"]
-    return (f"The pure-PyTorch PointNet++ ops give {'the same answers as' if ok else 'answers that differ from'} "
-            f"Open3D's farthest point sampling and scipy's KD-tree ball query and 3-NN, which are "
-            f"{1 / f['ours_speed_vs_reference']:.0f}x / {1 / b['ours_speed_vs_reference']:.0f}x / "
-            f"{1 / t['ours_speed_vs_reference']:.0f}x faster on one CPU (ours run batched on any torch device); "
-            f"inference takes {r['inference_cpu_seconds_per_scene']['thesis']:.1f} CPU-s per 20000-point scene with "
-            f"the `thesis` preset, {r['inference_cpu_seconds_per_scene']['cpu-small']:.2f} with `cpu-small` "
-            f"(`reports/bench_contact.json`).")
+
+    def vs(x: float) -> str:
+        return f"{x:.1f}x" if x >= 1 else f"1/{1 / x:.1f}"
+
+    text = (f"The PointNet++ ops (compiled on CPU, tensor ops elsewhere) give "
+            f"{'the same answers as' if ok else 'answers that differ from'} Open3D's farthest point sampling and "
+            f"scipy's KD-tree ball query and 3-NN, at {vs(f['ours_speed_vs_reference'])} / "
+            f"{vs(b['ours_speed_vs_reference'])} / {vs(t['ours_speed_vs_reference'])} of their speed on one CPU "
+            f"(512 centres in a random cube); inference takes {r['inference_cpu_seconds_per_scene']['thesis']:.2f} "
+            f"CPU-s per 20000-point view with the `thesis` preset, {r['inference_cpu_seconds_per_scene']['cpu-small']:.3f} "
+            f"with `cpu-small`")
+    if "inference" in r:
+        th, fl = r["inference"]["thesis"], r["thesis_floor"]
+        text += (f", one thread ({th['previous_cpu_s_1_thread']:.2f} s for the previous version in the same run, "
+                 f"the same grasps, poses within {th['max_abs_difference']['cam_from_grasp']:.0e}); the "
+                 f"set-abstraction matmuls alone take {fl['cpu_s']:.2f} s ({fl['gflop_per_s']:.0f} GFLOP/s)")
+    return text + " (`reports/bench_contact.json`)."
 
 
 def fig_curvature(_: str) -> str:
