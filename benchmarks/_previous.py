@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-# --- PointNet++ ops (grasplab_models.pointnet2 before the compiled kernels and the folded path) ----
+# --- PointNet++ ops (grasplab_models.ops.pointnet2 before the compiled kernels and the folded path) ----
 
 
 def fps(xyz: Any, npoint: int) -> Any:
@@ -61,7 +61,8 @@ def ball_query(radius: float, nsample: int, xyz: Any, new_xyz: Any, chunk: int =
 def previous_pointnet2():  # noqa: ANN201
     """Within the block, the PointNet++ modules run as before: tensor-op FPS and ball query, the
     conv-BN path at inference (no folding), for every model built on them."""
-    from grasplab_models import contact_net, pointnet2
+    from grasplab_models.contact import net as contact_net
+    from grasplab_models.ops import pointnet2
 
     saved = (pointnet2.farthest_point_sample, pointnet2.ball_query_multi, pointnet2._fast_inference,
              contact_net.farthest_point_sample)
@@ -83,7 +84,7 @@ def previous_pointnet2():  # noqa: ANN201
 def classify_fast(model: Any, scene: np.ndarray, cam_from_grasp: np.ndarray, batch: int = 512) -> np.ndarray:
     """scipy cKDTree around the anchors, torch gather + batched matmul into the gripper frame, conv-BN MLP."""
     import torch
-    from grasplab_models.collision_net import ANCHORS, anchor_points
+    from grasplab_models.collision.net import ANCHORS, anchor_points
     from scipy.spatial import cKDTree
 
     with torch.no_grad():
@@ -118,7 +119,7 @@ def voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:
 
 def mfcm_scores(points: np.ndarray, rows: np.ndarray, chunk: int = 256) -> np.ndarray:
     """graspnet-baseline's detector vectorised over chunks of grasps (the union of their neighbourhoods)."""
-    from grasplab_models.filters import MFCMConfig, _gripper_frame, _volume_masks, _volume_voxels
+    from grasplab_models.collision.filters import MFCMConfig, _gripper_frame, _volume_masks, _volume_voxels
     from scipy.spatial import cKDTree
 
     cfg = MFCMConfig()

@@ -41,8 +41,8 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
     from grasplab_core.grasps import pose_to_graspnet
     from grasplab_core.reader import ViewReader
     from grasplab_evaluation.meshcheck import SceneMeshChecker
-    from grasplab_models.collision_net import PRESETS, build_model, classify
-    from grasplab_models.filters import MFCMConfig, mfcm_scores, occlusion_scores
+    from grasplab_models.collision.filters import MFCMConfig, mfcm_scores, occlusion_scores
+    from grasplab_models.collision.net import PRESETS, build_model, classify
 
     path = Path("data/bench/col-views.zarr")
     if not path.exists():
@@ -119,8 +119,8 @@ def main(out: str = "reports/bench_collision.json", views: int = 3, per_view: in
 def _fast_floor(model: torch.nn.Module, items: list, props: list) -> dict:
     """The fast model's point MLP alone (folded, on neighbourhoods gathered outside the timing), and the
     exact k-NN alone: what one proposal costs at least."""
-    from grasplab_models.collision_net import ANCHORS, anchor_points
-    from grasplab_models.pointnet2 import knn, points_in_frames
+    from grasplab_models.collision.net import ANCHORS, anchor_points
+    from grasplab_models.ops.pointnet2 import knn, points_in_frames
 
     per = model.cfg.k_neighbours // len(ANCHORS)
     locs, t_knn = [], 0.0

@@ -49,7 +49,7 @@ def _cpu(f, repeat: int = 3):  # noqa: ANN001, ANN202
 
 def main(out: str = "reports/bench_contact.json") -> None:
     import open3d as o3d
-    from grasplab_models.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
+    from grasplab_models.ops.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
     from scipy.spatial import cKDTree
 
     torch.set_num_threads(1)  # per core: with more threads, OpenMP's spin-waits on a shared machine count as CPU
@@ -136,7 +136,7 @@ def _bench_view(fallback: np.ndarray) -> dict:
 def _fused_layer(xt: torch.Tensor) -> dict:
     """The ball queries of one thesis SA1 layer (2048 centres, radii 0.02/0.04/0.08, 32/64/128 samples)."""
     import _previous
-    from grasplab_models.pointnet2 import ball_query_multi, farthest_point_sample
+    from grasplab_models.ops.pointnet2 import ball_query_multi, farthest_point_sample
 
     c = xt[:, farthest_point_sample(xt, 2048)[0]]
     radii, ns = [0.02, 0.04, 0.08], [32, 64, 128]
@@ -152,7 +152,7 @@ def _fused_layer(xt: torch.Tensor) -> dict:
 def _inference(name: str, pts: np.ndarray) -> dict:
     """CPU (and wall) seconds of predict_view, current and previous version, and their output difference."""
     import _previous
-    from grasplab_models.contact_net import PRESETS, ContactGraspNet, predict_view
+    from grasplab_models.contact.net import PRESETS, ContactGraspNet, predict_view
 
     torch.manual_seed(0)
     model = ContactGraspNet(PRESETS[name]).eval()
@@ -180,8 +180,8 @@ def _inference(name: str, pts: np.ndarray) -> dict:
 def _sa_matmul_floor(pts: np.ndarray) -> dict:
     """The set-abstraction layers' folded matmuls of one thesis forward pass, timed alone (their
     gathered inputs prepared outside the timing): the arithmetic no index op can remove."""
-    from grasplab_models import pointnet2 as P
-    from grasplab_models.contact_net import PRESETS, ContactGraspNet
+    from grasplab_models.contact.net import PRESETS, ContactGraspNet
+    from grasplab_models.ops import pointnet2 as P
 
     torch.manual_seed(0)
     model = ContactGraspNet(PRESETS["thesis"]).eval()

@@ -24,16 +24,11 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 def predict(ckpt: Path, data: str, out: Path, collision: str | None) -> None:
     from grasplab_models.checkpoints import read_checkpoint
+    from grasplab_models.predict import MODELS, predict_views
 
     kind = read_checkpoint(ckpt)["model_type"]
-    if kind == "contact-graspnet":
-        from grasplab_models.contact_train import predict_views
-
+    if kind in MODELS:
         predict_views(ckpt, data, out, progress=False, collision=collision)
-    elif kind == "graspnet":
-        from grasplab_models.graspnet_train import predict_views_graspnet
-
-        predict_views_graspnet(ckpt, data, out, collision=collision, progress=False)
     else:
         raise SystemExit(f"{ckpt}: a {kind} checkpoint; learning curves are for the grasp generators")
 

@@ -32,7 +32,7 @@ def measure(path: str, views: int) -> dict:
     import torch
     from grasplab_core.reader import ViewReader
     from grasplab_models.data import plane_frame, view_input
-    from grasplab_models.pointnet2 import farthest_point_sample
+    from grasplab_models.ops.pointnet2 import farthest_point_sample
 
     r = ViewReader(path)
     n = min(views, len(r))

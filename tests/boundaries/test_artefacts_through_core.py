@@ -16,9 +16,9 @@ NUMPY_IO = {"save", "savez", "savez_compressed", "load", "fromfile", "tofile", "
 
 # numpy file calls allowed outside core: (file, function) -> the foreign file it reads
 FOREIGN = {
-    ("packages/models/src/grasplab_models/graspnet_root.py", "object_labels"):
+    ("packages/models/src/grasplab_models/graspnet/root.py", "object_labels"):
         "GraspNet-1Billion's grasp_label/%03d_labels.npz (the dataset's own files)",
-    ("packages/models/src/grasplab_models/graspnet_root.py", "scene_collision"):
+    ("packages/models/src/grasplab_models/graspnet/root.py", "scene_collision"):
         "GraspNet-1Billion's collision_label/scene_%04d/collision_labels.npz (the dataset's own files)",
 }
 

@@ -26,13 +26,14 @@ def _lint_imports():
 
 def test_import_contracts_hold():
     """import-linter: models/evaluation never import datagen nor each other; core imports none of the heavy
-    stack; no import cycle in any package."""
+    stack; models by model (the PointNet++ ops import no model, Contact-GraspNet neither of the others); no
+    import cycle in any package."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
     r = subprocess.run([_lint_imports(), "--no-cache"], cwd=root, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "4 kept, 0 broken" in r.stdout
+    assert "6 kept, 0 broken" in r.stdout
 
 
 def test_the_no_cycles_contract_breaks_on_a_cycle_between_modules_of_a_subpackage(tmp_path):

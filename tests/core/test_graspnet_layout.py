@@ -83,8 +83,8 @@ def test_a_frame_reads_as_its_depth_in_metres_its_meta_intrinsics_and_its_labels
 
 @pytest.mark.needs("models")
 def test_the_models_frame_reader_gives_what_core_s_gives(graspnet_layout):
-    """models/graspnet_root.read_frame is the copy to retire in favour of core's (issue 19)."""
-    from grasplab_models.graspnet_root import read_frame
+    """grasplab_models.graspnet.root.read_frame is the copy to retire in favour of core's (issue 19)."""
+    from grasplab_models.graspnet.root import read_frame
 
     lay = GraspNetLayout(graspnet_layout)
     ours, meta = lay.read_frame(100, 0)

@@ -57,8 +57,8 @@ def runs(tmp_path_factory):
     """Two untrained Collision-GraspNet checkpoints (a fast and a faithful tiny one), as `models train` writes them."""
     import torch
     from grasplab_models.checkpoints import save_checkpoint
-    from grasplab_models.collision_net import PRESETS as COL
-    from grasplab_models.collision_net import SALayer, build_model
+    from grasplab_models.collision.net import PRESETS as COL
+    from grasplab_models.collision.net import SALayer, build_model
 
     root = tmp_path_factory.mktemp("runs")
     torch.manual_seed(0)
@@ -84,9 +84,9 @@ def runs(tmp_path_factory):
 def test_stages_2_and_3_run_end_to_end_on_a_graspnet_root_and_every_method_sees_the_same_samples(graspnet_layout, runs,
                                                                                                  tmp_path, monkeypatch):
     from grasplab_core.grasps import pose_to_graspnet
-    from grasplab_models.filters import mfcm_scores
+    from grasplab_models.collision.filters import mfcm_scores
+    from grasplab_models.collision.refine import _within, points_between_fingers
     from grasplab_models.on_predictions import RootFrames, read_poses
-    from grasplab_models.refine import _within, points_between_fingers
 
     root, dump = graspnet_layout, tmp_path / "dump"
     src = ["--graspnet-root", root, "--camera", "realsense", "--split", "seen"]
@@ -130,7 +130,7 @@ def test_stages_2_and_3_run_end_to_end_on_a_graspnet_root_and_every_method_sees_
     # stage 3: refine what the classifier calls colliding, re-check on the meshes; a stand-in classifier with a
     # known answer ("colliding" iff the hand origin's x lies in the upper half of its centimetre, so that a
     # perturbation of up to 2 cm can always leave it) makes the accepted tries checkable
-    import grasplab_models.collision_net as cn
+    import grasplab_models.collision.net as cn
 
     def rule(p):
         return (np.mod(np.asarray(p)[:, 0, 3] * 100, 1.0) >= 0.5).astype(float)

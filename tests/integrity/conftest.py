@@ -159,12 +159,12 @@ def _checkpoints(root: Path) -> tuple[Path, Path, Path]:
     import torch
     from grasplab_core.version import SCHEMA_VERSION
     from grasplab_models.checkpoints import save_checkpoint
-    from grasplab_models.collision_net import PRESETS as COL
-    from grasplab_models.collision_net import build_model
-    from grasplab_models.contact_net import PRESETS as CON
-    from grasplab_models.contact_net import ContactGraspNet
-    from grasplab_models.graspnet_net import PRESETS as GN
-    from grasplab_models.graspnet_net import GraspNet
+    from grasplab_models.collision.net import PRESETS as COL
+    from grasplab_models.collision.net import build_model
+    from grasplab_models.contact.net import PRESETS as CON
+    from grasplab_models.contact.net import ContactGraspNet
+    from grasplab_models.graspnet.net import PRESETS as GN
+    from grasplab_models.graspnet.net import GraspNet
 
     torch.manual_seed(0)
     contact = replace(CON["cpu-small"], name="tiny", points=64, npoints=(32, 16, 8),

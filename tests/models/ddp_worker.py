@@ -7,9 +7,9 @@ import os
 import sys
 from dataclasses import replace
 
-from grasplab_models.collision_net import PRESETS as COL
-from grasplab_models.collision_net import SALayer
-from grasplab_models.contact_net import PRESETS as CGN
+from grasplab_models.collision.net import PRESETS as COL
+from grasplab_models.collision.net import SALayer
+from grasplab_models.contact.net import PRESETS as CGN
 
 COL_TINY = replace(COL["cpu-small"], name="tiny", scene_points=64, gripper_points=32, layers=(
     SALayer(16, (0.2, 0.4), (8, 8), ((8, 16), (8, 16))),), global_mlp=(32, 32), fc=(16,), dropout=0.0, batch=8, lr=5e-3)
@@ -21,11 +21,11 @@ CGN_TINY = replace(CGN["cpu-small"], name="tiny", points=64, npoints=(32, 16, 8)
 if __name__ == "__main__":
     model, data, out = sys.argv[1:4]
     if model == "collision":
-        from grasplab_models.collision_train import train
+        from grasplab_models.collision.train import train
 
         r = train(data, out, preset=COL_TINY, steps=6, log_every=2, progress=False, max_test=20)
     else:
-        from grasplab_models.contact_train import train_contact
+        from grasplab_models.contact.train import train_contact
 
         r = train_contact(data, out, preset=CGN_TINY, steps=4, log_every=2, progress=False)
     with open(os.path.join(out, f"rank{os.environ['RANK']}.json"), "w") as f:

@@ -10,11 +10,11 @@ import torch
 from grasplab_core import gripper as G
 from grasplab_core.grasps import pose_to_graspnet
 from grasplab_core.testing import make_tiny_store
-from grasplab_models.collision_net import PRESETS, SALayer
-from grasplab_models.collision_train import Samples, balanced_batch, lr_at, train
-from grasplab_models.filters import MFCMConfig, mfcm_scores, occlusion_scores
-from grasplab_models.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
-from grasplab_models.refine import perturb, points_between_fingers
+from grasplab_models.collision.filters import MFCMConfig, mfcm_scores, occlusion_scores
+from grasplab_models.collision.net import PRESETS, SALayer
+from grasplab_models.collision.refine import perturb, points_between_fingers
+from grasplab_models.collision.train import Samples, balanced_batch, lr_at, train
+from grasplab_models.ops.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
 
 
 def test_fps_matches_a_naive_loop(rng):
@@ -107,8 +107,8 @@ TINY = replace(PRESETS["cpu-small"], name="tiny", scene_points=64, gripper_point
 @pytest.mark.parametrize("preset", [TINY, replace(PRESETS["cpu-small-fast"], name="tiny-fast", dropout=0.0)])
 def test_a_model_overfits_a_tiny_batch(tmp_path, preset):
     from grasplab_core.reader import ViewReader
-    from grasplab_models.collision_net import build_model
-    from grasplab_models.collision_train import SampleLoader, col_samples
+    from grasplab_models.collision.net import build_model
+    from grasplab_models.collision.train import SampleLoader, col_samples
 
     torch.manual_seed(0)
     path = make_tiny_store(tmp_path / "v.zarr", "views", n=6, seed=2, dims={"N": 64})
@@ -143,8 +143,8 @@ def test_training_writes_its_run_and_resumes_identically(tmp_path):
 
 
 def test_refinement_stays_in_the_trust_region(rng, monkeypatch):
-    import grasplab_models.collision_net as cn
-    from grasplab_models import refine as R
+    import grasplab_models.collision.net as cn
+    from grasplab_models.collision import refine as R
 
     poses = np.stack([_down_grasp(x=0.01 * i) for i in range(5)])
     cands = perturb(np.repeat(poses, 50, 0), rng)
@@ -163,8 +163,8 @@ def test_refinement_stays_in_the_trust_region(rng, monkeypatch):
 
 
 def test_greedy_search_stays_in_the_trust_region_and_beats_random_on_a_hard_target(monkeypatch):
-    import grasplab_models.collision_net as cn
-    from grasplab_models import refine as R
+    import grasplab_models.collision.net as cn
+    from grasplab_models.collision import refine as R
 
     poses = np.stack([_down_grasp(x=0.01 * i) for i in range(40)])
     c0 = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]

@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from grasplab_models.collision_net import ANCHORS, PRESETS, anchor_points, build_model, classify
-from grasplab_models.pointnet2 import knn, points_in_frames
+from grasplab_models.collision.net import ANCHORS, PRESETS, anchor_points, build_model, classify
+from grasplab_models.ops.pointnet2 import knn, points_in_frames
 from scipy.spatial import cKDTree
 
 

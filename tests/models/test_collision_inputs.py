@@ -7,7 +7,7 @@ from dataclasses import replace
 
 import numpy as np
 import torch
-from grasplab_models.collision_net import (
+from grasplab_models.collision.net import (
     HAND_ANCHORS,
     PRESETS,
     build_model,

@@ -11,7 +11,7 @@ import torch
 from grasplab_core import gripper as G
 from grasplab_core.grasps import pose_from_contact, transform_points
 from grasplab_core.version import SCHEMA_VERSION
-from grasplab_models.contact_net import (
+from grasplab_models.contact.net import (
     PRESETS,
     ContactGraspNet,
     centre_labels,
@@ -132,8 +132,9 @@ def test_predict_with_the_mfcm_post_filter_drops_exactly_the_colliding_grasps(tm
     from grasplab_core.grasps import pose_to_graspnet
     from grasplab_core.testing import make_tiny_store
     from grasplab_models.checkpoints import save_checkpoint
-    from grasplab_models.contact_train import predict_views, train_contact
-    from grasplab_models.filters import mfcm_filter
+    from grasplab_models.collision.filters import mfcm_filter
+    from grasplab_models.contact.train import train_contact
+    from grasplab_models.predict import predict_views
 
     data = make_tiny_store(tmp_path / "v.zarr", "views", n=3, seed=2, dims={"N": 64})
     torch.manual_seed(0)

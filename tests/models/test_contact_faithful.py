@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 from grasplab_core import gripper as G
-from grasplab_models.contact_net import (
+from grasplab_models.contact.net import (
     PRESETS,
     WIDTH_BIN_EDGES,
     WIDTH_BIN_WEIGHTS,

@@ -40,11 +40,11 @@ def test_two_cpu_processes_train_one_model(tmp_path, model):
     assert json.loads((out / "config.json").read_text())["processes"] == 2
     st = read_checkpoint(out)
     if model == "collision":
-        from grasplab_models.collision_net import CollisionNetConfig, build_model
+        from grasplab_models.collision.net import CollisionNetConfig, build_model
 
         m = build_model(CollisionNetConfig.from_dict(st["config"]))
     else:
-        from grasplab_models.contact_net import ContactGraspNet, ContactNetConfig
+        from grasplab_models.contact.net import ContactGraspNet, ContactNetConfig
 
         m = ContactGraspNet(ContactNetConfig.from_dict(st["config"]))
     m.load_state_dict(st["model"])

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from grasplab_core.grasps import pose_to_graspnet
 from grasplab_core.sampling import voxel_downsample
-from grasplab_models.filters import MFCMConfig, _mfcm_scores_numpy, mfcm_scores
+from grasplab_models.collision.filters import MFCMConfig, _mfcm_scores_numpy, mfcm_scores
 
 
 def _previous_voxel_downsample(points: np.ndarray, voxel: float) -> np.ndarray:

@@ -10,7 +10,7 @@ import pytest
 import torch
 from grasplab_core import gripper as G
 from grasplab_core.grasps import graspnet_to_pose, pose_to_graspnet
-from grasplab_models.graspnet_net import (
+from grasplab_models.graspnet.net import (
     PRESETS,
     GraspNet,
     cylinder_query,
@@ -170,7 +170,7 @@ def _graspnet_root(tmp_path):
 
 
 def test_graspnet_root_labels_follow_the_release(tmp_path):
-    from grasplab_models.graspnet_root import GraspNetRoot, root_labels
+    from grasplab_models.graspnet.root import GraspNetRoot, root_labels
 
     root_dir, pts = _graspnet_root(tmp_path)
     root = GraspNetRoot(root_dir, points=500)
@@ -192,7 +192,7 @@ def test_graspnet_root_labels_follow_the_release(tmp_path):
 def test_training_on_a_graspnet_root_logs_every_step_and_reports_its_saved_model_on_the_root_s_frames(tmp_path):
     import json
 
-    from grasplab_models.graspnet_train import _RootData, evaluate_graspnet, load_graspnet, train_graspnet
+    from grasplab_models.graspnet.train import _RootData, evaluate_graspnet, load_graspnet, train_graspnet
 
     root_dir, _ = _graspnet_root(tmp_path / "gn")
     preset = replace(TINY, num_view=300)

@@ -21,10 +21,10 @@ CONTACT = dict(name="tiny", points=64, npoints=(32, 16, 8), nsamples=((8, 8, 8),
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory):
     """Untrained checkpoints as `models train` writes them: Contact-GraspNet, its CRV variant, GraspNet."""
-    from grasplab_models.contact_net import PRESETS as CON
-    from grasplab_models.contact_net import ContactGraspNet
-    from grasplab_models.graspnet_net import PRESETS as GN
-    from grasplab_models.graspnet_net import GraspNet
+    from grasplab_models.contact.net import PRESETS as CON
+    from grasplab_models.contact.net import ContactGraspNet
+    from grasplab_models.graspnet.net import PRESETS as GN
+    from grasplab_models.graspnet.net import GraspNet
 
     root = tmp_path_factory.mktemp("ckpt")
     torch.manual_seed(0)
@@ -97,10 +97,10 @@ def test_every_model_dumps_the_split_where_graspnet_ap_reads_it(graspnet_layout,
 
 def test_a_contact_graspnet_dump_is_the_model_s_prediction_on_the_frame_s_depth(graspnet_layout, checkpoints, tmp_path):
     from grasplab_core.grasps import pose_to_graspnet
-    from grasplab_models.contact_train import load_contact
-    from grasplab_models.graspnet_predict import frame_seed
-    from grasplab_models.graspnet_root import GraspNetFrames
+    from grasplab_models.contact.train import load_contact
+    from grasplab_models.graspnet.root import GraspNetFrames
     from grasplab_models.observe import predict_observation
+    from grasplab_models.predict_root import frame_seed
 
     dump = tmp_path / "dump"
     assert _predict(graspnet_layout, checkpoints["contact"], dump).exit_code == 0
@@ -164,7 +164,7 @@ def test_the_crv_model_reads_the_graspnet_crv_images_and_names_the_command_when_
 @pytest.mark.needs("evaluation")
 def test_graspnet_splits_of_the_models_and_of_the_evaluation_are_the_same_table():
     from grasplab_evaluation.sources import GRASPNET_SPLITS
-    from grasplab_models.graspnet_root import SPLITS
+    from grasplab_models.graspnet.root import SPLITS
 
     assert SPLITS == GRASPNET_SPLITS
 
@@ -184,7 +184,7 @@ def test_a_crv_model_on_one_depth_image_with_its_curvature_image_predicts_what_t
                                                                                              tmp_path):
     import scipy.io
     from grasplab_models.cli import cli
-    from grasplab_models.graspnet_predict import frame_seed
+    from grasplab_models.predict_root import frame_seed
 
     assert _predict(graspnet_layout, checkpoints["crv"], tmp_path / "dump").exit_code == 0
     d = graspnet_layout / "scenes" / "scene_0100" / "realsense"

@@ -30,7 +30,7 @@ def _motion(angle=0.4, t=(0.05, -0.02, 0.1)):
 
 
 def test_contact_graspnet_plane_frame_predictions_move_with_the_camera():
-    from grasplab_models.contact_net import PRESETS, ContactGraspNet, predict_view
+    from grasplab_models.contact.net import PRESETS, ContactGraspNet, predict_view
 
     torch.manual_seed(0)
     cfg = replace(PRESETS["cpu-small"], points=1024, frame="plane", support_share=0.2, drop_below=True)
@@ -50,8 +50,8 @@ def test_contact_graspnet_plane_frame_predictions_move_with_the_camera():
 @pytest.mark.parametrize("frame", ["camera", "plane"])
 def test_graspnet_rows_come_back_in_the_camera_frame(frame):
     from grasplab_core.grasps import graspnet_to_pose
-    from grasplab_models.graspnet_net import PRESETS, GraspNet
-    from grasplab_models.graspnet_train import predict_graspnet_view
+    from grasplab_models.graspnet.net import PRESETS, GraspNet
+    from grasplab_models.graspnet.train import predict_graspnet_view
 
     torch.manual_seed(1)
     cfg = replace(PRESETS["cpu-small"], points=1024, sa_npoints=(256, 128, 64, 32), frame=frame)

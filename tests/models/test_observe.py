@@ -14,7 +14,7 @@ from grasplab_core.observation import load_intrinsics, load_observation
 from grasplab_core.version import SCHEMA_VERSION
 from grasplab_models.checkpoints import save_checkpoint
 from grasplab_models.cli import cli
-from grasplab_models.contact_net import PRESETS, ContactGraspNet
+from grasplab_models.contact.net import PRESETS, ContactGraspNet
 
 K = np.array([[500.0, 0, 80], [0, 500.0, 60], [0, 0, 1]])
 TINY = replace(PRESETS["cpu-small"], name="tiny", points=256, npoints=(64, 16, 8),
@@ -100,8 +100,8 @@ def test_local_regions_keep_grasps_on_their_segment_and_cli_round_trip(tmp_path)
 
 
 def test_classify_labels_proposals_against_a_depth_image(tmp_path):
-    from grasplab_models.collision_net import PRESETS as COL
-    from grasplab_models.collision_net import build_model
+    from grasplab_models.collision.net import PRESETS as COL
+    from grasplab_models.collision.net import build_model
 
     _scene(tmp_path)
     cfg = replace(COL["cpu-small-fast"], name="tiny-fast")
@@ -117,7 +117,7 @@ def test_classify_labels_proposals_against_a_depth_image(tmp_path):
                                  str(tmp_path / "p.npz"), "--out", str(tmp_path / "l.npz")])
     assert r.exit_code == 0, r.output
     z = np.load(tmp_path / "l.npz")
-    from grasplab_models.collision_net import classify
+    from grasplab_models.collision.net import classify
 
     pts, _ = load_observation(tmp_path / "depth.npy", tmp_path / "K.txt").points(20000)
     net.eval()

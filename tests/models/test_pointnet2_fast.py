@@ -15,8 +15,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
-from grasplab_models.contact_net import PRESETS, ContactGraspNet
-from grasplab_models.pointnet2 import (
+from grasplab_models.contact.net import PRESETS, ContactGraspNet
+from grasplab_models.ops.pointnet2 import (
     _ball_query_tensor_ops,
     _fps_tensor_ops,
     ball_query_multi,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from grasplab_models.collision_net import PRESETS
+from grasplab_models.collision.net import PRESETS
 
 # §4.3.3: the default (CGN-baseline): SA1 512 points, radii [0.1, 0.2, 0.4], samples 16, 32, 128;
 # SA2 128 points, radii [0.2, 0.4, 0.8], samples 32, 64, 128; lr 0.001, decay 0.7 per 20000 samples,
@@ -28,7 +28,7 @@ TABLES = {
     # Table 5.6
     "cgn-lr-up-decay-up": {**PTS_UP, **RAD_DOWNDOWN, "lr": 0.002, "decay": 0.9},
     "cgn-lr-cosine": {**PTS_UP, **RAD_DOWNDOWN, "lr": 0.002, "cosine": True},
-    # SA1 radii printed [0.01, 0.02, 0.4]: 0.4 read as 0.04 (collision_net.CGN_LARGER_SA1_RADII)
+    # SA1 radii printed [0.01, 0.02, 0.4]: 0.4 read as 0.04 (grasplab_models.collision.net.CGN_LARGER_SA1_RADII)
     "cgn-larger": {"npoints": (1024, 512, 128), "radii": ((0.01, 0.02, 0.04), (0.02, 0.04, 0.08), (0.04, 0.08, 0.16)),
                    "nsamples": ((8, 16, 128), (16, 32, 128), (32, 64, 128)),
                    "mlps": (((16, 16, 32), (32, 32, 64), (32, 48, 64)), MLP1, MLP2), "lr": 0.002},

@@ -20,10 +20,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 def _runs(d: Path) -> dict[str, Path]:
     from grasplab_models.checkpoints import save_checkpoint
-    from grasplab_models.collision_net import PRESETS as COL
-    from grasplab_models.collision_net import build_model
-    from grasplab_models.contact_net import PRESETS as CON
-    from grasplab_models.contact_net import ContactGraspNet
+    from grasplab_models.collision.net import PRESETS as COL
+    from grasplab_models.collision.net import build_model
+    from grasplab_models.contact.net import PRESETS as CON
+    from grasplab_models.contact.net import ContactGraspNet
 
     torch.manual_seed(0)
     contact = replace(CON["cpu-small"], name="tiny", points=256, npoints=(64, 16, 8),

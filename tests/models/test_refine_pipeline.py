@@ -21,8 +21,8 @@ def col_views(built):
 
 @pytest.fixture(scope="module")
 def run(col_views, tmp_path_factory):
-    from grasplab_models.collision_net import PRESETS, SALayer
-    from grasplab_models.collision_train import train
+    from grasplab_models.collision.net import PRESETS, SALayer
+    from grasplab_models.collision.train import train
 
     tiny = replace(PRESETS["cpu-small"], name="tiny", scene_points=64, gripper_points=32, layers=(
         SALayer(16, (0.2, 0.4), (8, 8), ((8, 16), (8, 16))),), global_mlp=(32, 32), fc=(16,), dropout=0.0, batch=8)
@@ -32,8 +32,8 @@ def run(col_views, tmp_path_factory):
 
 
 def test_baseline_scores_are_mfcm_on_exactly_the_samples_a_training_run_tests_on(col_views, run, tmp_path):
-    from grasplab_models.collision_train import baseline_scores
-    from grasplab_models.filters import MFCMConfig, mfcm_scores
+    from grasplab_models.collision.filters import MFCMConfig, mfcm_scores
+    from grasplab_models.collision.train import baseline_scores
 
     m = baseline_scores("mfcm", col_views, tmp_path / "mfcm.npz", max_test=80)
     z, t = np.load(tmp_path / "mfcm.npz"), np.load(run / "test.npz")
@@ -54,14 +54,14 @@ def test_baseline_scores_are_mfcm_on_exactly_the_samples_a_training_run_tests_on
 
 @pytest.mark.needs("evaluation")
 def test_refine_loop_then_recheck_on_the_full_meshes_then_the_table_counts(col_views, run, tmp_path, monkeypatch):
-    import grasplab_models.collision_net as cn
+    import grasplab_models.collision.net as cn
     import trimesh
     from grasplab_core import gripper as G
     from grasplab_core.artefacts import read_artefact
     from grasplab_core.store import open_store
     from grasplab_evaluation.cli import cli as ecli
     from grasplab_models.cli import cli as mcli
-    from grasplab_models.refine import _within, points_between_fingers
+    from grasplab_models.collision.refine import _within, points_between_fingers
 
     r = ViewReader(col_views)
     x0 = float(np.median(np.asarray(r.store["view_grasps"]["cam_from_grasp"][:])[:, 0, 3]))

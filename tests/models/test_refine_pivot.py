@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from grasplab_core import gripper as G
 from grasplab_core.sampling import random_rotations
-from grasplab_models.refine import _within, perturb
+from grasplab_models.collision.refine import _within, perturb
 
 
 def _poses(n, rng):

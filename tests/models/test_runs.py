@@ -16,13 +16,13 @@ def test_snapshots_and_cpu_seconds_survive_a_resume(tmp_path, model):
     data = make_tiny_store(tmp_path / "v.zarr", "views", n=4, seed=2, dims={"N": 64})
     out = tmp_path / "run"
     if model == "contact-graspnet":
-        from grasplab_models.contact_train import train_contact as train
+        from grasplab_models.contact.train import train_contact as train
         from test_contact import TINY as cfg
     else:
         from dataclasses import replace
 
-        from grasplab_models.graspnet_net import PRESETS
-        from grasplab_models.graspnet_train import train_graspnet as train
+        from grasplab_models.graspnet.net import PRESETS
+        from grasplab_models.graspnet.train import train_graspnet as train
 
         cfg = replace(PRESETS["cpu-small"], name="tiny", points=64, sa_npoints=(32, 16, 8, 4), crop_nsample=8)
     torch.manual_seed(0)

@@ -68,7 +68,7 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
 def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
            steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int = 0) -> None:
     if model_name == "graspnet":
-        from grasplab_models.graspnet_train import train_graspnet
+        from grasplab_models.graspnet.train import train_graspnet
 
         m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed, graspnet_root=graspnet_root, camera=camera,
                            snapshot_every=snapshot_every)
@@ -82,7 +82,7 @@ def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | 
         raise click.UsageError(f"--model {model_name} trains on a views store: give --data (--graspnet-root is for "
                                "--model graspnet)")
     if model_name == "contact-graspnet":
-        from grasplab_models.contact_train import train_contact
+        from grasplab_models.contact.train import train_contact
 
         m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features is not None,
                           snapshot_every=snapshot_every)
@@ -93,7 +93,7 @@ def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | 
                    f"{m['test_positive_recall']:.3f} precision {m['test_positive_precision']:.3f} "
                    f"({m['train_seconds_this_run']:.0f} s training)")
         return
-    from grasplab_models.collision_train import train as run
+    from grasplab_models.collision.train import train as run
 
     m = run(data, out, preset=preset, steps=steps, seed=seed, max_test=max_test)
     if "rank" in m:
@@ -117,7 +117,7 @@ def filter_cmd(method: str, data: str, out: str, seed: int, max_test: int, colli
     \b
     models filter --method mfcm --data data/col-views.zarr --out runs/mfcm.npz
     """
-    from grasplab_models.collision_train import baseline_scores
+    from grasplab_models.collision.train import baseline_scores
 
     m = baseline_scores(method, data, out, seed=seed, max_test=max_test, collision_thresh=collision_thresh)
     click.echo(f"{method}: accuracy {m['accuracy']:.3f}  colliding P/R {m['precision_colliding']:.3f}/"
@@ -134,7 +134,7 @@ def _frames(data: str | None, graspnet_root: str | None, camera: str, split: str
                                "--graspnet-root with --split")
     if data is not None:
         return ViewFrames(data)
-    from grasplab_models.graspnet_root import SPLITS
+    from grasplab_models.graspnet.root import SPLITS
 
     if split not in SPLITS:
         raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(SPLITS)}", param_hint="'--split'")
@@ -251,10 +251,10 @@ def refine(checkpoint: str, data: str | None, labels: str | None, predictions: s
         raise click.UsageError("--scene goes with --labels")
     from grasplab_core.reader import ViewReader
 
-    from grasplab_models.collision_net import classify
-    from grasplab_models.collision_train import col_samples, load_checkpoint, read_rows, test_subset
-    from grasplab_models.refine import refine as run_random
-    from grasplab_models.refine import refine_greedy
+    from grasplab_models.collision.net import classify
+    from grasplab_models.collision.refine import refine as run_random
+    from grasplab_models.collision.refine import refine_greedy
+    from grasplab_models.collision.train import col_samples, load_checkpoint, read_rows, test_subset
 
     run = refine_greedy if search == "greedy" else run_random
     model = load_checkpoint(checkpoint)
@@ -376,7 +376,7 @@ def predict(checkpoint: str, data: str | None, graspnet_root: str | None, camera
         return _predict_depth(checkpoint, depth, K, segmap, depth_scale, crv, local_regions, out, n_grasps, s_high,
                               s_low, collision, opening_w, points, seed)
     if graspnet_root is not None:
-        from grasplab_models.graspnet_root import SPLITS
+        from grasplab_models.graspnet.root import SPLITS
 
         if split not in SPLITS:
             raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(SPLITS)}",
@@ -400,10 +400,11 @@ def predict(checkpoint: str, data: str | None, graspnet_root: str | None, camera
     from grasplab_core.lock import output_lock
 
     from grasplab_models.checkpoints import read_checkpoint
+    from grasplab_models.predict import MODELS
 
-    kind = read_checkpoint(checkpoint, ("contact-graspnet", "graspnet"), "`models predict --data`")["model_type"]
+    read_checkpoint(checkpoint, MODELS, "`models predict --data`")  # before the lock: a wrong file says so first
     with output_lock(out):  # one writer per prediction folder
-        _predict_views(kind, checkpoint, data, out, n_grasps, s_high, s_low, collision, opening_w)
+        _predict_views(checkpoint, data, out, n_grasps, s_high, s_low, collision, opening_w)
 
 
 def _predict_depth(checkpoint: str, depth: str, K: str | None, segmap: str | None, depth_scale: float | None,
@@ -414,8 +415,9 @@ def _predict_depth(checkpoint: str, depth: str, K: str | None, segmap: str | Non
     from grasplab_core.observation import load_observation
 
     from grasplab_models.checkpoints import read_checkpoint
-    from grasplab_models.contact_train import load_contact
-    from grasplab_models.observe import predict_observation, read_feature_image, save_grasps
+    from grasplab_models.contact.train import load_contact
+    from grasplab_models.observe import predict_observation, read_feature_image
+    from grasplab_models.predict import save_grasps
 
     if K is None:
         raise click.UsageError("--depth needs --K (the camera intrinsics)")
@@ -438,7 +440,7 @@ def _predict_root(checkpoint: str, root: str, camera: str, split: str, scenes: l
     from grasplab_core.cli import writable_folder
     from grasplab_core.lock import output_lock
 
-    from grasplab_models.graspnet_predict import predict_graspnet_root
+    from grasplab_models.predict_root import predict_graspnet_root
 
     writable_folder(out, "--out")
     with output_lock(out):  # one writer per dump
@@ -452,17 +454,9 @@ def _predict_root(checkpoint: str, root: str, camera: str, split: str, scenes: l
                "--out REPORT")
 
 
-def _predict_views(kind: str, checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, s_low: float,
+def _predict_views(checkpoint: str, data: str, out: str, n_grasps: int, s_high: float, s_low: float,
                    collision: str | None, opening: float | str) -> None:
-    if kind == "graspnet":
-        from grasplab_models.graspnet_train import predict_views_graspnet
-
-        s = predict_views_graspnet(checkpoint, data, out, collision=collision)
-        click.echo(f"{s['grasps']} grasps on {s['views']} views ({s['seconds_per_view']:.2f} s per view) -> {out}")
-        if collision:
-            click.echo(f"  {collision} dropped {s['dropped_as_colliding']} as colliding")
-        return
-    from grasplab_models.contact_train import predict_views
+    from grasplab_models.predict import predict_views
 
     s = predict_views(checkpoint, data, out, n_grasps=n_grasps, s_high=s_high, s_low=s_low, collision=collision,
                       opening=opening)
@@ -559,9 +553,9 @@ def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, dep
     import numpy as np
 
     from grasplab_models.checkpoints import read_checkpoint
-    from grasplab_models.collision_net import classify as run
-    from grasplab_models.collision_train import load_checkpoint
-    from grasplab_models.observe import save_grasps
+    from grasplab_models.collision.net import classify as run
+    from grasplab_models.collision.train import load_checkpoint
+    from grasplab_models.predict import save_grasps
 
     read_checkpoint(checkpoint, "collision-graspnet", "`models classify`")
     pose, width = _proposals(grasps_path)

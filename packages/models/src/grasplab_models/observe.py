@@ -21,28 +21,6 @@ REGION_EDGE = (0.3, 0.6)
 """Clamp of the local-region cube edge, m."""
 
 
-def collision_post_filter(method: str) -> Any:
-    """A function ``(points (N, 3), cam_from_grasp (P, 4, 4), width (P,)) -> (P,) bool colliding``.
-
-    Args:
-        method: 'mfcm' (graspnet-baseline's model-free detector, §4.1.1.3) or a Collision-GraspNet
-            run folder / checkpoint (colliding when its probability is >= 0.5).
-    """
-    from grasplab_core.grasps import pose_to_graspnet
-
-    if method == "mfcm":
-        from grasplab_models.filters import mfcm_filter
-
-        return lambda pts, pose, w: mfcm_filter(pts, pose_to_graspnet(pose, w)) if len(pose) else np.zeros(0, bool)
-    if not Path(method).exists():
-        raise InputError(f"--collision {method}: neither 'mfcm' nor a Collision-GraspNet run folder / checkpoint")
-    from grasplab_models.collision_net import classify
-    from grasplab_models.collision_train import load_checkpoint
-
-    net = load_checkpoint(method)
-    return lambda pts, pose, w: classify(net, pts, pose) >= 0.5 if len(pose) else np.zeros(0, bool)
-
-
 def region_boxes(points: np.ndarray, labels: np.ndarray) -> dict[int, tuple[np.ndarray, float]]:
     """Segment id -> (cube centre (3,), edge) for every segment > 0 of a labelled cloud."""
     out = {}
@@ -64,9 +42,9 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
         obs: the observation; ``local_regions`` needs its segmentation.
         n_grasps: per scene, or per segment with local regions (the thesis fills up to 2048).
         collision: optional post-filter: 'mfcm', a Collision-GraspNet run, or a function from
-            :func:`collision_post_filter`.
+            :func:`grasplab_models.predict.collision_post_filter`.
         points: cloud size sampled from the depth image (the thesis' 20000).
-        opening: the ``width`` written (:func:`~grasplab_models.contact_net.apply_opening`): a
+        opening: the ``width`` written (:func:`~grasplab_models.contact.net.apply_opening`): a
             fixed opening (the Panda approaches open, 0.08), 'predicted' or 'contact'; the
             predicted contact width is kept as ``contact_width``.
         features: (H, W, C) per-pixel feature channels aligned with the depth (the GraspNet-CRV
@@ -80,7 +58,7 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
     """
     from scipy.spatial import cKDTree
 
-    from grasplab_models.contact_net import apply_opening, predict_view
+    from grasplab_models.contact.net import apply_opening, predict_view
 
     pix = obs.sample_pixels(points, seed=seed)
     pts, labels = obs.points(points, seed=seed)
@@ -119,6 +97,8 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
     out = apply_opening(out, opening)
     out.pop("opening")
     if collision is not None:
+        from grasplab_models.predict import collision_post_filter
+
         check = collision_post_filter(collision) if isinstance(collision, str) else collision
         col = check(pts, out["cam_from_grasp"], out["width"])
         out = {k: v[~col] for k, v in out.items()}
@@ -146,13 +126,6 @@ def read_feature_image(path: str | Path, shape: tuple[int, ...]) -> np.ndarray:
         raise InputError(f"--crv {path}: {img.shape[1]}x{img.shape[0]} pixels, the depth is {shape[1]}x{shape[0]}; "
                          "give the curvature image of this depth image")
     return img
-
-
-def save_grasps(path: str | Path, grasps: dict[str, np.ndarray]) -> Path:
-    """Write a grasps ``.npz`` (core's ``grasps`` kind, :mod:`grasplab_core.artefacts`: validated, atomic)."""
-    from grasplab_core.artefacts import write_artefact
-
-    return write_artefact(path, "grasps", grasps)
 
 
 def fork_polylines(cam_from_grasp: np.ndarray, width: np.ndarray) -> np.ndarray:

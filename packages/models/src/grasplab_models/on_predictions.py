@@ -60,7 +60,7 @@ class RootFrames:
     image with the frame's seed (as ``models predict --graspnet-root`` samples them)."""
 
     def __init__(self, root: str | Path, camera: str, split: str, points: int = 20000, seed: int = 0) -> None:
-        from grasplab_models.graspnet_root import GraspNetFrames
+        from grasplab_models.graspnet.root import GraspNetFrames
 
         self.frames = GraspNetFrames(root, camera, split)
         self.points, self.seed = points, seed
@@ -69,7 +69,7 @@ class RootFrames:
         return self.frames.keys()
 
     def observation(self, key: str) -> dict[str, np.ndarray]:
-        from grasplab_models.graspnet_predict import frame_seed
+        from grasplab_models.predict_root import frame_seed
 
         obs = self.frames.observation(key)
         pts, _ = obs.points(self.points, seed=frame_seed(self.seed, key))
@@ -158,15 +158,15 @@ def classify_predictions(method: str, frames: Any, predictions: str | Path, labe
     from grasplab_core.grasps import pose_to_graspnet
     from tqdm import tqdm
 
-    from grasplab_models.filters import MFCMConfig, mfcm_scores, occlusion_scores
+    from grasplab_models.collision.filters import MFCMConfig, mfcm_scores, occlusion_scores
 
     labels = read_labels(labels_path)
     idx = subset(labels, max_samples, seed)
     if method in ("mfcm", "occlusion-aware"):
         model, info, cfg = None, {"checkpoint": "", "preset": method, "steps": -1}, MFCMConfig(collision_thresh=collision_thresh)
     else:
-        from grasplab_models.collision_net import classify
-        from grasplab_models.collision_train import load_checkpoint
+        from grasplab_models.collision.net import classify
+        from grasplab_models.collision.train import load_checkpoint
 
         model, info, cfg = load_checkpoint(method), _run_info(method), None
     score = np.zeros(len(idx))
@@ -206,7 +206,7 @@ def refine_predictions(checkpoint: str | Path, frames: Any, predictions: str | P
 
     Args:
         threshold: classified colliding when the probability is at least this (the thesis: 0.5).
-        tries, search, accept, pivot, min_points: the refinement (:mod:`grasplab_models.refine`).
+        tries, search, accept, pivot, min_points: the refinement (:mod:`grasplab_models.collision.refine`).
         max_samples, scenes: the subset refined (the thesis: 9 scenes' predictions).
 
     Returns:
@@ -214,9 +214,9 @@ def refine_predictions(checkpoint: str | Path, frames: Any, predictions: str | P
     """
     from tqdm import tqdm
 
-    from grasplab_models.collision_net import classify
-    from grasplab_models.collision_train import load_checkpoint
-    from grasplab_models.refine import refine, refine_greedy
+    from grasplab_models.collision.net import classify
+    from grasplab_models.collision.refine import refine, refine_greedy
+    from grasplab_models.collision.train import load_checkpoint
 
     run = refine_greedy if search == "greedy" else refine
     model = load_checkpoint(checkpoint)

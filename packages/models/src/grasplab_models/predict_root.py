@@ -2,7 +2,7 @@
 
 ``models predict --graspnet-root ROOT --camera C --split S --out DUMP`` runs Contact-GraspNet,
 Contact-GraspNet-CRV (which also reads the frame's GraspNet-CRV curvature image) or the GraspNet
-baseline on every frame of the split (:class:`~grasplab_models.graspnet_root.GraspNetFrames`) and
+baseline on every frame of the split (:class:`~grasplab_models.graspnet.root.GraspNetFrames`) and
 writes ``DUMP/scene_%04d/<camera>/%04d.npy``: (n, 17) float32 GraspNet rows, the files
 ``evaluation ap --graspnet-root`` (and graspnetAPI) read.
 
@@ -99,19 +99,19 @@ def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str,
     from tqdm import tqdm
 
     from grasplab_models.checkpoints import read_checkpoint
-    from grasplab_models.graspnet_root import GraspNetFrames
+    from grasplab_models.graspnet.root import GraspNetFrames
 
     kind = read_checkpoint(checkpoint, ("contact-graspnet", "graspnet"), "`models predict --graspnet-root`")["model_type"]
     frames = GraspNetFrames(root, camera, split, scenes)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     if kind == "graspnet":
-        from grasplab_models.graspnet_train import load_graspnet
+        from grasplab_models.graspnet.train import load_graspnet
 
         model = load_graspnet(checkpoint)
         features = 0
     else:
-        from grasplab_models.contact_train import load_contact
+        from grasplab_models.contact.train import load_contact
 
         model = load_contact(checkpoint)
         features = model.cfg.features
@@ -150,7 +150,7 @@ def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str,
 
     check = None
     if collision:
-        from grasplab_models.observe import collision_post_filter
+        from grasplab_models.predict import collision_post_filter
 
         check = collision_post_filter(collision)
     todo = [k for k in keys if not _frame_done(paths[k])]
@@ -161,7 +161,7 @@ def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str,
         obs = frames.observation(key)
         fs = frame_seed(seed, key)
         if kind == "graspnet":
-            from grasplab_models.graspnet_train import predict_graspnet_view
+            from grasplab_models.graspnet.train import predict_graspnet_view
 
             pts, _ = obs.points(points, seed=fs)
             g = predict_graspnet_view(model, pts, seed=fs)

@@ -1,4 +1,4 @@
-"""Compiled CPU kernel of the model-free collision detector (numba; imported lazily by :mod:`grasplab_models.filters`).
+"""Compiled CPU kernel of the model-free collision detector (numba; imported lazily by :mod:`grasplab_models.collision.filters`).
 
 The float operations are those of the vectorised numpy implementation it replaces, in the same
 order (no fast-math, no FMA contraction), so every point gets the same gripper-frame coordinates
@@ -16,7 +16,7 @@ def mfcm_counts(grid_lo, dims, order, start, srt, h, rows, reach, fl, fw, ap, ou
     """``out[g]``: scene points inside grasp ``g``'s fingers, palm slab or approach corridor.
 
     Args:
-        grid_lo, dims, order, start, srt, h: the scene's grid (``_pointnet2_kernels.grid_build``).
+        grid_lo, dims, order, start, srt, h: the scene's grid (``grasplab_models.ops._pointnet2_kernels.grid_build``).
         rows: (n, 17) GraspNet rows (width 1, height 2, depth 3, R 4:13 row-major, t 13:16).
         reach: (n,) radius around ``t`` outside which no point can be inside the gripper volume.
         fl, fw, ap: finger length, finger width, approach distance (m).

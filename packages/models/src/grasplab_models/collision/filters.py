@@ -73,8 +73,8 @@ def mfcm_scores(points: np.ndarray, rows: np.ndarray, cfg: MFCMConfig = MFCMConf
         points: (m, 3) observed scene points, camera frame (voxelised here).
         rows: (n, 17) grasps.
     """
-    from grasplab_models import _filter_kernels
-    from grasplab_models._pointnet2_kernels import grid_build
+    from grasplab_models.collision import _filter_kernels
+    from grasplab_models.ops._pointnet2_kernels import grid_build
 
     scene = voxel_downsample(np.asarray(points, np.float64), cfg.voxel)
     out = np.zeros(len(rows))

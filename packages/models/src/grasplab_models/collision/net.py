@@ -22,7 +22,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from grasplab_models.pointnet2 import (
+from grasplab_models.ops.pointnet2 import (
     SetAbstractionMSG,
     _fast_inference,
     _folded,

@@ -88,7 +88,7 @@ def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100
         ``pose`` (P, 4, 4) refined (the original where refinement failed), ``accepted`` (P,) bool,
         ``tries`` (P,) the accepted try's number (``tries`` when none), ``score`` (P,) its score.
     """
-    from grasplab_models.collision_net import classify
+    from grasplab_models.collision.net import classify
 
     rng = np.random.default_rng(seed)
     p = len(poses)
@@ -125,7 +125,7 @@ def refine_greedy(model: object, scene: np.ndarray, poses: np.ndarray, tries: in
     ``tries / rounds`` perturbations each, every round around the lowest-scoring pose found so far
     (a greedy descent of the classifier's score), candidates outside the trust region of the
     original dropped. Same acceptance rule and output as :func:`refine`."""
-    from grasplab_models.collision_net import classify
+    from grasplab_models.collision.net import classify
 
     rng = np.random.default_rng(seed)
     p = len(poses)

@@ -34,7 +34,7 @@ from grasplab_core.version import SCHEMA_VERSION
 from grasplab_models import distributed as dist
 from grasplab_models import runs
 from grasplab_models.checkpoints import build_model_from, read_checkpoint
-from grasplab_models.collision_net import (
+from grasplab_models.collision.net import (
     PRESETS,
     CollisionNetConfig,
     build_model,
@@ -101,7 +101,7 @@ class SampleLoader:
         poses = torch.from_numpy(read_rows(self.poses, s.grasp).astype(np.float32))
         y = torch.from_numpy(s.label.astype(np.float32))
         if cfg.model == "fast":  # each sample against its own view's points, one batched top-k
-            from grasplab_models.collision_net import ANCHOR_SETS, camera_in_hand
+            from grasplab_models.collision.net import ANCHOR_SETS, camera_in_hand
 
             local = query_inputs(scene, poses, cfg.k_neighbours, anchors=ANCHOR_SETS[cfg.anchors])
             return ((local, camera_in_hand(poses)) if cfg.camera_feature else (local,)), y
@@ -251,7 +251,7 @@ def baseline_scores(method: str, data: str | Path, out: str | Path, test_fractio
     """MFCM or the occlusion-aware check on exactly the held-out samples a training run tests on."""
     from grasplab_core.grasps import pose_to_graspnet
 
-    from grasplab_models.filters import MFCMConfig, mfcm_scores, occlusion_scores
+    from grasplab_models.collision.filters import MFCMConfig, mfcm_scores, occlusion_scores
 
     reader = ViewReader(data, images=method == "occlusion-aware")
     _, test_s = col_samples(reader, test_fraction)

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from grasplab_models.pointnet2 import FeaturePropagation, SetAbstractionMSG, farthest_point_sample
+from grasplab_models.ops.pointnet2 import FeaturePropagation, SetAbstractionMSG, farthest_point_sample
 
 
 @dataclass(frozen=True)

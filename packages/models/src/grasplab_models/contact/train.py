@@ -23,7 +23,7 @@ from grasplab_core.version import SCHEMA_VERSION
 from grasplab_models import distributed as dist
 from grasplab_models import runs
 from grasplab_models.checkpoints import build_model_from, read_checkpoint
-from grasplab_models.contact_net import PRESETS, ContactGraspNet, ContactNetConfig, centre_labels, losses, predict_view
+from grasplab_models.contact.net import PRESETS, ContactGraspNet, ContactNetConfig, centre_labels, losses
 from grasplab_models.data import ViewDataset, collate_views
 
 
@@ -138,64 +138,3 @@ def load_contact(path: str | Path) -> ContactGraspNet:
     model.eval()
     return model
 
-
-def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_grasps: int = 2048,
-                  progress: bool = True, s_high: float = 0.23, s_low: float = 0.19,
-                  collision: str | None = None, opening: float | str | None = 0.08) -> dict[str, Any]:
-    """Predictions for every view of a store as ``%06d.npz`` (the evaluation package's format).
-
-    Args:
-        n_grasps: grasps per view (the thesis fills up to 2048, §4.1.2.3).
-        s_high, s_low: the inference thresholds (thesis: 0.23 / 0.19; its best run 0.18 / 0.15).
-        collision: drop predicted grasps a collision check calls colliding: 'mfcm' or a
-            Collision-GraspNet run (Tables 5.1-5.2's "+ MFCM" rows); None keeps all.
-        opening: the ``width`` written (what the evaluation and the collision filter check;
-            :func:`~grasplab_models.contact_net.apply_opening`): a fixed opening (the Panda
-            approaches fully open, 0.08 m, and closes on the object: the predicted contact
-            distance would put the fingers on the surface and count as a collision), 'predicted'
-            (the reference's ``min(w + 0.005, 0.08)``) or 'contact' / None (the contact distance).
-            The predicted contact width is kept as ``contact_width``.
-    """
-    from grasplab_core.grasps import pose_to_graspnet
-    from grasplab_core.predictions import clear_predictions, write_manifest
-    from tqdm import tqdm
-
-    from grasplab_models.contact_net import apply_opening
-    from grasplab_models.observe import collision_post_filter, save_grasps
-
-    model = load_contact(checkpoint)
-    check = collision_post_filter(collision) if collision else None
-    r = ViewReader(data)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    clear_predictions(out)
-    t0 = time.perf_counter()
-    n = dropped = 0
-    filter_s = 0.0
-    for i in tqdm(range(len(r)), desc="predict", disable=not progress):
-        item = r[i]
-        pts = item["points"]
-        feats = None
-        if model.cfg.features:
-            if "point_features" not in item:
-                raise InputError(f"{data}: the model takes {model.cfg.features} feature channels but the store has none; "
-                                 "render it with `datagen render --features curvature`")
-            feats = item["point_features"]
-        g = predict_view(model, pts, n_grasps, s_high=s_high, s_low=s_low, seed=i, features=feats)
-        g = apply_opening(g, opening)
-        g.pop("opening")
-        if check is not None:
-            tf = time.perf_counter()
-            keep = ~check(pts, g["cam_from_grasp"], g["width"])
-            filter_s += time.perf_counter() - tf
-            dropped += int((~keep).sum())
-            g = {k: v[keep] for k, v in g.items()}
-        save_grasps(out / f"{i:06d}.npz", {**g, "rows": pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"])})
-        n += len(g["score"])
-    secs = time.perf_counter() - t0
-    summary = {"model": "contact-graspnet", "checkpoint": str(Path(checkpoint).resolve()),
-               "views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "n_grasps": n_grasps,
-               "s_high": s_high, "s_low": s_low, "collision": collision, "opening": opening,
-               "dropped_as_colliding": dropped, "filter_seconds_per_view": filter_s / max(len(r), 1)}
-    write_manifest(out, [f"{i:06d}" for i in range(len(r))], data, r.store.header.get("content_digest"), **summary)
-    return summary

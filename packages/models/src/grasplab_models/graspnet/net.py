@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from grasplab_models.pointnet2 import FeaturePropagation, SetAbstractionMSG, gather
+from grasplab_models.ops.pointnet2 import FeaturePropagation, SetAbstractionMSG, gather
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ import torch
 from grasplab_core.errors import InputError
 from grasplab_core.observation import Observation
 
-from grasplab_models.graspnet_net import GraspNetConfig, grasp_views, view_angle_to_matrix
+from grasplab_models.graspnet.net import GraspNetConfig, grasp_views, view_angle_to_matrix
 
 THRESH_BAD = 0.1
 """Seeds whose best score label is at most this carry no operation label (graspnet-baseline)."""
@@ -219,7 +219,7 @@ class GraspNetRoot:
 
 def root_labels(cfg: GraspNetConfig, root: GraspNetRoot, items: list[dict[str, Any]], seeds: torch.Tensor,
                 seed_instance: torch.Tensor) -> dict[str, torch.Tensor]:
-    """The same label dict as :func:`graspnet_net.graspnet_labels`, from the dataset's own labels."""
+    """The same label dict as :func:`grasplab_models.graspnet.net.graspnet_labels`, from the dataset's own labels."""
     from scipy.spatial import cKDTree
 
     b, m, _ = seeds.shape

@@ -1,6 +1,6 @@
 """Train the GraspNet baseline on views shards and write predictions the evaluation package reads.
 
-Labels come from the shards' grasps (see :func:`graspnet_net.graspnet_labels`); scenes are
+Labels come from the shards' grasps (see :func:`grasplab_models.graspnet.net.graspnet_labels`); scenes are
 split as for the other models (the last 10 % held out). In training, stage 2 crops each labelled
 seed along its ground-truth view (as the release does) and every other seed along its predicted
 top view. Run folder: ``config.json``, ``checkpoint.pt`` (atomic; config and schema version),
@@ -18,14 +18,13 @@ from typing import Any
 import numpy as np
 import torch
 from grasplab_core.errors import InputError
-from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
 from grasplab_models import runs
 from grasplab_models.checkpoints import build_model_from, read_checkpoint
 from grasplab_models.data import ViewDataset, collate_views
-from grasplab_models.graspnet_net import PRESETS, GraspNet, GraspNetConfig, decode, graspnet_labels, graspnet_losses
+from grasplab_models.graspnet.net import PRESETS, GraspNet, GraspNetConfig, decode, graspnet_labels, graspnet_losses
 
 
 def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig, root: Any = None) -> tuple[dict, dict, dict]:
@@ -33,7 +32,7 @@ def _step(model: torch.nn.Module, b: dict[str, Any], cfg: GraspNetConfig, root: 
     s1 = net.stage1(b["points"])
     inst = torch.gather(b["point_instance"], 1, s1["seed_idx"])
     if root is not None:  # a GraspNet-1Billion root: the dataset's own labels
-        from grasplab_models.graspnet_root import root_labels
+        from grasplab_models.graspnet.root import root_labels
 
         lab = root_labels(cfg, root, b["items"], s1["seeds"].detach().cpu(), inst.cpu())
     else:
@@ -51,7 +50,7 @@ class _RootData:
     """A GraspNet-1Billion root behind the interface the loop uses (``reader``-free)."""
 
     def __init__(self, root: str | Path, camera: str, points: int, seed: int) -> None:
-        from grasplab_models.graspnet_root import GraspNetRoot
+        from grasplab_models.graspnet.root import GraspNetRoot
 
         self.root = GraspNetRoot(root, camera, range(100), points)
         self.seed, self.epoch = seed, 0
@@ -78,7 +77,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
     Args:
         data: a views store (labels derived from its grasps), or None with ``graspnet_root``.
         graspnet_root: train on a GraspNet-1Billion root's frames of scenes 0-99 with the
-            dataset's own grasp and collision labels (:mod:`grasplab_models.graspnet_root`).
+            dataset's own grasp and collision labels (:mod:`grasplab_models.graspnet.root`).
 
     Logged rows carry ``cpu_seconds`` (the process' CPU time, resumes included); ``snapshot_every``
     keeps a checkpoint copy every so many steps (``snapshots/``).
@@ -200,37 +199,4 @@ def predict_graspnet_view(model: GraspNet, points: np.ndarray, seed: int = 0) ->
         rows[:, 13:16] = rows[:, 13:16] @ cam_from_in[:3, :3].T + cam_from_in[:3, 3]
     pose, width, score = graspnet_to_pose(rows) if len(rows) else (np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0))
     return {"cam_from_grasp": pose, "width": width, "score": score, "rows": rows}
-
-
-def predict_views_graspnet(checkpoint: str | Path, data: str | Path, out: str | Path, collision: str | None = None,
-                           progress: bool = True) -> dict[str, Any]:
-    """Predictions for every view of a store as ``%06d.npz`` (optionally MFCM / Collision-GraspNet filtered)."""
-    from grasplab_core.predictions import clear_predictions, write_manifest
-    from tqdm import tqdm
-
-    from grasplab_models.observe import collision_post_filter, save_grasps
-
-    model = load_graspnet(checkpoint)
-    check = collision_post_filter(collision) if collision else None
-    r = ViewReader(data)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    clear_predictions(out)
-    t0 = time.perf_counter()
-    n = dropped = 0
-    for i in tqdm(range(len(r)), desc="predict graspnet", disable=not progress):
-        pts = r[i]["points"]
-        g = predict_graspnet_view(model, pts, seed=i)
-        if check is not None and len(g["score"]):
-            keep = ~check(pts, g["cam_from_grasp"], g["width"])
-            dropped += int((~keep).sum())
-            g = {k: v[keep] for k, v in g.items()}
-        save_grasps(out / f"{i:06d}.npz", g)
-        n += len(g["score"])
-    secs = time.perf_counter() - t0
-    summary = {"model": "graspnet", "checkpoint": str(Path(checkpoint).resolve()),
-               "views": len(r), "grasps": n, "seconds_per_view": secs / max(len(r), 1), "collision": collision,
-               "dropped_as_colliding": dropped}
-    write_manifest(out, [f"{i:06d}" for i in range(len(r))], data, r.store.header.get("content_digest"), **summary)
-    return summary
 

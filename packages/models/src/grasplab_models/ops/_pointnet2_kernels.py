@@ -1,4 +1,4 @@
-"""Compiled CPU kernels of the PointNet++ index ops (numba; imported lazily by :mod:`grasplab_models.pointnet2`).
+"""Compiled CPU kernels of the PointNet++ index ops (numba; imported lazily by :mod:`grasplab_models.ops.pointnet2`).
 
 Each kernel performs exactly the float operations of the pure-PyTorch op it replaces, in the same
 order (no fast-math, no FMA contraction), so the indices it returns are the same. Compiled on

@@ -21,7 +21,7 @@ def _kernels():  # noqa: ANN202
     """The compiled CPU kernels (numba), imported on first use: numba stays out of start-up."""
     global _KERNELS
     if _KERNELS is None:
-        from grasplab_models import _pointnet2_kernels
+        from grasplab_models.ops import _pointnet2_kernels
 
         _KERNELS = _pointnet2_kernels
     return _KERNELS
