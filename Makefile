@@ -76,6 +76,14 @@ reproduce-baseline: setup ## thesis §5.1 (Tables 5.1-5.2): Contact-GraspNet, +/
 reproduce-curvature: setup ## thesis §5.2 (Table 5.3): Contact-GraspNet vs Contact-GraspNet-CRV: PROFILE=smoke|cpu|full
 	bash pipelines/reproduce_curvature.sh "$(PROFILE)" "$(DATA)" "$(WORKERS)"
 
+CPU_SCENES ?= 400
+CPU_STEPS ?= 3000
+CPU_GN_STEPS ?= 2000
+SHIP ?=
+
+train-cpu: setup ## the `cpu` training profile: data + Contact-GraspNet + GraspNet on one core, AP per split -> $(DATA)/cpu/ (SHIP=checkpoints: refresh the demo's)
+	SHIP="$(SHIP)" bash pipelines/train_cpu.sh "$(DATA)" $(CPU_SCENES) $(CPU_STEPS) $(CPU_GN_STEPS)
+
 lint-docker: setup ## lint docker/Dockerfile.* with hadolint (rules in .hadolint.yaml)
 	.venv/bin/hadolint docker/Dockerfile.cpu docker/Dockerfile.cuda
 

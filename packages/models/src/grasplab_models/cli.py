@@ -33,7 +33,7 @@ def info(store: str) -> None:
               default="collision-graspnet", show_default=True)
 @click.option("--preset", default="cpu-small", show_default=True,
               help="Collision-GraspNet: cgn-baseline, the nine variants of Tables 5.4-5.6, cpu-small, cpu-small-fast; "
-              "Contact-GraspNet: thesis, cpu-small; GraspNet: released, thesis, cpu-small.")
+              "Contact-GraspNet: thesis, cpu-small, cpu; GraspNet: released, thesis, cpu-small, cpu (the `cpu` training profile).")
 @click.option("--data", type=click.Path(exists=True), help="Views store (datagen render; COL for Collision-GraspNet).")
 @click.option("--graspnet-root", type=click.Path(exists=True, file_okay=False),
               help="GraspNet baseline only: train on a GraspNet-1Billion root with its own labels (scenes 0-99).")
@@ -46,8 +46,11 @@ def info(store: str) -> None:
               help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
 @click.option("--snapshot-every", default=0, show_default=True, type=click.IntRange(min=0),
               help="Contact-GraspNet / GraspNet: keep a checkpoint copy every N steps (OUT/snapshots/, for learning curves).")
+@click.option("--stop-after", type=click.IntRange(min=1),
+              help="Contact-GraspNet / GraspNet: stop after N of the --steps schedule (its first N steps, bit for bit).")
 def train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
-          steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int) -> None:
+          steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int,
+          stop_after: int | None) -> None:
     """Train Collision-GraspNet (COL shards) or Contact-GraspNet (any shards), then test on held-out scenes.
 
     \b
@@ -60,18 +63,22 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
 
     if os.environ.get("RANK", "0") != "0":  # the other ranks of a torchrun launch: rank 0 holds the lock
         return _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features,
-                      snapshot_every)
+                      snapshot_every, stop_after)
     with output_lock(out):  # one writer per run folder
-        _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features, snapshot_every)
+        _train(model_name, preset, data, graspnet_root, camera, out, steps, seed, max_test, features, snapshot_every,
+               stop_after)
 
 
 def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
-           steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int = 0) -> None:
+           steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int = 0,
+           stop_after: int | None = None) -> None:
+    if stop_after is not None and model_name == "collision-graspnet":
+        raise click.UsageError("--stop-after is for --model contact-graspnet or graspnet")
     if model_name == "graspnet":
         from grasplab_models.graspnet.train import train_graspnet
 
         m = train_graspnet(data, out, preset=preset, steps=steps, seed=seed, graspnet_root=graspnet_root, camera=camera,
-                           snapshot_every=snapshot_every)
+                           snapshot_every=snapshot_every, stop_after=stop_after)
         if "rank" in m:
             return
         click.echo(f"graspnet {preset}: held-out loss {m['test_total']:.3f} (objectness {m['test_objectness']:.3f}, "
@@ -85,7 +92,7 @@ def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | 
         from grasplab_models.contact.train import train_contact
 
         m = train_contact(data, out, preset=preset, steps=steps, seed=seed, features=features is not None,
-                          snapshot_every=snapshot_every)
+                          snapshot_every=snapshot_every, stop_after=stop_after)
         if "rank" in m:  # a non-zero rank of a torchrun launch: rank 0 reports
             return
         click.echo(f"contact-graspnet {preset}: held-out loss {m['test_total']:.3f} (bce {m['test_bce']:.3f}, "

@@ -42,11 +42,13 @@ def _batch(ds: ViewDataset, idx: np.ndarray) -> dict[str, Any]:
 
 def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetConfig = "cpu-small", steps: int = 200,
                   seed: int = 0, log_every: int = 10, progress: bool = True, features: bool = False,
-                  snapshot_every: int = 0) -> dict[str, Any]:
+                  snapshot_every: int = 0, stop_after: int | None = None) -> dict[str, Any]:
     """Train (or resume) Contact-GraspNet; returns the held-out metrics (loss terms, positive recall).
 
     Every logged row carries ``cpu_seconds``, the training process' CPU time so far (resumes
     included). ``snapshot_every`` keeps a checkpoint copy every so many steps (``snapshots/``).
+    ``stop_after`` ends the run after that many steps of a ``steps``-step schedule (checkpointed
+    there; a later call resumes it): the first steps of a long run, bit for bit.
 
     Args:
         features: feed the store's ``point_features`` channels (e.g. curvature RGB) as input
@@ -83,7 +85,8 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     clock = runs.CpuClock(out)
     bar = tqdm(total=steps, initial=step, desc=f"train contact-graspnet {preset}",
                disable=not (progress and ctx.is_main), dynamic_ncols=True)
-    while step < steps:
+    end = steps if stop_after is None else min(steps, stop_after)
+    while step < end:
         rng = runs.step_rng(seed, step, ctx)
         ds.set_epoch(step)
         views = rng.choice(train_idx, cfg.batch)  # the global batch; this rank trains on its slice
@@ -99,7 +102,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
         opt.step()
         step += 1
         bar.update()
-        if runs.should_log(step, steps, log_every, snapshot_every):
+        if runs.should_log(step, steps, log_every, snapshot_every) or step == end:
             row = {"step": step, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()},
                    "accuracy": dist.mean_scalar(float(((pred["logit"] > 0) == lab["positive"]).float().mean()), ctx)}
             row["loss"] = row["total"]

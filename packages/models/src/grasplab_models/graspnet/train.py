@@ -71,7 +71,7 @@ class _RootData:
 def train_graspnet(data: str | Path | None, out: str | Path, preset: str | GraspNetConfig = "cpu-small",
                    steps: int = 200, seed: int = 0, log_every: int = 10, progress: bool = True,
                    graspnet_root: str | Path | None = None, camera: str = "realsense",
-                   snapshot_every: int = 0) -> dict[str, Any]:
+                   snapshot_every: int = 0, stop_after: int | None = None) -> dict[str, Any]:
     """Train (or resume) the GraspNet baseline; returns held-out losses and objectness accuracy.
 
     Args:
@@ -80,7 +80,8 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
             dataset's own grasp and collision labels (:mod:`grasplab_models.graspnet.root`).
 
     Logged rows carry ``cpu_seconds`` (the process' CPU time, resumes included); ``snapshot_every``
-    keeps a checkpoint copy every so many steps (``snapshots/``).
+    keeps a checkpoint copy every so many steps (``snapshots/``); ``stop_after`` ends the run after
+    that many steps of the ``steps``-step schedule (checkpointed there; a later call resumes it).
 
     The learning rate drops by ``lr_gamma`` at the config's milestones (fractions of ``steps``:
     the release's epochs 8, 12 and 16 of 18).
@@ -117,7 +118,8 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
     clock = runs.CpuClock(out)
     bar = tqdm(total=steps, initial=step, desc=f"train graspnet {preset}", disable=not (progress and ctx.is_main),
                dynamic_ncols=True)
-    while step < steps:
+    end = steps if stop_after is None else min(steps, stop_after)
+    while step < end:
         rng = runs.step_rng(seed, step, ctx)
         ds.set_epoch(step)
         views = rng.choice(train_idx, cfg.batch)
@@ -136,7 +138,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
         opt.step()
         step += 1
         bar.update()
-        if runs.should_log(step, steps, log_every, snapshot_every):
+        if runs.should_log(step, steps, log_every, snapshot_every) or step == end:
             row = {"step": step, "lr": lr, **{k: dist.mean_scalar(float(v.detach()), ctx) for k, v in ls.items()}}
             row["loss"] = row["total"]
             row["accuracy"] = dist.mean_scalar(float((pred["objectness"].argmax(-1) == lab["objectness"])

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# The `cpu` training profile (issue 23): Contact-GraspNet and the GraspNet baseline trained on this
+# 2-core machine, data generation included, on one core (one intra-op thread: docs/learning.md §2),
+# then AP on seen / similar / novel test views (the novel ones are the demo's embedded benchmark).
+# Every choice here is measured in docs/learning.md.
+#   data:   the demo's library (20 objects per split); 512 physics-labelled grasps per seen object
+#           (the demo has 64: 4.3x the positive-label density, docs/learning.md §1); SCENES FORK01
+#           scenes of the seen objects, 2 views each
+#   models: the `cpu` presets (cpu-small on the support plane's frame, <= 20 % support points, its
+#           sides left out), STEPS / GN_STEPS optimiser steps, seed SEED, snapshots for the curves
+#   test:   8 scenes x 2 views per split (seen, similar: seed 1000; novel: the demo's own scenes)
+# Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the two
+# trained models as small, provenance-stamped checkpoints (scripts/ship_checkpoint.py) into DIR.
+# Usage: pipelines/train_cpu.sh DATA_DIR [SCENES] [STEPS] [GN_STEPS] [SEED]
+set -euo pipefail
+DATA=${1:-data}; SCENES=${2:-400}; STEPS=${3:-3000}; GN_STEPS=${4:-2000}; SEED=${5:-0}
+GRASPS=${GRASPS:-512}; SNAP=${SNAP:-250}; STAGES=${STAGES:-data train eval}
+export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+BIN=.venv/bin; OUT="$DATA/cpu"; RUNS="$OUT/runs"; LIB="$DATA/demo/library"
+want() { [[ " $STAGES " == *" $1 "* ]]; }
+RECIPE="pipelines/train_cpu.sh DATA $SCENES $STEPS $GN_STEPS $SEED (GRASPS=$GRASPS)"
+
+if want data; then
+  echo "== [cpu] 1. the demo's library and novel grasps, $GRASPS grasps per seen object, 64 per similar one =="
+  bash pipelines/embedded_grasps.sh "$DATA" 1
+  $BIN/datagen grasps --library "$LIB" --split seen --grasps-per-object "$GRASPS" --out "$OUT/grasps" --seed "$SEED"
+  $BIN/datagen grasps --library "$LIB" --split similar --grasps-per-object 64 --out "$OUT/grasps-similar"
+  echo "== [cpu] 2. $SCENES training scenes (FORK01, seen objects), 2 views each =="
+  [ -d "$OUT/train" ] || $BIN/datagen scenes --variant fork01 --scenes "$SCENES" --library "$LIB" --grasps "$OUT/grasps" \
+    --out "$OUT/train" --seed "$SEED"
+  [ -d "$OUT/train-views.zarr" ] || $BIN/datagen render --dataset "$OUT/train" --views-per-scene 2 \
+    --out "$OUT/train-views.zarr" --seed "$SEED"
+  echo "== [cpu] 3. test views: seen and similar (seed 1000), novel (the demo's benchmark) =="
+  for split in seen similar; do
+    g="$OUT/grasps"; [ "$split" = similar ] && g="$OUT/grasps-similar"
+    [ -d "$OUT/test-$split" ] || $BIN/datagen scenes --variant fork01 --split "$split" --scenes 8 --seed 1000 \
+      --library "$LIB" --grasps "$g" --out "$OUT/test-$split"
+    [ -d "$OUT/test-$split.zarr" ] || $BIN/datagen render --dataset "$OUT/test-$split" --views-per-scene 2 --seed 1000 \
+      --out "$OUT/test-$split.zarr"
+  done
+  [ -d "$DATA/demo/novel" ] || $BIN/datagen scenes --variant fork01 --split novel --scenes 8 --library "$LIB" \
+    --grasps "$DATA/demo/grasps" --out "$DATA/demo/novel"
+  [ -d "$DATA/demo/novel-views.zarr" ] || $BIN/datagen render --dataset "$DATA/demo/novel" --views-per-scene 2 \
+    --out "$DATA/demo/novel-views.zarr"
+  ln -sfn "$(realpath "$DATA/demo/novel-views.zarr")" "$OUT/test-novel.zarr"
+fi
+
+if want train; then
+  echo "== [cpu] 4. Contact-GraspNet ($STEPS steps) and the GraspNet baseline ($GN_STEPS steps), preset cpu =="
+  mkdir -p "$RUNS"  # what the shipped checkpoints record as their commit: the code that trained them
+  printf '{"commit": "%s", "dirty": %s, "recipe": "%s"}\n' "$(git rev-parse HEAD)" \
+    "$([ -n "$(git status --porcelain --untracked-files=no)" ] && echo true || echo false)" "$RECIPE" > "$RUNS/trained_at.json"
+  $BIN/models train --model contact-graspnet --preset cpu --data "$OUT/train-views.zarr" --out "$RUNS/contact" \
+    --steps "$STEPS" --seed "$SEED" --snapshot-every "$SNAP"
+  $BIN/models train --model graspnet --preset cpu --data "$OUT/train-views.zarr" --out "$RUNS/graspnet" \
+    --steps "$GN_STEPS" --seed "$SEED" --snapshot-every "$SNAP"
+fi
+
+if want eval; then
+  echo "== [cpu] 5. predictions and GraspNet-1Billion AP per split =="
+  TABLE=()
+  for split in seen similar novel; do
+    for row in "contact-graspnet:contact:" "contact-graspnet + mfcm:contact:mfcm" "graspnet:graspnet:" \
+               "graspnet + mfcm:graspnet:mfcm"; do
+      IFS=: read -r name run filter <<< "$row"
+      tag="$run${filter:+-$filter}-$split"
+      coll=(); [ -n "$filter" ] && coll=(--collision "$filter")
+      $BIN/models predict --checkpoint "$RUNS/$run" --data "$OUT/test-$split.zarr" "${coll[@]}" \
+        --out "$OUT/predictions/$tag"
+      $BIN/evaluation ap --split "$split" --data "$OUT/test-$split.zarr" --predictions "$OUT/predictions/$tag" \
+        --out "$OUT/reports/ap-$tag" --workers 1
+      TABLE+=(--report "$name=$OUT/reports/ap-$tag")
+    done
+  done
+  $BIN/evaluation table ap "${TABLE[@]}" --profile cpu --out "$OUT/table_ap"
+fi
+
+if [ -n "${SHIP:-}" ]; then
+  for run in contact graspnet; do
+    .venv/bin/python scripts/ship_checkpoint.py "$RUNS/$run" "$SHIP/$run-cpu.pt" --recipe "$RECIPE" \
+      --data "$OUT/train-views.zarr" --check-step "$SNAP"
+  done
+fi
