@@ -77,10 +77,9 @@ def write_report(path: str | Path, data: dict[str, Any], command: list[str] | No
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     out = {**data, "provenance": provenance(command)}
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    tmp.write_text(json.dumps(out, indent=2, default=_jsonable) + "\n")
-    tmp.replace(path)
-    return path
+    from grasplab_core.files import atomic_write_text
+
+    return atomic_write_text(path, json.dumps(out, indent=2, default=_jsonable) + "\n")
 
 
 def _jsonable(x: Any) -> Any:

@@ -60,11 +60,12 @@ def run_ours(root: Path, scenes: list[int]) -> tuple[list[dict], float]:
 def run_reference(mode: str, root: Path, scenes: list[int], out: Path) -> dict:
     """graspnetAPI in its venv (``time`` or ``record``); the npz it wrote, as a dict."""
     if not (os.environ.get("BENCH_EVAL_REUSE") and out.exists()):
-        tmp = out.with_name(f".tmp-{out.name}")
-        subprocess.run([REF_PY, str(Path(__file__).parent / "graspnet_ref_eval.py"), mode, str(root),
-                        str(root / "dump"), "realsense", str(tmp), *map(str, scenes)], check=True,
-                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        tmp.replace(out)
+        from grasplab_core.files import atomic_path
+
+        with atomic_path(out) as tmp:
+            subprocess.run([REF_PY, str(Path(__file__).parent / "graspnet_ref_eval.py"), mode, str(root),
+                            str(root / "dump"), "realsense", str(tmp), *map(str, scenes)], check=True,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     with np.load(out) as z:
         return {k: z[k] for k in z.files}
 

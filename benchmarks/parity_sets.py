@@ -211,8 +211,10 @@ def write_root(root: Path, lib: Path, scenes: list[tuple[list[str], np.ndarray, 
         mesh.export(m / "textured.obj")
         pts = trimesh.sample.sample_surface(mesh, ply_points, seed=j)[0]
         trimesh.PointCloud(np.concatenate([pts, mesh.vertices])).export(m / "nontextured.ply")
-        write_sdf(m / ".tmp-textured.sdf", np.asarray(mesh.vertices), np.asarray(mesh.faces), cells=sdf_cells)
-        (m / ".tmp-textured.sdf").replace(m / "textured.sdf")
+        from grasplab_core.files import atomic_path
+
+        with atomic_path(m / "textured.sdf") as tmp:
+            write_sdf(tmp, np.asarray(mesh.vertices), np.asarray(mesh.faces), cells=sdf_cells)
     rng = np.random.default_rng(seed)
     counts = []
     for k, (names, world_from_obj, gt) in enumerate(scenes):

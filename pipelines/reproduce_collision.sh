@@ -23,20 +23,8 @@ set -euo pipefail
 PROFILE=${1:-smoke}; DATA=${2:-data}; WORKERS=${3:-2}
 BIN=.venv/bin; OUT="$DATA/reproduce/collision-$PROFILE"; RUNS="$OUT/runs"
 SCHED=(); [ -n "${SCHEDULER:-}" ] && SCHED=(--scheduler "$SCHEDULER")
-THESIS_PRESETS="cgn-baseline cgn-pts-up cgn-rad-down cgn-pts-up-rad-down cgn-lr-up cgn-decay-up cgn-pts-up-rad-downdown cgn-lr-up-decay-up cgn-lr-cosine cgn-larger"
-STAGE2_PRESETS="cgn-pts-up-rad-down cgn-pts-up-rad-downdown cgn-larger"  # the best of each set (§5.3.2)
-case "$PROFILE" in
-  smoke) LIMIT=6;  GRASPS=32;   SCENES=12;    VIEWS=1; FAST=80;    SMALL=10;  PRESETS="cgn-baseline"; THESIS_STEPS=1
-         TEST=24;  MINOBJ=4; MAXOBJ=6;  CG_SCENES=4;    CG_PRESET=cpu-small; CG_STEPS=8;      TEST_SCENES=2
-         PRED_GRASPS=48;   MAX_CLASSIFY=16;  STAGE2="cgn-baseline"; REFINER=cpu-small-fast; REFINE_MAX=48 ;;
-  cpu)   LIMIT=40; GRASPS=128;  SCENES=400;   VIEWS=2; FAST=3000;  SMALL=300; PRESETS="$THESIS_PRESETS"; THESIS_STEPS=200
-         TEST=600; MINOBJ=4; MAXOBJ=12; CG_SCENES=400;  CG_PRESET=cpu-small; CG_STEPS=3000;   TEST_SCENES=20
-         PRED_GRASPS=2048; MAX_CLASSIFY=300; STAGE2="$STAGE2_PRESETS"; REFINER=cgn-larger; REFINE_MAX=10 ;;
-  full)  LIMIT=0;  GRASPS=2000; SCENES=10000; VIEWS=4; FAST=20000; SMALL=20000; PRESETS="$THESIS_PRESETS"; THESIS_STEPS=20000
-         TEST=4000; MINOBJ=8; MAXOBJ=12; CG_SCENES=10000; CG_PRESET=thesis;   CG_STEPS=144000; TEST_SCENES=100
-         PRED_GRASPS=2048; MAX_CLASSIFY="";  STAGE2="$STAGE2_PRESETS"; REFINER=cgn-larger; REFINE_MAX="" ;;
-  *) echo "unknown PROFILE '$PROFILE': use smoke, cpu or full" >&2; exit 2 ;;
-esac
+source "$(dirname "$0")/profiles.sh"
+profile collision "$PROFILE"
 LIMIT_ARG=(); [ "$LIMIT" -gt 0 ] && LIMIT_ARG=(--limit "$LIMIT")
 OBJ=(--min-objects "$MINOBJ" --max-objects "$MAXOBJ")
 SECONDS=0

@@ -7,7 +7,8 @@ set -euo pipefail
 PROFILE=${1:-smoke}; DATA=${2:-data}; WORKERS=${3:-2}
 BIN=.venv/bin; OUT="$DATA/reproduce/curvature-$PROFILE"; RUNS="$OUT/runs"
 SCHED=(); [ -n "${SCHEDULER:-}" ] && SCHED=(--scheduler "$SCHEDULER")
-source "$(dirname "$0")/grasp_profiles.sh"
+source "$(dirname "$0")/profiles.sh"
+profile grasp "$PROFILE"
 SECONDS=0
 library_and_grasps
 echo "== [$PROFILE] 2. ACRONYM-FORK01-CRV: training views with curvature channels and depth augmentation =="

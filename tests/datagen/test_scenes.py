@@ -248,13 +248,13 @@ def test_resume_after_a_lost_part_and_more_scenes(lib_and_grasps, col_store, tmp
     (out / "parts" / "part-0000000.npz").unlink()      # as if killed before this part was written
     (out / "parts" / ".tmp-123-part-0000000.npz").write_bytes(b"half")  # a dead writer's leftover
     keep = (out / "parts" / "part-0000001.npz").stat().st_mtime_ns
-    path = build_scenes(cfg.model_copy(update={"scenes": 4}), out, progress=False)
+    path = build_scenes(cfg.replace(scenes=4), out, progress=False)
     assert validate_store(path) == []
     a, b = open_store(col_store), open_store(path)
     np.testing.assert_array_equal(a["grasps"]["world_from_grasp"][:], b["grasps"]["world_from_grasp"][:])
     assert (out / "parts" / "part-0000001.npz").stat().st_mtime_ns != keep  # the short part was redone
     with pytest.raises(InputError, match="another configuration"):
-        build_scenes(cfg.model_copy(update={"min_objects": 5}), out, progress=False)
+        build_scenes(cfg.replace(min_objects=5), out, progress=False)
 
 
 def test_bad_input_is_refused_before_any_work(lib_and_grasps, tmp_path):
@@ -296,7 +296,7 @@ def test_cli_scenes_inspect_show_export(lib_and_grasps, tmp_path):
     assert r.exit_code != 0 and "out of range" in str(r.exception)
     r = CliRunner().invoke(cli, ["scenes", "--library", str(lib), "--grasps", str(grasps), "--out", str(out),
                                  "--min-objects", "6", "--max-objects", "5"])
-    assert r.exit_code != 0 and "max_objects" in r.output
+    assert r.exit_code != 0 and "max_objects 5 < min_objects 6" in str(r.exception)
 
 
 def test_export_cgn_places_centred_meshes_like_our_poses(fork_store, tmp_path):

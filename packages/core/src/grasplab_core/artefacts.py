@@ -418,9 +418,10 @@ def write_artefact(path: str | Path, kind: str, arrays: Mapping[str, Any], **att
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
         raise InputError(f"{path}: cannot write there ({e.strerror}); choose a writable folder") from None
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
+    from grasplab_core.files import atomic_path
+
     try:
-        with open(tmp, "wb") as f:
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:  # the temporary file is removed on any error
             if k.suffix == ".npy":
                 np.save(f, arr[""], allow_pickle=False)
             else:
@@ -429,13 +430,8 @@ def write_artefact(path: str | Path, kind: str, arrays: Mapping[str, Any], **att
                 np.savez(f, **arr, **{HEADER: np.array(header)})
             f.flush()
             os.fsync(f.fileno())
-        tmp.replace(path)
     except OSError as e:
-        tmp.unlink(missing_ok=True)
         raise InputError(f"{path}: cannot write there ({e.strerror}); choose a writable folder") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

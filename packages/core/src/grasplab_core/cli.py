@@ -75,8 +75,6 @@ def run(cli: Any, prog: str, argv: list[str] | None = None) -> None:
     except SystemExit:
         raise
     except Exception as e:  # noqa: BLE001 - the last line of defence against a traceback
-        if _pydantic_error(e):
-            _fail(_pydantic_message(e), EXIT_USAGE)
         if isinstance(e, OSError):
             where = f"{e.filename}: " if getattr(e, "filename", None) else ""
             _fail(f"{where}{e.strerror or e}; check the path and its permissions (or free disk space)", EXIT_DATA)
@@ -84,18 +82,6 @@ def run(cli: Any, prog: str, argv: list[str] | None = None) -> None:
             raise
         _fail(f"internal error in `{prog} {' '.join(sys.argv[1:2])}`: {type(e).__name__}: {str(e)[:200]}; "
               "please report it with the command line (GRASPLAB_TRACEBACK=1 shows where)", EXIT_DATA)
-
-
-def _pydantic_error(e: Exception) -> bool:
-    return type(e).__name__ == "ValidationError" and type(e).__module__.startswith("pydantic")
-
-
-def _pydantic_message(e: Any) -> str:
-    parts = []
-    for err in e.errors():
-        field = "--" + "-".join(str(x) for x in err.get("loc", ()) if isinstance(x, str)).replace("_", "-")
-        parts.append(f"{field}: {err.get('msg')} (got {err.get('input')!r})")
-    return "invalid option " + "; ".join(parts)
 
 
 def writable_folder(path: str | os.PathLike, option: str) -> None:

@@ -10,7 +10,6 @@ left (:func:`clear_predictions`), so a folder a failed run left behind is visibl
 from __future__ import annotations
 
 import json
-import os
 import re
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,10 +33,9 @@ def write_manifest(folder: str | Path, frames: Sequence[str], views_store: str |
     if views_store is not None:
         loc = str(views_store) if "://" in str(views_store) else str(Path(views_store).resolve())
         body["views_store"] = {"path": loc, "content_digest": views_digest}
-    tmp = folder / f".tmp-{os.getpid()}-{MANIFEST}"
-    tmp.write_text(json.dumps(body, indent=2, default=str))
-    tmp.replace(folder / MANIFEST)
-    return folder / MANIFEST
+    from grasplab_core.files import atomic_write_text
+
+    return atomic_write_text(folder / MANIFEST, json.dumps(body, indent=2, default=str))
 
 
 FRAME_FILE = re.compile(r"^\d{6}\.(npz|npy)$")

@@ -237,16 +237,12 @@ def scenes(variant: str, n_scenes: int, library: str, grasps_dir: str, out: str,
     \b
     datagen scenes --variant col --scenes 10000 --library data/library --grasps data/grasps --out data/col
     """
-    from pydantic import ValidationError
-
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes, scenes_summary
 
-    try:
-        cfg = ScenesConfig(variant=variant, scenes=n_scenes, library=library, grasps=grasps_dir, split=split,
-                           min_objects=min_objects, max_objects=max_objects, support_extents=support,
-                           support_clearance=support_clearance, scenes_per_part=scenes_per_part, seed=seed)
-    except ValidationError as e:
-        raise click.UsageError("; ".join(err["msg"] for err in e.errors())) from None
+    # a value the config refuses is a ConfigError: one line, a usage error (exit 2)
+    cfg = ScenesConfig(variant=variant, scenes=n_scenes, library=library, grasps=grasps_dir, split=split,
+                       min_objects=min_objects, max_objects=max_objects, support_extents=support,
+                       support_clearance=support_clearance, scenes_per_part=scenes_per_part, seed=seed)
     path = build_scenes(cfg, out, workers=workers, scheduler=scheduler)
     _print_scenes(scenes_summary(path))
 
@@ -344,7 +340,7 @@ def render(dataset: str, n_scenes: int | None, views_per_scene: int, out: str, c
 
     cfg = RenderConfig(dataset=dataset, scenes=n_scenes, views_per_scene=views_per_scene, camera=camera,
                        points=points, depth_noise=depth_noise, all_grasps=all_grasps, features=features,
-                       scenes_per_task=scenes_per_task, seed=seed)  # ranges: click options; the rest: pydantic
+                       scenes_per_task=scenes_per_task, seed=seed)  # ranges: click options; the rest: RenderConfig
     path = render_dataset(cfg, out, workers=workers, scheduler=scheduler, overwrite=overwrite)
     _print_views(views_summary(path))
 

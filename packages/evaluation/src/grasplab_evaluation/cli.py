@@ -116,9 +116,9 @@ def collision(results: tuple[str, ...], out: str, threshold: float, also: tuple[
     """
     import numpy as np
     from grasplab_core.artefacts import read_artefact
+    from grasplab_core.files import atomic_write_text
 
     from grasplab_evaluation.collision import collision_metrics, plot_pr, pr_curve
-    from grasplab_evaluation.run import _atomic
     from grasplab_evaluation.tables import run_info
 
     outp = Path(out)
@@ -152,7 +152,7 @@ def collision(results: tuple[str, ...], out: str, threshold: float, also: tuple[
         click.echo(f"{name}: accuracy {m['accuracy']:.3f}  valid P/R {m['valid']['precision']:.3f}/{m['valid']['recall']:.3f}"
                    f"  colliding P/R {m['colliding']['precision']:.3f}/{m['colliding']['recall']:.3f}  weighted acc/F1 "
                    f"{m['weighted_accuracy']:.3f}/{m['weighted_f1']:.3f}  AUROC {m['auroc']:.3f}")
-    _atomic(outp / "collision.json", json.dumps(rep, indent=2))
+    atomic_write_text(outp / "collision.json", json.dumps(rep, indent=2))
     plot_pr(curves, str(outp / "collision_pr.png"), "Fig. 5.6 layout: valid-class PR (positives = valid grasps)", points)
     plot_pr(curves_col, str(outp / "collision_pr_colliding.png"),
             "Fig. 5.5 layout: colliding-class PR (positives = colliding grasps)", points_col)
@@ -241,10 +241,10 @@ def refine(results: str, out: str) -> None:
     evaluation refine --results runs/cgn/refined.npz --out report/
     """
     from grasplab_core.artefacts import read_artefact
+    from grasplab_core.files import atomic_write_text
 
     from grasplab_evaluation.collision import refinement_table
     from grasplab_evaluation.meshcheck import REFINE_SETTINGS
-    from grasplab_evaluation.run import _atomic
 
     z = read_artefact(results, "refinement_checks")
     t = refinement_table(z["attempted"], z["accepted"], z["collision_free"], z["grasping"], z.get("original_colliding"))
@@ -257,7 +257,7 @@ def refine(results: str, out: str) -> None:
     if "frame" in z:
         t["proposals_from"] = "predictions"
     Path(out).mkdir(parents=True, exist_ok=True)
-    _atomic(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
+    atomic_write_text(Path(out) / "refine.json", json.dumps(t, indent=2, default=float))
     click.echo(" | ".join(f"{k} {t[k]}" for k in ("attempted", "successful", "non_colliding", "still_grasping",
                                                    "fully_valid")))
     if "attempted_truly_colliding" in t:

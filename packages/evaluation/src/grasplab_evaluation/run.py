@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import platform
 import time
 from collections.abc import Callable, Sequence
@@ -11,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasplab_core.files import atomic_path, atomic_write_text
 from grasplab_core.store import json_default
 
 from grasplab_evaluation.ap import eval_frame, summarise
@@ -118,8 +118,7 @@ def write_details(frames: list[dict[str, Any]], path: str | Path) -> Path:
     from grasplab_evaluation.ap import STAGES
 
     path = Path(path)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    with open(tmp, "w", newline="") as fh:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(DETAIL_COLUMNS)
         for f in frames:
@@ -131,7 +130,6 @@ def write_details(frames: list[dict[str, Any]], path: str | Path) -> Path:
                             STAGES[d["stage"][i]], int(d["object"][i]), d["object_name"][i],
                             int(d["collision"][i]) if ev[i] else "", int(d["empty"][i]) if ev[i] else "",
                             f"{mu[i]:g}" if ev[i] else "", int(d["rank"][i])])
-    tmp.replace(path)
     return path
 
 
@@ -153,7 +151,7 @@ def write_report(report: dict[str, Any], out: str | Path, title: str) -> Path:
     """``report.json``, ``report.md`` and ``precision_at_k.png`` into ``out`` (atomically each)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    _atomic(out / "report.json", json.dumps(report, indent=2, default=json_default))
+    atomic_write_text(out / "report.json", json.dumps(report, indent=2, default=json_default))
     lines = [f"# {title}", "", f"dataset: `{json.dumps(report['dataset'], default=json_default)[:300]}`", "",
              f"protocol digest `{report['protocol_digest']}`, {report['frames']} frames", "",
              "| AP | " + " | ".join(f"AP{m}" for m in report["AP_mu"]) + " |",
@@ -165,7 +163,7 @@ def write_report(report: dict[str, Any], out: str | Path, title: str) -> Path:
     lines += ["", "## Deliberate deviations from graspnetAPI 1.2.11", ""] + [f"- {d}" for d in report["deviations"]]
     if report["warning_count"]:
         lines += ["", f"## Warnings ({report['warning_count']})", ""] + [f"- {w}" for w in report["warnings"][:50]]
-    _atomic(out / "report.md", "\n".join(lines) + "\n")
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
     if report.get("precision_at_k"):
         _plot_pk(np.asarray(report["precision_at_k"]), list(report["AP_mu"]), out / "precision_at_k.png", title)
     return out
@@ -187,13 +185,8 @@ def _plot_pk(pk: np.ndarray, mus: list[str], path: Path, title: str) -> None:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    tmp = path.with_name(f".tmp-{path.name}")
-    fig.savefig(tmp, dpi=110, format="png")
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
-    tmp.replace(path)
 
 
-def _atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    tmp.write_text(text)
-    tmp.replace(path)

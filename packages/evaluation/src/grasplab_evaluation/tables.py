@@ -527,11 +527,11 @@ def ap_table(reports: dict[str, str | Path], profile: str | None = None) -> tupl
 
 def write_table(md: str, data: dict[str, Any], out: str | Path) -> Path:
     """Write ``OUT.md`` and ``OUT.json`` atomically; returns the .md path."""
-    from grasplab_evaluation.run import _atomic
+    from grasplab_core.files import atomic_write_text
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     md_path = out.with_suffix(".md")
-    _atomic(md_path, md)
-    _atomic(out.with_suffix(".json"), json.dumps(data, indent=2, default=float))
+    atomic_write_text(md_path, md)
+    atomic_write_text(out.with_suffix(".json"), json.dumps(data, indent=2, default=float))
     return md_path

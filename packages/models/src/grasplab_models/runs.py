@@ -14,7 +14,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 import torch
-from grasplab_core.errors import InputError
+from grasplab_core.errors import InputError, OptionError
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
@@ -23,25 +23,18 @@ from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 C = TypeVar("C")
 
 
-def config_from_dict(cls: type[C], d: dict) -> C:
-    """A frozen config dataclass from its ``asdict`` form (JSON lists back to tuples)."""
-    def tup(x: Any) -> Any:
-        return tuple(tup(y) for y in x) if isinstance(x, list | tuple) else x
-
-    return cls(**{k: tup(v) for k, v in d.items()})
-
-
 def resolve_preset(preset: Any, presets: dict[str, Any], cls: type, model: str) -> tuple[Any, str]:
     """``(config, name)`` from a preset name or a config object.
 
     Raises:
-        InputError: an unknown preset name, listing the model's presets.
+        OptionError: an unknown preset name, with the closest one and the model's presets.
     """
     if isinstance(preset, cls):
         return preset, preset.name
-    if preset not in presets:
-        raise InputError(f"--preset {preset}: unknown; {model} presets are {', '.join(presets)}")
-    return presets[preset], preset
+    try:
+        return presets[preset], preset
+    except KeyError as e:  # a registry's UnknownPreset: the closest name and the list
+        raise OptionError(f"--preset {preset}: {e}") from None
 
 
 def held_out(scene_index: np.ndarray, test_fraction: float = 0.1) -> np.ndarray:

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from grasplab_core.files import atomic_path
 from grasplab_core.grasps import transform_points
 
 from grasplab_datagen.curvature.measure import curvature_colours, decimate, mean_curvature_measure
@@ -59,7 +59,6 @@ def write_ply(path: str | Path, parts: list[tuple[np.ndarray, np.ndarray, np.nda
     m = trimesh.Trimesh(np.concatenate(vs), np.concatenate(fs), vertex_colors=np.c_[colours, np.full(len(colours), 255)],
                         process=False)
     path = Path(path)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    m.export(tmp, file_type="ply")
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        m.export(tmp, file_type="ply")
     return path

@@ -20,13 +20,13 @@ grasplab adds ``grasps/grasplab/chord_width`` (n,), ``grasps/grasplab/contacts``
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_path
 
 MOTION_KEYS = ("closing_linear", "closing_angular", "shaking_linear", "shaking_angular")
 
@@ -66,8 +66,7 @@ def write_grasps(path: str | Path, g: ObjectGrasps) -> Path:
     import h5py
 
     path = Path(path)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    with h5py.File(tmp, "w") as h:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as h:
         h["grasps/transforms"] = np.asarray(g.transforms, np.float64)
         q = f"grasps/qualities/{g.simulator}"
         h[f"{q}/object_in_gripper"] = np.asarray(g.success, np.int64)
@@ -83,7 +82,6 @@ def write_grasps(path: str | Path, g: ObjectGrasps) -> Path:
         for k, v in g.extra.items():
             h[f"grasps/grasplab/{k}"] = v
         h.attrs["grasplab"] = json.dumps(g.attrs)
-    tmp.replace(path)
     return path
 
 

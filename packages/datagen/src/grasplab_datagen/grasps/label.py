@@ -16,29 +16,30 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
-from pydantic import Field
+from grasplab_core.files import atomic_write_text
 
-from grasplab_datagen.config import Config
+from grasplab_datagen.config import Config, option
 from grasplab_datagen.objects.library import library_rows
 
 SIMULATOR = "pybullet"
 
 
+@dataclass(frozen=True, kw_only=True)
 class GraspsConfig(Config):
     """``datagen grasps`` configuration."""
 
-    library: str = Field(description="library folder (with library.zarr)")
-    grasps_per_object: int = Field(2000, ge=1)
-    split: str | None = Field(None, description="only objects of this split")
-    limit: int | None = Field(None, ge=1, description="only the first N objects (demos)")
-    friction: float | None = Field(None, gt=0, description="override the library's friction")
-    mass_scale: float = Field(1.0, gt=0, description="multiply the library's masses (heavier objects)")
+    library: str = option(doc="library folder (with library.zarr)")
+    grasps_per_object: int = option(2000, ge=1)
+    split: str | None = option(None, doc="only objects of this split")
+    limit: int | None = option(None, ge=1, doc="only the first N objects (demos)")
+    friction: float | None = option(None, gt=0, doc="override the library's friction")
+    mass_scale: float = option(1.0, gt=0, doc="multiply the library's masses (heavier objects)")
     seed: int = 0
 
 
@@ -98,7 +99,7 @@ def label_object(args: tuple[dict[str, Any], dict[str, Any], str]) -> dict[str, 
         "sample_seconds": t1 - t0, "simulate_seconds": t2 - t1,
     })
     attrs = {"summary": summary, "sampling": asdict(SamplingConfig()), "physics": asdict(phys),
-             "config": cfg.model_dump(mode="json")}
+             "config": cfg.to_dict()}
     write_grasps(path, ObjectGrasps(
         transforms=s.obj_from_grasp[valid], success=r.success[valid], simulator=SIMULATOR,
         object_file=row["mesh_path"], object_scale=row["scale"], mass=mass, density=row["density"],
@@ -128,20 +129,18 @@ def label_library(cfg: GraspsConfig, out: str | Path, workers: int = 1, schedule
         raise InputError(f"--out {out}: cannot create it ({e.strerror})") from None
     cfg_path = out / "config.json"
     if cfg_path.exists():
-        old = GraspsConfig(**json.loads(cfg_path.read_text()))
-        if old.model_copy(update={"limit": None, "split": None}).digest() != \
-                cfg.model_copy(update={"limit": None, "split": None}).digest():
+        old = GraspsConfig.from_dict(json.loads(cfg_path.read_text()), str(cfg_path))
+        if old.replace(limit=None, split=None).digest() != \
+                cfg.replace(limit=None, split=None).digest():
             raise InputError(f"{out} holds grasps made with another configuration ({cfg_path}); use another --out")
     cfg.save(cfg_path)
     t0 = time.perf_counter()
-    results = list(run_tasks(label_object, [(r, cfg.model_dump(), str(out)) for r in rows], workers=workers,
+    results = list(run_tasks(label_object, [(r, cfg.to_dict(), str(out)) for r in rows], workers=workers,
                              scheduler=scheduler, desc="objects", progress=progress))
     wall = time.perf_counter() - t0
     results.sort(key=lambda s: s["name"])
     failures = [{"name": s["name"], "reason": s["skipped"]} for s in results if "skipped" in s]
-    tmp = out / ".tmp-failures.json"
-    tmp.write_text(json.dumps({"failures": failures, "last_run_seconds": wall}, indent=2))
-    tmp.replace(out / "failures.json")
+    atomic_write_text(out / "failures.json", json.dumps({"failures": failures, "last_run_seconds": wall}, indent=2))
     if any("skipped" not in s for s in results):
         from grasplab_datagen.grasps.register import register_grasps
 

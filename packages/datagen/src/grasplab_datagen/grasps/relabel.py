@@ -19,18 +19,17 @@ simulated in a world of its own), so chunking, workers and order change nothing.
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
-from dataclasses import asdict, fields
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
-from pydantic import Field, field_validator
+from grasplab_core.files import atomic_path, atomic_write_text
 
-from grasplab_datagen.config import Config
+from grasplab_datagen.config import Config, ConfigError, option
 from grasplab_datagen.grasps.acronym_h5 import MOTION_KEYS
 from grasplab_datagen.grasps.fidelity import kappa
 
@@ -38,24 +37,25 @@ CHUNK = 100
 """Grasps per task."""
 
 
+@dataclass(frozen=True, kw_only=True)
 class LabelConfig(Config):
     """``datagen label`` configuration."""
 
-    library: str = Field(description="library folder (with library.zarr and hulls)")
-    grasps: str = Field(description="an ACRONYM-layout .h5 file or a folder of them")
-    limit: int | None = Field(None, ge=1, description="only the first N grasps of each file")
-    physics: dict[str, float] = Field(default_factory=dict, description="PhysicsConfig overrides")
+    library: str = option(doc="library folder (with library.zarr and hulls)")
+    grasps: str = option(doc="an ACRONYM-layout .h5 file or a folder of them")
+    limit: int | None = option(None, ge=1, doc="only the first N grasps of each file")
+    physics: dict[str, float] = option(default_factory=dict, doc="PhysicsConfig overrides")
 
-    @field_validator("physics")
-    @classmethod
-    def _known_physics(cls, v: dict[str, float]) -> dict[str, float]:
+    def check(self) -> None:
+        from grasplab_core.config import did_you_mean
+
         from grasplab_datagen.grasps.physics import PhysicsConfig
 
         known = {f.name for f in fields(PhysicsConfig)}
-        bad = sorted(set(v) - known)
+        bad = sorted(set(self.physics) - known)
         if bad:
-            raise ValueError(f"unknown physics constants {bad}; known: {', '.join(sorted(known))}")
-        return v
+            raise ConfigError(f"unknown physics constant {bad[0]!r}{did_you_mean(bad[0], known)}; known: "
+                              f"{', '.join(sorted(known))}")
 
 
 def physics_config(overrides: dict[str, Any]) -> Any:
@@ -157,7 +157,7 @@ def relabel(cfg: LabelConfig, out: str | Path, workers: int = 1, scheduler: str 
     cfg_path = out / "config.json"
     if cfg_path.exists():
         try:
-            old = LabelConfig(**json.loads(cfg_path.read_text())).digest()
+            old = LabelConfig.from_dict(json.loads(cfg_path.read_text()), str(cfg_path)).digest()
         except (ValueError, TypeError):
             old = None
         if old != cfg.digest():
@@ -196,9 +196,7 @@ def relabel(cfg: LabelConfig, out: str | Path, workers: int = 1, scheduler: str 
             summary[s] = {"success_rate": float(ref.mean()), "agreement": po, "kappa": k}
         _write_labelled(f, out / f.name, lab, asdict(phys), cfg, len(poses[f]))
         summaries.append(summary)
-    tmp = out / f".tmp-summary-{os.getpid()}.json"
-    tmp.write_text(json.dumps({"objects": summaries, "physics": asdict(phys)}, indent=2) + "\n")
-    tmp.replace(out / "summary.json")
+    atomic_write_text(out / "summary.json", json.dumps({"objects": summaries, "physics": asdict(phys)}, indent=2) + "\n")
     shutil.rmtree(parts, ignore_errors=True)
     return summaries
 
@@ -206,20 +204,23 @@ def relabel(cfg: LabelConfig, out: str | Path, workers: int = 1, scheduler: str 
 def _label_task(item: tuple[tuple, Path]) -> Path:
     args, part = item
     res = label_chunk(args)
-    tmp = part.with_name(f".tmp-{os.getpid()}-{part.name}")
-    with open(tmp, "wb") as fh:
+    with atomic_path(part) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, **res)
-    tmp.replace(part)
     return part
 
 
 def _write_labelled(src: Path, dst: Path, lab: dict[str, np.ndarray], physics: dict[str, Any], cfg: LabelConfig,
                     n: int) -> None:
     """Copy ``src`` to ``dst`` with our labels under ``grasps/qualities/pybullet`` (atomically)."""
+
+    with atomic_path(dst) as tmp:
+        shutil.copyfile(src, tmp)
+        _relabel_h5(tmp, lab, physics, cfg, n)
+
+
+def _relabel_h5(tmp: Path, lab: dict[str, np.ndarray], physics: dict[str, Any], cfg: LabelConfig, n: int) -> None:
     import h5py
 
-    tmp = dst.with_name(f".tmp-{os.getpid()}-{dst.name}")
-    shutil.copyfile(src, tmp)
     with h5py.File(tmp, "r+") as h:
         total = h["grasps/transforms"].shape[0]
         if n < total:  # --limit: keep only the labelled grasps, so that every array has one row per grasp
@@ -237,6 +238,5 @@ def _write_labelled(src: Path, dst: Path, lab: dict[str, np.ndarray], physics: d
         for k in MOTION_KEYS:
             q[f"object_motion_during_{k}"] = lab[k].astype(np.float64)
         attrs = json.loads(h.attrs["grasplab"]) if "grasplab" in h.attrs else {}
-        attrs["pybullet_labels"] = {"physics": physics, "config": cfg.model_dump(mode="json")}
+        attrs["pybullet_labels"] = {"physics": physics, "config": cfg.to_dict()}
         h.attrs["grasplab"] = json.dumps(attrs)
-    tmp.replace(dst)

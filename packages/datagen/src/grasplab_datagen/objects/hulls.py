@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+from grasplab_core.files import atomic_write_text
 
 
 def write_hull_obj(path: str | Path, hulls: list[np.ndarray]) -> None:
@@ -30,9 +30,7 @@ def write_hull_obj(path: str | Path, hulls: list[np.ndarray]) -> None:
                 tri = tri[[0, 2, 1]]
             lines.append("f " + " ".join(str(remap[t] + base) for t in tri))
         base += len(used)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(path)
+    atomic_write_text(path, "\n".join(lines) + "\n")
 
 
 def read_hull_obj(path: str | Path) -> list[np.ndarray]:

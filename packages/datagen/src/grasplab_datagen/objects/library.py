@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from grasplab_core import gripper as G
 from grasplab_core.errors import InputError, StoreError
+from grasplab_core.files import atomic_path, atomic_write_text
 from grasplab_core.store import StoreWriter, open_store
 
 from grasplab_datagen.config import LibraryConfig
@@ -37,16 +38,9 @@ from grasplab_datagen.objects.sources import (
 STORE_NAME = "library.zarr"
 
 
-def _atomic_write_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".tmp-{path.name}-{os.getpid()}")
-    tmp.write_text(text)
-    tmp.replace(path)
-
-
 def _atomic_export(mesh: Any, path: Path) -> None:
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    mesh.export(tmp, file_type=path.suffix[1:])
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        mesh.export(tmp, file_type=path.suffix[1:])
 
 
 def resolve_sources(cfg: LibraryConfig) -> list[SourceObject]:
@@ -164,7 +158,7 @@ def process_object(args: tuple[SourceObject, dict[str, Any], str]) -> dict[str, 
         kind = "repair" if isinstance(e, RepairError) else type(e).__name__
         rec["dropped"] = f"{kind}: {e}"
     rec["seconds"] = time.perf_counter() - t0
-    _atomic_write_text(rec_path, json.dumps(rec))
+    atomic_write_text(rec_path, json.dumps(rec))
     return rec
 
 
@@ -255,7 +249,7 @@ def build_library(cfg: LibraryConfig, out: str | Path, workers: int = 1, schedul
     built = any((out / "records").glob("*.json")) or (out / STORE_NAME).exists()  # a failed run built nothing
     if cfg_path.exists() and not overwrite and built:
         try:
-            old = LibraryConfig(**json.loads(cfg_path.read_text())).digest()
+            old = LibraryConfig.from_dict(json.loads(cfg_path.read_text()), str(cfg_path)).digest()
         except (ValueError, TypeError):
             old = None
         if old != cfg.digest():
@@ -267,7 +261,7 @@ def build_library(cfg: LibraryConfig, out: str | Path, workers: int = 1, schedul
     cfg.save(cfg_path)
     sources = resolve_sources(cfg)
     t0 = time.perf_counter()
-    cfg_dict = cfg.model_dump()
+    cfg_dict = cfg.to_dict()
     records = list(run_tasks(process_object, [(s, cfg_dict, str(out)) for s in sources],
                              workers=workers, scheduler=scheduler, desc="objects", progress=progress))
     wall = time.perf_counter() - t0
@@ -285,7 +279,7 @@ def assemble_store(out: Path, cfg: LibraryConfig, records: list[dict[str, Any]],
         raise InputError(f"no object survived the repair ({len(dropped)} dropped: {'; '.join(reasons)})")
     header = {
         "created_by": "datagen objects",
-        "config": cfg.model_dump(mode="json"),
+        "config": cfg.to_dict(),
         "dropped": dropped,
         "build_seconds_wall": wall,
         "object_seconds_total": float(sum(r.get("seconds", 0.0) for r in records)),

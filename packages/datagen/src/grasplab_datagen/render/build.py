@@ -25,42 +25,43 @@ uninterrupted run (every view is seeded by ``(seed, scene, view)`` alone).
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
-from pydantic import Field
+from grasplab_core.files import atomic_path
 
-from grasplab_datagen.config import Config
+from grasplab_datagen.config import Config, ConfigError, option
 
 TASKS_SUFFIX = ".tasks"
 
 
+@dataclass(frozen=True, kw_only=True)
 class RenderConfig(Config):
     """``datagen render`` configuration."""
 
-    dataset: str = Field(description="scenes dataset folder (or its scenes.zarr)")
-    scenes: int | None = Field(None, ge=1, description="render the first N scenes (all when None)")
-    views_per_scene: int = Field(4, ge=1)
-    camera: str = Field("realsense", description="intrinsics preset or JSON file")
-    intrinsics: dict[str, float] = Field(default_factory=dict, description="the resolved intrinsics (filled in)")
-    distance: tuple[float, float] = Field((0.7, 1.3), description="camera distance to the support centre, m")
-    elevation_deg: tuple[float, float] = Field((30.0, 90.0), description="camera elevation range, degrees")
-    azimuth_deg: tuple[float, float] = Field((0.0, 360.0), description="camera azimuth range, degrees")
-    points: int = Field(20000, ge=1, description="points sampled per view")
-    contact_radius: float = Field(0.005, gt=0, description="contact mapping radius r, m")
-    depth_noise: bool = Field(False, description="Gaussian depth noise, clip, 3x3 blur")
-    noise_sigma: float = Field(0.001, ge=0)
-    noise_clip: float = Field(0.005, ge=0)
-    all_grasps: bool = Field(False, description="keep every scene grasp per view, not only the visible ones")
-    features: str | None = Field(None, description="'curvature': per-point curvature RGB (ACRONYM-FORK01-CRV) as feature channels")
-    crv_radius: float = Field(0.01, gt=0, description="curvature ball radius r, m")
-    crv_bound: float = Field(0.1, gt=0, description="curvature normalisation bound b")
-    scenes_per_task: int = Field(4, ge=1)
+    dataset: str = option(doc="scenes dataset folder (or its scenes.zarr)")
+    scenes: int | None = option(None, ge=1, doc="render the first N scenes (all when None)")
+    views_per_scene: int = option(4, ge=1)
+    camera: str = option("realsense", doc="intrinsics preset or JSON file")
+    intrinsics: dict[str, float] = option(default_factory=dict, doc="the resolved intrinsics (filled in)")
+    distance: tuple[float, float] = option((0.7, 1.3), doc="camera distance to the support centre, m")
+    elevation_deg: tuple[float, float] = option((30.0, 90.0), doc="camera elevation range, degrees")
+    azimuth_deg: tuple[float, float] = option((0.0, 360.0), doc="camera azimuth range, degrees")
+    points: int = option(20000, ge=1, doc="points sampled per view")
+    contact_radius: float = option(0.005, gt=0, doc="contact mapping radius r, m")
+    depth_noise: bool = option(False, doc="Gaussian depth noise, clip, 3x3 blur")
+    noise_sigma: float = option(0.001, ge=0)
+    noise_clip: float = option(0.005, ge=0)
+    all_grasps: bool = option(False, doc="keep every scene grasp per view, not only the visible ones")
+    features: str | None = option(None, doc="'curvature': per-point curvature RGB (ACRONYM-FORK01-CRV) as feature channels")
+    crv_radius: float = option(0.01, gt=0, doc="curvature ball radius r, m")
+    crv_bound: float = option(0.1, gt=0, doc="curvature normalisation bound b")
+    scenes_per_task: int = option(4, ge=1)
     seed: int = 0
 
 
@@ -225,10 +226,8 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
         v["stats"]["write_seconds"] = (time.perf_counter() - t1) / len(views)
     small["stats"] = np.array(json.dumps([v["stats"] for v in views]))
     path = task_path(out_p, t)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    with open(tmp, "wb") as f:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
         np.savez(f, **small)
-    tmp.replace(path)
     _WARM = True
     return {"task": t, "views": len(views), "seconds": time.perf_counter() - t0, "cpu_seconds": time.process_time() - c0,
             "cold": cold}
@@ -263,11 +262,11 @@ def _render_dataset(cfg: RenderConfig, out: Path, workers: int, scheduler: str |
         raise InputError(f"--scenes {cfg.scenes}: the dataset {cfg.dataset} holds only {n_avail} scenes")
     n_scenes = cfg.scenes or n_avail
     K = load_intrinsics(cfg.camera)
-    cfg = cfg.model_copy(update={"intrinsics": K.to_dict(), "scenes": n_scenes})
+    cfg = cfg.replace(intrinsics=K.to_dict(), scenes=n_scenes)
     tasks_dir = out.with_name(out.name + TASKS_SUFFIX)
     if out.exists() and not overwrite:
         old = read_header(out).get("config")
-        if old is not None and RenderConfig(**old).digest() == cfg.digest():
+        if old is not None and _digest_of(old) == cfg.digest():
             return out  # already rendered with these options
         raise InputError(f"{out} already exists (made with other options); pass --overwrite or choose another --out")
     cfg_path = tasks_dir / "config.json"
@@ -306,11 +305,19 @@ def _render_dataset(cfg: RenderConfig, out: Path, workers: int, scheduler: str |
     return out
 
 
+def _digest_of(saved: dict[str, Any]) -> str | None:
+    """The digest of a saved render configuration (None when this version cannot read it: other options)."""
+    try:
+        return RenderConfig.from_dict(saved).digest()
+    except ConfigError:
+        return None
+
+
 def _saved_digest(path: Path) -> str | None:
     """The digest of a saved RenderConfig (None when the file is damaged: a kill while writing it)."""
     try:
-        return RenderConfig(**json.loads(path.read_text())).digest()
-    except (ValueError, TypeError, OSError):
+        return RenderConfig.from_dict(json.loads(path.read_text()), str(path)).digest()
+    except (ValueError, TypeError, OSError, ConfigError):
         return None
 
 
@@ -325,7 +332,7 @@ def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path,
     n_tasks = -(-n_scenes // p)
     todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
     t0 = time.perf_counter()
-    args = [(cfg.model_dump(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes)))) for t in todo]
+    args = [(cfg.to_dict(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes)))) for t in todo]
     done = list(run_tasks(render_task, args, workers=workers, scheduler=scheduler, desc="render tasks",
                           progress=progress))
     wall = time.perf_counter() - t0
@@ -340,7 +347,7 @@ def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path,
     cat = {k: np.concatenate(v) for k, v in small.items()}
     w.write("views", 0, scene_index=cat["scene_index"], intrinsics=cat["intrinsics"],
             world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))
-    w.commit(attrs={"config": cfg.model_dump(mode="json"), "scenes_store": str(src.resolve()),
+    w.commit(attrs={"config": cfg.to_dict(), "scenes_store": str(src.resolve()),
                     "references": {"scenes": reference(src)},
                     "feature_names": FEATURE_NAMES.get(cfg.features or "", []),
                     "variant": st.header.get("variant"), "timing": _timing(stats, done, wall, workers, scheduler)})

@@ -13,12 +13,12 @@ gets its hit triangle's interpolated vertex colour. Written as
 
 from __future__ import annotations
 
-import os
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_path
 from grasplab_core.graspnet import INTRINSICS, GraspNetLayout, model_file
 
 
@@ -80,8 +80,7 @@ def graspnet_crv(root: str | Path, scenes: list[int], camera: str = "realsense",
         if out.exists():
             continue
         img = render_crv_frame(root, s, camera, a, target_vertices)
-        tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
-        Image.fromarray(img).save(tmp, format="PNG")
-        tmp.replace(out)
+        with atomic_path(out) as tmp:
+            Image.fromarray(img).save(tmp, format="PNG")
         done += 1
     return done

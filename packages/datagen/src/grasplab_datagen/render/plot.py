@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_path
 
 
 def plot_view(store_path: str | Path, view: int, out: str | Path) -> Path:
@@ -54,8 +55,7 @@ def plot_view(store_path: str | Path, view: int, out: str | Path) -> Path:
         a.set_yticks([])
     fig.tight_layout()
     out = Path(out)
-    tmp = out.with_name(f".tmp-{out.name}")
-    fig.savefig(tmp, dpi=100, format="png")
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
-    tmp.replace(out)
     return out

@@ -15,54 +15,53 @@ run leaves only whole parts; the rerun makes the missing ones and reassembles th
 from __future__ import annotations
 
 import json
-import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
 from grasplab_core.errors import InputError
-from pydantic import Field, model_validator
+from grasplab_core.files import atomic_path
 
-from grasplab_datagen.config import Config
+from grasplab_datagen.config import Config, ConfigError, option
 
 STORE_NAME = "scenes.zarr"
 
 
+@dataclass(frozen=True, kw_only=True)
 class ScenesConfig(Config):
     """``datagen scenes`` configuration (defaults: Contact-GraspNet's generator, thesis §4.1.2.5, §4.3.4)."""
 
-    variant: Literal["fork01", "col"] = Field("fork01", description="FORK01 (collision-free grasps) or COL (1:1 labels)")
-    library: str = Field(description="library folder (with library.zarr)")
-    grasps: str = Field(description="folder of object grasp files (<object>.h5)")
-    scenes: int = Field(10000, ge=1, description="number of scenes")
-    split: str = Field("seen", description="library split the objects come from")
-    min_objects: int = Field(8, ge=1)
-    max_objects: int = Field(12, ge=1)
-    support_extents: tuple[float, float, float] = Field((0.6, 0.6, 0.6), description="support box, m")
-    margin: float = Field(0.02, ge=0, description="footprints stay this far inside the support top, m (ACRONYM erosion)")
-    gap: float = Field(0.002, ge=0, description="objects rest this far above the support top, m (ACRONYM)")
-    max_placement_tries: int = Field(100, ge=1, description="attempts per object (Contact-GraspNet)")
-    min_grasps: int = Field(2, ge=1, description="objects need this many successful grasps with fork contacts")
-    support_clearance: float = Field(0.0, ge=0, description="lower the support for the grasp check, m (CGN: 0.02)")
-    check_own_object: bool = Field(False, description="also check object grasps against their own object")
-    perturb_max_angle: float = Field(0.261, ge=0, description="COL perturbation rotation bound, rad")
-    perturb_max_translation: float = Field(0.02, ge=0, description="COL perturbation translation bound, m")
-    perturb_tries: int = Field(20, ge=1, description="COL perturbations per source grasp")
-    scenes_per_part: int = Field(16, ge=1, description="scenes per parallel task / part file")
+    variant: Literal["fork01", "col"] = option("fork01", doc="FORK01 (collision-free grasps) or COL (1:1 labels)")
+    library: str = option(doc="library folder (with library.zarr)")
+    grasps: str = option(doc="folder of object grasp files (<object>.h5)")
+    scenes: int = option(10000, ge=1, doc="number of scenes")
+    split: str = option("seen", doc="library split the objects come from")
+    min_objects: int = option(8, ge=1)
+    max_objects: int = option(12, ge=1)
+    support_extents: tuple[float, float, float] = option((0.6, 0.6, 0.6), doc="support box, m")
+    margin: float = option(0.02, ge=0, doc="footprints stay this far inside the support top, m (ACRONYM erosion)")
+    gap: float = option(0.002, ge=0, doc="objects rest this far above the support top, m (ACRONYM)")
+    max_placement_tries: int = option(100, ge=1, doc="attempts per object (Contact-GraspNet)")
+    min_grasps: int = option(2, ge=1, doc="objects need this many successful grasps with fork contacts")
+    support_clearance: float = option(0.0, ge=0, doc="lower the support for the grasp check, m (CGN: 0.02)")
+    check_own_object: bool = option(False, doc="also check object grasps against their own object")
+    perturb_max_angle: float = option(0.261, ge=0, doc="COL perturbation rotation bound, rad")
+    perturb_max_translation: float = option(0.02, ge=0, doc="COL perturbation translation bound, m")
+    perturb_tries: int = option(20, ge=1, doc="COL perturbations per source grasp")
+    scenes_per_part: int = option(16, ge=1, doc="scenes per parallel task / part file")
     seed: int = 0
 
-    @model_validator(mode="after")
-    def _check(self) -> ScenesConfig:
+    def check(self) -> None:
         if self.max_objects < self.min_objects:
-            raise ValueError(f"max_objects {self.max_objects} < min_objects {self.min_objects}")
+            raise ConfigError(f"max_objects {self.max_objects} < min_objects {self.min_objects}")
         if min(self.support_extents) <= 0:
-            raise ValueError(f"support extents must be positive, got {self.support_extents}")
-        return self
+            raise ConfigError(f"support extents must be positive, got {self.support_extents}")
 
     def same_dataset(self, other: ScenesConfig) -> bool:
         """Whether two configurations describe the same scenes (the scene count may differ)."""
-        return self.model_copy(update={"scenes": 0}).digest() == other.model_copy(update={"scenes": 0}).digest()
+        return {**self.to_dict(), "scenes": 0} == {**other.to_dict(), "scenes": 0}
 
 
 def scene_streams(seed: int, k: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -134,10 +133,8 @@ def make_part(args: tuple[dict[str, Any], list[str], str, int]) -> dict[str, Any
     stats = [s["stats"] for s in scenes]
     arrays["stats"] = np.array(json.dumps(stats))
     path = part_path(Path(out), i)
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    with open(tmp, "wb") as f:
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
         np.savez(f, **arrays)
-    tmp.replace(path)
     return {"part": i, "scenes": len(scenes), "seconds": time.perf_counter() - t0}
 
 
@@ -203,7 +200,7 @@ def build_scenes(cfg: ScenesConfig, out: str | Path, workers: int = 1, scheduler
 
 def _saved_config(path: Path) -> ScenesConfig | None:
     try:
-        return ScenesConfig(**json.loads(path.read_text()))
+        return ScenesConfig.from_dict(json.loads(path.read_text()), str(path))
     except (ValueError, TypeError, OSError):
         return None  # damaged (a kill while writing it): nothing was built from it
 
@@ -236,7 +233,7 @@ def _build_scenes(cfg: ScenesConfig, out: Path, workers: int, scheduler: str | N
                     continue
         todo.append(i)
     t0 = time.perf_counter()
-    args = [(cfg.model_dump(), names, str(out), i) for i in todo]
+    args = [(cfg.to_dict(), names, str(out), i) for i in todo]
     for _ in run_tasks(make_part, args, workers=workers, scheduler=scheduler, desc="scene parts",
                        progress=progress):
         pass
@@ -261,7 +258,7 @@ def assemble_store(cfg: ScenesConfig, out: Path, n_parts: int, names: list[str],
     refs = {"library": reference(Path(cfg.library) / "library.zarr")}
     if (Path(cfg.grasps) / "grasps.zarr").exists():
         refs["grasps"] = reference(Path(cfg.grasps) / "grasps.zarr")
-    attrs = {"variant": cfg.variant, "config": cfg.model_dump(mode="json"),
+    attrs = {"variant": cfg.variant, "config": cfg.to_dict(),
              "library": str(Path(cfg.library).resolve()), "grasps": str(Path(cfg.grasps).resolve()),
              "pool_objects": len(names), "references": refs}
     w = StoreWriter(store_path, "scenes", attrs=attrs, overwrite=True)

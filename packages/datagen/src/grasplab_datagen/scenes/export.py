@@ -21,10 +21,10 @@ world (support top at z = 0) by ``+extents_z / 2``. Only collision-free grasps a
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
+from grasplab_core.files import atomic_path
 from grasplab_core.grasps import invert_transform
 from tqdm import tqdm
 
@@ -65,8 +65,6 @@ def export_cgn(store_path: str | Path, out: str | Path, progress: bool = True) -
                   "grasp_transforms": cgn_from_world @ g_pose[sel], "scene_contact_points": c,
                   "obj_grasp_idcs": np.array(ends, np.int64)}
         path = folder / f"{i:06d}.npz"
-        tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-        with open(tmp, "wb") as f:
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.savez(f, **arrays)
-        tmp.replace(path)
     return n

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_path
 from grasplab_core.grasps import transform_points
 
 COLOURS = {0: "tab:green", 1: "tab:red", 2: "tab:orange", -1: "tab:green"}
@@ -89,8 +90,7 @@ def plot_scene(store_path: str | Path, scene: int, out: str | Path, max_grasps: 
     if len(idx):
         ax.legend(loc="upper left", fontsize=8)
     out = Path(out)
-    tmp = out.with_name(f".tmp-{out.name}")
-    fig.savefig(tmp, dpi=110, format="png")
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
     plt.close(fig)
-    tmp.replace(out)
     return out

@@ -19,11 +19,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from grasplab_core.config import Config
 from grasplab_core.sampling import voxel_downsample
 
 
 @dataclass(frozen=True)
-class MFCMConfig:
+class MFCMConfig(Config):
     """graspnet-baseline test-time settings (cfgs + test.py)."""
 
     voxel: float = 0.01

@@ -16,10 +16,12 @@ Points are centred on the grasp centre (the point between the finger pads) in bo
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, field, replace
+from typing import Literal
 
 import numpy as np
 import torch
+from grasplab_core.config import Config, Presets
 from torch import nn
 
 from grasplab_models.ops.pointnet2 import (
@@ -33,7 +35,7 @@ from grasplab_models.ops.pointnet2 import (
 
 
 @dataclass(frozen=True)
-class SALayer:
+class SALayer(Config):
     """One MSG set-abstraction layer."""
 
     npoint: int
@@ -47,11 +49,11 @@ _MLP2 = ((64, 64, 128), (128, 128, 256), (128, 128, 256))
 
 
 @dataclass(frozen=True)
-class CollisionNetConfig:
+class CollisionNetConfig(Config):
     """Architecture and training constants of one preset (thesis §4.3.2, §5.3.1, Tables 5.4-5.6)."""
 
     name: str = "cgn-baseline"
-    model: str = "faithful"  # or "fast"
+    model: Literal["faithful", "fast"] = "faithful"
     scene_points: int = 20000
     gripper_points: int = 2000
     layers: tuple[SALayer, ...] = (
@@ -71,21 +73,9 @@ class CollisionNetConfig:
     k_neighbours: int = 64
     fast_mlp: tuple[int, ...] = (32, 64, 128)
     fast_fc: tuple[int, ...] = (64,)
-    anchors: str = "4"  # fast model: the anchor set (:data:`ANCHOR_SETS`)
+    anchors: Literal["4", "hand"] = "4"  # fast model: the anchor set (:data:`ANCHOR_SETS`)
     camera_feature: bool = False  # fast model: the camera's position in the hand frame enters the head
     extra: dict = field(default_factory=dict, compare=False)
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, d: dict) -> CollisionNetConfig:
-        d = dict(d)
-        d["layers"] = tuple(SALayer(x["npoint"], tuple(x["radii"]), tuple(x["nsamples"]),
-                                    tuple(tuple(m) for m in x["mlps"])) for x in d["layers"])
-        for k in ("global_mlp", "fc", "fast_mlp", "fast_fc"):
-            d[k] = tuple(d[k])
-        return cls(**d)
 
 
 def _set(cfg: CollisionNetConfig, name: str, npoints: tuple[int, int] | None = None,
@@ -107,7 +97,7 @@ typo for 0.04 (a 0.4 m ball would hold the whole scene). This project uses 0.04.
 _B = CollisionNetConfig()
 _PR = _set(_B, "cgn-pts-up-rad-down", (1024, 256), ((0.05, 0.1, 0.2), (0.1, 0.2, 0.4)))
 _PRR = _set(_B, "cgn-pts-up-rad-downdown", (1024, 256), ((0.025, 0.05, 0.1), (0.05, 0.1, 0.2)))
-PRESETS: dict[str, CollisionNetConfig] = {c.name: c for c in [
+PRESETS: Presets[CollisionNetConfig] = Presets("Collision-GraspNet", {c.name: c for c in [
     _B,
     _set(_B, "cgn-pts-up", (1024, 256)),
     _set(_B, "cgn-rad-down", None, ((0.05, 0.1, 0.2), (0.1, 0.2, 0.4))),
@@ -129,7 +119,7 @@ PRESETS: dict[str, CollisionNetConfig] = {c.name: c for c in [
     ), global_mlp=(128, 256), fc=(128, 64), dropout=0.4, batch=12, lr=2e-3, decay=0.9),
     CollisionNetConfig(name="cpu-small-fast", model="fast", scene_points=20000, batch=64, lr=2e-3, decay=0.9,
                        k_neighbours=64, fast_mlp=(32, 64, 128), fast_fc=(64,)),
-]}
+]})
 """The ten thesis variants (Tables 5.4-5.6; 'cgn-baseline' is §4.3's default) and CPU presets."""
 
 
@@ -225,6 +215,7 @@ HAND_ANCHORS = np.array([[0.0, 0.0, 0.1034],  # between the finger pads
 about x in [-0.1, 0.1], z in [0, 0.066]), for the ``anchors='hand'`` fast presets."""
 
 ANCHOR_SETS = {"4": ANCHORS, "hand": HAND_ANCHORS}
+"""The fast model's anchor sets by name (``CollisionNetConfig.anchors``)."""
 
 
 def anchor_points(cam_from_grasp: torch.Tensor, anchors: np.ndarray = ANCHORS) -> torch.Tensor:

@@ -23,17 +23,19 @@ Losses (eq. 4.10-4.15, weights 1 / 10 / 1):
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
+from grasplab_core.config import Config, Presets, option
 from torch import nn
 
 from grasplab_models.ops.pointnet2 import FeaturePropagation, SetAbstractionMSG, farthest_point_sample
 
 
 @dataclass(frozen=True)
-class ContactNetConfig:
+class ContactNetConfig(Config):
     """Architecture and training constants (original config / thesis §4.1.2; 'cpu-small' for this CPU).
 
     Attributes:
@@ -73,21 +75,12 @@ class ContactNetConfig:
     w_bce: float = 1.0
     w_adds: float = 10.0
     w_width: float = 1.0
-    frame: str = "camera"
-    support_share: float | None = None
+    frame: Literal["camera", "plane"] = "camera"
+    support_share: float | None = option(None, gt=0, le=1)
     drop_below: bool = False
 
-    def to_dict(self) -> dict:
-        return asdict(self)
 
-    @classmethod
-    def from_dict(cls, d: dict) -> ContactNetConfig:
-        from grasplab_models.runs import config_from_dict
-
-        return config_from_dict(cls, d)
-
-
-PRESETS: dict[str, ContactNetConfig] = {
+PRESETS: Presets[ContactNetConfig] = Presets("Contact-GraspNet", {
     "thesis": ContactNetConfig(),
     "cpu-small": ContactNetConfig(
         name="cpu-small", points=4096, npoints=(512, 128, 32),
@@ -97,10 +90,10 @@ PRESETS: dict[str, ContactNetConfig] = {
               ((64, 64, 96), (64, 96, 128), (64, 96, 128))),
         global_mlp=(128, 256), fp=((128, 128), (128, 64), (64, 64)), head_channels=64, topk=128, batch=4, lr=2e-3,
         decay=0.9, decay_samples=20000),
-}
+})
 # the `cpu` training profile's model (docs/learning.md): cpu-small's layers on the support plane's
 # frame, at most 20 % of the points on the support, its sides left out
-PRESETS["cpu"] = replace(PRESETS["cpu-small"], name="cpu", frame="plane", support_share=0.2, drop_below=True)
+PRESETS.add("cpu", PRESETS["cpu-small"].replace(name="cpu", frame="plane", support_share=0.2, drop_below=True))
 
 
 def gram_schmidt_torch(approach: torch.Tensor, baseline: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:

@@ -18,17 +18,19 @@ beyond it along the approach. Shapes are channels-last: ``(B, M, ...)``.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
+from grasplab_core.config import Config, Presets, option
 from torch import nn
 
 from grasplab_models.ops.pointnet2 import FeaturePropagation, SetAbstractionMSG, gather
 
 
 @dataclass(frozen=True)
-class GraspNetConfig:
+class GraspNetConfig(Config):
     """Architecture, labels and loss weights ('released' = graspnet-baseline; 'thesis' = §4.1.1.4).
 
     Loss (eq. 4.2-4.6): ``w_obj * CE(objectness) + w_view * L_view(view scores, object seeds)
@@ -58,7 +60,7 @@ class GraspNetConfig:
     view_sigma_deg: float = 8.0
     w_obj: float = 1.0
     w_view: float = 1.0
-    view_loss: str = "mse"
+    view_loss: Literal["mse", "smooth_l1"] = "mse"
     w_op: float = 0.2
     w_angle: float = 1.0
     w_score: float = 1.0
@@ -71,21 +73,12 @@ class GraspNetConfig:
     bn_momentum: float = 0.5
     bn_decay_every: float = 2 / 18
     bn_momentum_min: float = 0.001
-    frame: str = "camera"
-    support_share: float | None = None
+    frame: Literal["camera", "plane"] = "camera"
+    support_share: float | None = option(None, gt=0, le=1)
     drop_below: bool = False
 
-    def to_dict(self) -> dict:
-        return asdict(self)
 
-    @classmethod
-    def from_dict(cls, d: dict) -> GraspNetConfig:
-        from grasplab_models.runs import config_from_dict
-
-        return config_from_dict(cls, d)
-
-
-PRESETS: dict[str, GraspNetConfig] = {
+PRESETS: Presets[GraspNetConfig] = Presets("GraspNet", {
     "released": GraspNetConfig(),
     # thesis §4.1.1.4: lambda1 0.5 (view, smooth L1), alpha 0.5 (operation; lambda2 1.0 score,
     # lambda3 0.2 width), beta 0.1 (tolerance), ToleranceNet 128-64-12
@@ -96,10 +89,10 @@ PRESETS: dict[str, GraspNetConfig] = {
                                                                         (64, 64, 128)),
                                 fp_mlps=((128, 128), (128, 128)), crop_nsample=32, crop_mlp=(32, 64, 128),
                                 op_mlp=(64, 64), tol_mlp=(64, 64), batch=2, lr=2e-3),
-}
+})
 # the `cpu` training profile's model (docs/learning.md): cpu-small on the support plane's frame,
 # at most 20 % of the points on the support, its sides left out
-PRESETS["cpu"] = replace(PRESETS["cpu-small"], name="cpu", frame="plane", support_share=0.2, drop_below=True)
+PRESETS.add("cpu", PRESETS["cpu-small"].replace(name="cpu", frame="plane", support_share=0.2, drop_below=True))
 
 
 def grasp_views(n: int = 300) -> np.ndarray:
