@@ -14,6 +14,8 @@ with ``datagen label``'s code at the default :class:`PhysicsConfig`. Reported pe
 * labels per CPU-second per core (CPU time of the labelling processes, not wall time);
 * the sampler: our antipodal sampler on the same mesh against ACRONYM's grasps (widths between
   the pads, approach directions);
+* the calibrated point's neighbours on every mug grasp (how flat the optimum is: rigid-body
+  labels near a slip are chaotic, so nearby settings move kappa by about 0.01-0.02);
 * ablations (``--ablation-grasps``): kappa on a fixed subset of the mug (the calibration object)
   when one constant at a time is set back, to show what each change does; and, as a diagnostic
   only, the held-out table's response to the friction coefficient.
@@ -50,6 +52,14 @@ ABLATIONS = {  # one constant set back at a time, on the calibration subset
     "solver 10 iterations": {"solver_iterations": 10},
 }
 
+NEIGHBOURS = {  # the calibrated point's neighbours, on every mug grasp: how flat the optimum is
+    "shake tilt 0.30 rad": {"shake_tilt": 0.30},
+    "shake tilt 0.40 rad": {"shake_tilt": 0.40},
+    "closing force 6 N": {"close_force": 6.0},
+    "the previous protocol's timing (close 0.1 m/s, hold 0.1 s, settle 0.1 s, tilt 0.3)":
+        {"close_speed": 0.1, "close_hold_seconds": 0.1, "settle_seconds": 0.1, "shake_tilt": 0.3},
+}
+
 
 def _library(root: Path, out: Path, **cfg) -> Path:
     from grasplab_datagen.config import LibraryConfig
@@ -66,6 +76,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--limit", type=int, default=None, help="only the first N grasps per object")
     ap.add_argument("--ablation-grasps", type=int, default=400, help="mug grasps per ablation (0: none)")
+    ap.add_argument("--no-neighbours", dest="neighbours", action="store_false",
+                    help="skip the calibrated point's neighbours on every mug grasp")
     ap.add_argument("--cache", default=str(REPO / "data" / "bench" / "physics-fidelity"))
     a = ap.parse_args()
     root = Path(a.root)
@@ -148,6 +160,17 @@ def main() -> None:
         ablations["coarse hulls (coacd threshold 0.08, at most 16)"] = {
             "kappa": r["kappa"], "agreement": r["agreement"], "our_success": r["our_success"],
             "reference_success": r["reference_success"]}
+    # the neighbours of the calibrated point on the whole calibration object (not a subset)
+    neighbours = {}
+    if a.neighbours:
+        for name, v in {"calibrated (default)": {}, **NEIGHBOURS}.items():
+            t = time.process_time()
+            with ShakeSimulator(*args, replace(PhysicsConfig(), **v), inertia=np.asarray(cal_row["inertia"])) as sim:
+                lab = sim.label(cal_poses).success
+            r = compare(cal_flex, lab, bootstrap=0)
+            neighbours[name] = {"changed": v, "kappa": r["kappa"], "agreement": r["agreement"],
+                                "our_success": r["our_success"], "reference_success": r["reference_success"],
+                                "labels_per_cpu_second": len(cal_poses) / (time.process_time() - t)}
     # diagnostic only (the defaults come from the mug): how the held-out object responds to friction
     sensitivity = {}
     if a.ablation_grasps:
@@ -172,6 +195,10 @@ def main() -> None:
         "what": "our pybullet labels against ACRONYM's FleX labels on ACRONYM's own grasps",
         "reference": str(root), "physics": asdict(PhysicsConfig()), "objects": objects,
         "placement_invariance": invariance, "ablations_on_calibration_subset": ablations,
+        "neighbours_on_calibration_object": {
+            "note": "every mug grasp at the default and with one or a few constants moved: labels of a rigid "
+                    "simulator are chaotic near slips, so nearby settings differ by about this much",
+            "results": neighbours},
         "held_out_friction_sensitivity": {"note": "diagnostic on the held-out object, not used to set the defaults",
                                           "grasps": a.ablation_grasps, "results": sensitivity},
         "labelling_wall_seconds": wall, "workers": a.workers, "figure": png.name,
@@ -184,6 +211,8 @@ def main() -> None:
     print(f"invariance: {invariance['identical_reverse_order']:.4f} / {invariance['identical_chunks_of_7']:.4f}")
     for k, v in ablations.items():
         print(f"  {k:50s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
+    for k, v in neighbours.items():
+        print(f"  neighbour {k:42s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
     for k, v in sensitivity.items():
         print(f"  held out, {k:39s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
 

@@ -45,7 +45,9 @@ def test_fingers_stay_coupled_when_gravity_pulls_along_the_closing_axis():
     chord = np.array([[0.0, 0.0, -0.015], [0.0, 0.0, 0.015]]), np.array([[0.0, 0.0, 0.015], [0.0, 0.0, -0.015]])
     poses = poses_from_chords(chord[0], chord[1], np.array([0.0, 1.0]), G.PAD_DEPTH)
     heavy = trimesh.creation.box([0.04, 0.04, 0.03])
-    with ShakeSimulator([heavy.vertices], 0.3, np.zeros(3), 1.0, QUICK) as sim:
+    # friction 0.5: the shake tilts the closing axis, and at the calibrated 0.16 the 300 g box may slip out
+    # sideways (2 mu F = 2.6 N against 2.9 N of weight); what is tested here is the coupling
+    with ShakeSimulator([heavy.vertices], 0.3, np.zeros(3), 1.0, replace(QUICK, finger_friction=0.5)) as sim:
         r = sim.label(poses)
     assert r.success.tolist() == [1, 1]
     np.testing.assert_allclose(r.fingers.sum(axis=1), 0.03, atol=4e-3)  # closed on the 3 cm box (a little in it)
