@@ -151,13 +151,13 @@ class SceneCollider:
                  support_clearance: float = 0.0) -> None:
         import fcl
         from grasplab_core import gripper as G
+        from grasplab_core.collision import bvh_model
         from grasplab_core.grasps import invert_transform, transform_points
-        from grasplab_datagen.grasps.sampling import _bvh
 
         self.fcl = fcl
         grip = G.collision_mesh()
         self.gv32t = np.ascontiguousarray(np.asarray(grip.vertices).T, dtype=np.float32)
-        self.grip = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform())
+        self.grip = fcl.CollisionObject(bvh_model(grip.vertices, grip.faces), fcl.Transform())
         self.half = np.asarray(support_extents, np.float64) / 2
         t = np.array(world_from_support, np.float64)
         t[2, 3] -= support_clearance
@@ -229,6 +229,103 @@ def previous_scene_collider():  # noqa: ANN201
         yield
     finally:
         label.SceneCollider = saved
+
+
+class FirstCompiledCollider:
+    """The first compiled collider (commit 48555fe): the gripper's arrays, BVH and part trees built for
+    every collider (once per scene), :mod:`_previous_collide_kernels`' pass (the whole gripper moved into
+    the object frame at a pair's first leaf, every vertex of a gripper near the support tested)."""
+
+    def __init__(self, support_extents: np.ndarray, world_from_support: np.ndarray, meshes: list,
+                 support_clearance: float = 0.0) -> None:
+        import fcl
+        from grasplab_datagen.scenes import collide
+
+        self._cur = collide.SceneCollider(support_extents, world_from_support, meshes,
+                                          support_clearance=support_clearance)
+        grip = collide._gripper.__wrapped__(float(collide.G.MAX_OPENING))  # built per collider, as it was
+        self._cur._grip = fcl.CollisionObject(grip.bvh, fcl.Transform())
+        self.grip = grip
+        self.stats = self._cur.stats
+
+    def collides(self, world_from_grasp: np.ndarray, skip_object: np.ndarray | None = None) -> np.ndarray:
+        import time
+
+        import _previous_collide_kernels as K
+        from grasplab_datagen.scenes.collide import _EPS
+
+        c, g = self._cur, self.grip
+        t0 = time.perf_counter()
+        poses = np.ascontiguousarray(world_from_grasp, np.float64).reshape(-1, 4, 4)
+        n = len(poses)
+        skip = np.full(n, -1, np.int64) if skip_object is None else np.asarray(skip_object, np.int64)
+        hit = np.zeros(n, dtype=bool)
+        need_support = np.zeros(n, dtype=bool)
+        cap = n * len(c._objects)
+        pair_i, pair_k = np.empty(cap, np.int64), np.empty(cap, np.int64)
+        m = K.scene_pass(poses, c.support_from_world, c.support_half, g.vertices, g.faces, g.part_c, g.part_h,
+                         g.part_g, g.group_f, c._o_from_w, c.object_boxes, *c._tree, c._roots, skip, _EPS, hit,
+                         need_support, pair_i, pair_k)
+        for i in np.flatnonzero(need_support & ~hit).tolist():
+            c.stats.support_fcl += 1
+            hit[i] = c._collide(c._support, poses[i])
+        for i, k in zip(pair_i[:m].tolist(), pair_k[:m].tolist(), strict=True):
+            if not hit[i]:
+                c.stats.object_fcl += 1
+                hit[i] = c._collide(c._objects[k], poses[i])
+        c.stats.poses += n
+        c.stats.seconds += time.perf_counter() - t0
+        return hit
+
+
+def perturb_until_colliding(poses, order, wanted, collider, rng, cfg):  # noqa: ANN001, ANN201
+    """The COL perturbation loop before it was vectorised: one Python iteration per active source and round."""
+    from grasplab_datagen.scenes.label import perturbations
+
+    found_src: list[int] = []
+    found_m: list[np.ndarray] = []
+    tries = np.zeros(len(order), np.int64)
+    active: list[int] = []
+    ptr = 0
+    checks = 0
+    while len(found_src) < wanted:
+        need = wanted - len(found_src)
+        want_active = int(np.ceil(need * 1.25)) + 4
+        while len(active) < want_active and ptr < len(order):
+            active.append(ptr)
+            ptr += 1
+        if not active:
+            break
+        act = np.array(active)
+        base = poses[order[act]]
+        motion = perturbations(base, rng, cfg)
+        hit = collider.collides(motion @ base)
+        checks += len(act)
+        tries[act] += 1
+        keep = []
+        for j, a in enumerate(act):
+            if hit[j] and len(found_src) < wanted:
+                found_src.append(int(order[a]))
+                found_m.append(motion[j])
+            elif not hit[j] and tries[a] < cfg.tries:
+                keep.append(int(a))
+        active = keep
+    return np.array(found_src, np.int64), np.array(found_m).reshape(-1, 4, 4), checks
+
+
+@contextmanager
+def first_compiled_pass():  # noqa: ANN201
+    """Within the block, scene labelling is as at commit 48555fe: :class:`FirstCompiledCollider` and the
+    per-source perturbation loop."""
+    from grasplab_datagen.scenes import label
+
+    saved = label.SceneCollider, label._perturb_until_colliding
+    label.SceneCollider = FirstCompiledCollider
+    label._perturb_until_colliding = perturb_until_colliding
+    try:
+        yield
+    finally:
+        label.SceneCollider, label._perturb_until_colliding = saved
 
 
 # --- rendering ---------------------------------------------------------------------------------------

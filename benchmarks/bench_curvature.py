@@ -29,12 +29,12 @@ from _report import write_report  # noqa: E402
 
 def main(out: str = "reports/bench_curvature.json", n_scenes: int = 4) -> None:
     import trimesh
-    from bench_scenes import _fixture
+    from bench_fixtures import library_with_grasps
     from grasplab_core.scenes import SceneReader
     from grasplab_datagen.curvature.measure import mean_curvature_measure
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
 
-    lib, grasps = _fixture(Path("data/bench"))
+    lib, grasps = library_with_grasps(Path("data/bench"))
     ds = Path("data/bench/fork01")
     build_scenes(ScenesConfig(variant="fork01", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds,
                  progress=False)

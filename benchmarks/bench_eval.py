@@ -9,7 +9,7 @@ evaluated by both evaluators on the same files, each single-process:
   its functions wrapped to log the per-grasp record (``graspnet_ref_eval.py record``; the CPU time
   of that run), and on the sets of ``PLAIN_TIMED`` once more untouched (``time``: its CPU time is
   the one compared there, and the results must be the same as with the wrappers);
-* ours through ``grasplab_evaluation.run._eval_group`` with the per-grasp record (CPU time with
+* ours through ``grasplab_evaluation.run.eval_group`` with the per-grasp record (CPU time with
   the model caches emptied first, so model loading is included for both).
 
 Per scene: both APs and their difference; per grasp: the share of grasps with identical scores
@@ -45,7 +45,7 @@ def run_ours(root: Path, scenes: list[int]) -> tuple[list[dict], float]:
 
     from grasplab_evaluation import sources
     from grasplab_evaluation.protocol import Protocol
-    from grasplab_evaluation.run import _eval_group
+    from grasplab_evaluation.run import eval_group
 
     sources._graspnet_model.cache_clear()
     sources._mesh.cache_clear()
@@ -53,7 +53,7 @@ def run_ours(root: Path, scenes: list[int]) -> tuple[list[dict], float]:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         src = sources.GraspNetSource(str(root), "realsense", "test")
-    frames = _eval_group((src, str(root / "dump"), src.keys(), Protocol(), True))
+    frames = eval_group((src, str(root / "dump"), src.keys(), Protocol(), True))
     return frames, time.process_time() - t
 
 

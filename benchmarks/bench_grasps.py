@@ -40,9 +40,10 @@ def main(out: str = "reports/bench_grasps.json") -> None:
     import fcl
     import trimesh
     from grasplab_core import gripper as G
+    from grasplab_core.collision import bvh_model
     from grasplab_datagen.config import LibraryConfig
     from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
-    from grasplab_datagen.grasps.sampling import GripperCollider, _bvh, sample_antipodal
+    from grasplab_datagen.grasps.sampling import GripperCollider, sample_antipodal
     from grasplab_datagen.objects.library import convex_hulls
     from grasplab_datagen.objects.repair import repair_mesh
     from grasplab_datagen.objects.sources import pybullet_data_dir
@@ -73,8 +74,8 @@ def main(out: str = "reports/bench_grasps.json") -> None:
     def rebuild_both() -> np.ndarray:
         res = []
         for p in poses:
-            o1 = fcl.CollisionObject(_bvh(mesh.vertices, mesh.faces), fcl.Transform())
-            o2 = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform(p[:3, :3], p[:3, 3]))
+            o1 = fcl.CollisionObject(bvh_model(mesh.vertices, mesh.faces), fcl.Transform())
+            o2 = fcl.CollisionObject(bvh_model(grip.vertices, grip.faces), fcl.Transform(p[:3, :3], p[:3, 3]))
             res.append(fcl.collide(o1, o2, fcl.CollisionRequest(), fcl.CollisionResult()) > 0)
         return np.array(res)
 

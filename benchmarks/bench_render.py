@@ -114,18 +114,18 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
     import shutil
 
     import trimesh
-    from bench_scenes import _fixture
+    from bench_fixtures import library_with_grasps
+    from grasplab_core.cameras import load_intrinsics
     from grasplab_core.grasps import invert_transform, transform_points
     from grasplab_core.reader import ViewReader
     from grasplab_core.scenes import SceneReader
     from grasplab_datagen.render.build import RenderConfig, render_dataset, scene_geometries, views_summary
-    from grasplab_datagen.render.cameras import load_intrinsics
     from grasplab_datagen.render.points import map_contacts, map_contacts_brute_force
     from grasplab_datagen.render.raycast import SceneRaycaster
     from grasplab_datagen.scenes.build import ScenesConfig, build_scenes
     from trimesh.ray.ray_triangle import RayMeshIntersector
 
-    lib, grasps = _fixture(Path("data/bench"))
+    lib, grasps = library_with_grasps(Path("data/bench"))
     ds = Path("data/bench/col")
     build_scenes(ScenesConfig(variant="col", library=str(lib), grasps=str(grasps), scenes=n_scenes), ds,
                  progress=False)

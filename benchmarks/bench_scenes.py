@@ -31,29 +31,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 
 from _report import write_report  # noqa: E402
-
-
-def _fixture(root: Path, n_objects: int = 14, per_object: int = 1000) -> tuple[Path, Path]:
-    import trimesh
-    from grasplab_datagen.config import LibraryConfig
-    from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, write_grasps
-    from grasplab_datagen.grasps.sampling import sample_antipodal
-    from grasplab_datagen.objects.library import build_library
-    from grasplab_datagen.scenes.assets import library_index
-
-    lib, grasps = root / "library", root / "grasps"
-    if not (lib / "library.zarr").exists():
-        build_library(LibraryConfig(source="pybullet", limit=n_objects, hulls=False), lib)
-    grasps.mkdir(parents=True, exist_ok=True)
-    for name, row in library_index(str(lib)).items():
-        f = grasps / f"{name}.h5"
-        if row["split"] != "seen" or f.exists():
-            continue
-        m = trimesh.load(lib / row["mesh_path"], force="mesh", process=False)
-        s = sample_antipodal(m.vertices, m.faces, per_object, seed=0)
-        write_grasps(f, ObjectGrasps(transforms=s.obj_from_grasp, success=np.ones(len(s.obj_from_grasp), np.int64),
-                                     simulator="pybullet", object_file=row["mesh_path"], object_scale=1.0))
-    return lib, grasps
+from bench_fixtures import library_with_grasps  # noqa: E402
 
 
 def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes: int = 2) -> None:
@@ -66,7 +44,7 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
     from grasplab_datagen.scenes.compose import compose_scene, support_pose
     from grasplab_datagen.scenes.label import candidate_grasps
 
-    lib, grasps = _fixture(Path("data/bench"))
+    lib, grasps = library_with_grasps(Path("data/bench"))
     rep: dict = {"library": str(lib), "timing": "CPU seconds of this process (one core)"}
     ext = np.array([0.6, 0.6, 0.6])
     wfs = support_pose(ext)

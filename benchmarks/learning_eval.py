@@ -56,12 +56,12 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
     from grasplab_core.artefacts import read_artefact
     from grasplab_core.reader import ViewReader
     from grasplab_evaluation.protocol import Protocol
-    from grasplab_evaluation.run import _eval_frames
+    from grasplab_evaluation.run import eval_frames
     from grasplab_evaluation.sources import EmbeddedSource
     from scipy.spatial import cKDTree
 
     src, proto = EmbeddedSource(str(data)), Protocol()
-    frames = _eval_frames(src, str(predictions), src.keys(), proto, True)
+    frames = eval_frames(src, str(predictions), src.keys(), proto, True)
     ap = np.array([100 * float(np.mean(f["precision"])) for f in frames])
     r = ViewReader(data)
     on_support_all, on_support_top, n_grasps = [], [], []

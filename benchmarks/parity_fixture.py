@@ -33,7 +33,7 @@ FRAMES_KEPT = 8
 def main(out: str = "tests/evaluation/fixtures/graspnet_parity") -> None:
     import trimesh
     from grasplab_datagen.grasps.sampling import sample_antipodal
-    from grasplab_datagen.scenes.assets import library_index
+    from grasplab_datagen.objects.library import library_index
     from parity_sets import library_fixture, write_root
 
     data = Path("data/parity")

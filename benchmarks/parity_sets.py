@@ -90,26 +90,9 @@ def write_sdf(path: Path, vertices: np.ndarray, faces: np.ndarray, cells: int = 
 
 def library_fixture(root: Path, per_object: int = 400) -> tuple[Path, Path]:
     """The embedded library (every split) and antipodal grasps for each of its objects."""
-    import trimesh
-    from grasplab_datagen.config import LibraryConfig
-    from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, write_grasps
-    from grasplab_datagen.grasps.sampling import sample_antipodal
-    from grasplab_datagen.objects.library import build_library
-    from grasplab_datagen.scenes.assets import library_index
+    from bench_fixtures import library_with_grasps
 
-    lib, grasps = root / "library", root / "grasps"
-    if not (lib / "library.zarr").exists():
-        build_library(LibraryConfig(source="pybullet", limit=14, hulls=False), lib)
-    grasps.mkdir(parents=True, exist_ok=True)
-    for name, row in library_index(str(lib)).items():
-        f = grasps / f"{name}.h5"
-        if f.exists():
-            continue
-        m = trimesh.load(lib / row["mesh_path"], force="mesh", process=False)
-        s = sample_antipodal(m.vertices, m.faces, per_object, seed=0)
-        write_grasps(f, ObjectGrasps(transforms=s.obj_from_grasp, success=np.ones(len(s.obj_from_grasp), np.int64),
-                                     simulator="pybullet", object_file=row["mesh_path"], object_scale=1.0))
-    return lib, grasps
+    return library_with_grasps(root, 14, per_object, seen_only=False)
 
 
 def _rot_about(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -197,8 +180,8 @@ def write_root(root: Path, lib: Path, scenes: list[tuple[list[str], np.ndarray, 
         per scene: id, objects, ground-truth grasps.
     """
     import trimesh
+    from grasplab_datagen.objects.library import library_index
     from grasplab_datagen.render.cameras import sample_camera_poses
-    from grasplab_datagen.scenes.assets import library_index
 
     index = library_index(str(lib))
     model_id = {name: j for j, name in enumerate(sorted({n for names, _, _ in scenes for n in names}))}

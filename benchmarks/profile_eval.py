@@ -1,7 +1,7 @@
 """Stage timer of `evaluation ap` on a parity set (docs/eval_profile.md): CPU ms per frame per stage.
 
 Each stage's function is wrapped with ``time.process_time``; the whole set runs through
-``run._eval_group`` in this process (imports done first, outside the timing).
+``run.eval_group`` in this process (imports done first, outside the timing).
 
 Usage: ``python benchmarks/profile_eval.py SET [DATA]`` (a set of ``parity_sets.py``, default under
 data/parity).
@@ -50,7 +50,7 @@ def main(name: str, data: str = "data/parity") -> None:
         warnings.simplefilter("ignore")
         src = sources.GraspNetSource(f"{data}/{name}", "realsense", "test")
     t = time.process_time()
-    frames = run._eval_group((src, f"{data}/{name}/dump", src.keys(), Protocol(), False))
+    frames = run.eval_group((src, f"{data}/{name}/dump", src.keys(), Protocol(), False))
     total = time.process_time() - t
     n = len(frames)
     print(f"{name}: {n} frames, {total:.2f} s CPU, {1e3 * total / n:.2f} ms/frame")

@@ -6,7 +6,7 @@
 set -euo pipefail
 DATA=${1:-data}; WORKERS=${2:-2}; SCENES=${3:-160}; FAST_STEPS=${4:-2000}; SMALL_STEPS=${5:-300}
 BIN=.venv/bin; EXP="$DATA/exp"
-[ -d "$DATA/bench/grasps" ] || .venv/bin/python -c "import sys; sys.path.insert(0, 'benchmarks'); import bench_scenes, pathlib; bench_scenes._fixture(pathlib.Path('$DATA/bench'))"
+[ -d "$DATA/bench/grasps" ] || .venv/bin/python benchmarks/bench_fixtures.py "$DATA/bench"
 $BIN/datagen scenes --variant col --scenes "$SCENES" --library "$DATA/bench/library" --grasps "$DATA/bench/grasps" \
   --out "$EXP/col" --workers "$WORKERS"
 $BIN/datagen render --dataset "$EXP/col" --views-per-scene 2 --depth-noise --out "$EXP/col-views.zarr" --workers "$WORKERS"

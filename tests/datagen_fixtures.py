@@ -33,8 +33,7 @@ def _lib_and_grasps(out: Path, get: Callable[[str], Path]) -> Path:
     from grasplab_datagen.config import LibraryConfig
     from grasplab_datagen.grasps.acronym_h5 import ObjectGrasps, write_grasps
     from grasplab_datagen.grasps.sampling import sample_antipodal
-    from grasplab_datagen.objects.library import build_library
-    from grasplab_datagen.scenes.assets import library_index
+    from grasplab_datagen.objects.library import build_library, library_index
 
     meshes = out / "meshes"
     meshes.mkdir()

@@ -24,8 +24,8 @@ def make_graspnet_layout(out: Path, frames: int = 2, camera: str = "realsense", 
     """Write the root to ``out`` (scene 100, ``frames`` annotated frames); returns ``out``."""
     import scipy.io
     import trimesh
+    from grasplab_core.cameras import Intrinsics
     from grasplab_core.graspnet import INTRINSICS, read_annotation
-    from grasplab_datagen.render.cameras import Intrinsics
     from grasplab_datagen.render.graspnet_crv import graspnet_crv
     from grasplab_datagen.render.raycast import SceneRaycaster
     from PIL import Image

@@ -79,16 +79,3 @@ def test_a_frame_reads_as_its_depth_in_metres_its_meta_intrinsics_and_its_labels
     assert ids == {oid + 1 for oid, _ in lay.annotation(100, 1)} == set(meta["cls_indexes"].reshape(-1))
     with pytest.raises(InputError, match="frame 0005 is unreadable"):
         lay.read_frame(100, 5)
-
-
-@pytest.mark.needs("models")
-def test_the_models_frame_reader_gives_what_core_s_gives(graspnet_layout):
-    """grasplab_models.graspnet.root.read_frame is the copy to retire in favour of core's (issue 19)."""
-    from grasplab_models.graspnet.root import read_frame
-
-    lay = GraspNetLayout(graspnet_layout)
-    ours, meta = lay.read_frame(100, 0)
-    theirs, meta2 = read_frame(lay.camera_dir(100), 0)
-    for a, b in ((ours.depth, theirs.depth), (ours.K, theirs.K), (ours.segmentation, theirs.segmentation),
-                 (meta["poses"], meta2["poses"])):
-        np.testing.assert_array_equal(a, b)

@@ -12,9 +12,9 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 from grasplab_core import gripper as G
+from grasplab_core.collision import bvh_model
 from grasplab_core.grasps import invert_transform, transform_points
 from grasplab_core.sampling import random_rotations
-from grasplab_datagen.grasps.sampling import _bvh
 from grasplab_datagen.scenes._collide_kernels import triangle_tree
 from grasplab_datagen.scenes.build import ScenesConfig, eligible_objects, make_scene
 from grasplab_datagen.scenes.collide import SceneCollider
@@ -33,7 +33,7 @@ class _PreviousSceneCollider:
         self.fcl = fcl
         grip = G.collision_mesh()
         self.gv32t = np.ascontiguousarray(np.asarray(grip.vertices).T, dtype=np.float32)
-        self.grip = fcl.CollisionObject(_bvh(grip.vertices, grip.faces), fcl.Transform())
+        self.grip = fcl.CollisionObject(bvh_model(grip.vertices, grip.faces), fcl.Transform())
         self.half = np.asarray(support_extents, np.float64) / 2
         self.s_from_w = invert_transform(np.asarray(world_from_support, np.float64))
         t = np.asarray(world_from_support, np.float64)
@@ -80,7 +80,7 @@ def _clutter():
     for m, t in parts:
         pose = np.eye(4)
         pose[:3, 3] = t
-        meshes.append((np.asarray(m.vertices), _bvh(m.vertices, m.faces), pose, triangle_tree(m.vertices, m.faces)))
+        meshes.append((np.asarray(m.vertices), bvh_model(m.vertices, m.faces), pose, triangle_tree(m.vertices, m.faces)))
     meshes[1] = meshes[1][:3]  # one object without a tree: fcl decides what its box cannot
     return meshes
 

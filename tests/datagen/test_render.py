@@ -9,13 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from grasplab_core.cameras import Intrinsics
 from grasplab_core.errors import InputError
 from grasplab_core.grasps import transform_points
 from grasplab_core.reader import ViewReader
 from grasplab_core.store import open_store, validate_store
 from grasplab_datagen.render import build as render_build
 from grasplab_datagen.render.build import RenderConfig, render_dataset, views_summary
-from grasplab_datagen.render.cameras import Intrinsics, look_at, sample_camera_poses
+from grasplab_datagen.render.cameras import look_at, sample_camera_poses
 from grasplab_datagen.render.points import (
     DepthNoise,
     augment_depth,

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import trimesh
-from grasplab_datagen.render.cameras import Intrinsics, sample_camera_poses
+from grasplab_core.cameras import Intrinsics
+from grasplab_datagen.render.cameras import sample_camera_poses
 from grasplab_datagen.render.raycast import NO_HIT, SceneRaycaster, _as_box
 
 K = Intrinsics(640, 480, 616.0, 616.0, 319.5, 239.5)

@@ -10,7 +10,8 @@ from grasplab_core.errors import InputError
 from grasplab_core.grasps import invert_transform, transform_points
 from grasplab_core.store import open_store, validate_store
 from grasplab_datagen.grasps.sampling import poses_from_chords
-from grasplab_datagen.scenes.assets import fork_contacts, library_index
+from grasplab_datagen.objects.library import library_index
+from grasplab_datagen.scenes.assets import fork_contacts
 from grasplab_datagen.scenes.build import ScenesConfig, build_scenes, scenes_summary
 from grasplab_datagen.scenes.collide import SceneCollider
 from grasplab_datagen.scenes.compose import support_pose
@@ -89,9 +90,9 @@ def _wall_scene():
     t_wall[:3, 3] = [0.065, 0.0, 0.101]
     meshes = []
     for m, t in ((block, t_block), (wall, t_wall)):
-        from grasplab_datagen.grasps.sampling import _bvh
+        from grasplab_core.collision import bvh_model
 
-        meshes.append((np.asarray(m.vertices), _bvh(m.vertices, m.faces), t))
+        meshes.append((np.asarray(m.vertices), bvh_model(m.vertices, m.faces), t))
     return SceneCollider(EXT, support_pose(EXT), meshes), t_block
 
 

@@ -5,18 +5,10 @@ from __future__ import annotations
 import json
 import os
 import sys
-from dataclasses import replace
 
-from grasplab_models.collision.net import PRESETS as COL
-from grasplab_models.collision.net import SALayer
-from grasplab_models.contact.net import PRESETS as CGN
+from tiny_presets import COLLISION_TINY, CONTACT_TINY
 
-COL_TINY = replace(COL["cpu-small"], name="tiny", scene_points=64, gripper_points=32, layers=(
-    SALayer(16, (0.2, 0.4), (8, 8), ((8, 16), (8, 16))),), global_mlp=(32, 32), fc=(16,), dropout=0.0, batch=8, lr=5e-3)
-CGN_TINY = replace(CGN["cpu-small"], name="tiny", points=64, npoints=(32, 16, 8),
-                   nsamples=((8, 8, 8), (8, 8, 8), (4, 4, 4)),
-                   mlps=(((8, 16),) * 3, ((16, 16),) * 3, ((16, 32),) * 3), global_mlp=(32, 32),
-                   fp=((32, 32), (32, 32), (32, 32)), topk=16, batch=2, lr=5e-3)
+COL_TINY, CGN_TINY = COLLISION_TINY, CONTACT_TINY
 
 if __name__ == "__main__":
     model, data, out = sys.argv[1:4]

@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 import torch
 from grasplab_core import gripper as G
-from grasplab_core.grasps import pose_to_graspnet
+from grasplab_core.grasps import perturb, pose_to_graspnet
 from grasplab_core.testing import make_tiny_store
 from grasplab_models.collision.filters import MFCMConfig, mfcm_scores, occlusion_scores
-from grasplab_models.collision.net import PRESETS, SALayer
-from grasplab_models.collision.refine import perturb, points_between_fingers
+from grasplab_models.collision.net import PRESETS
+from grasplab_models.collision.refine import points_between_fingers
 from grasplab_models.collision.train import Samples, balanced_batch, lr_at, train
 from grasplab_models.ops.pointnet2 import ball_query, farthest_point_sample, three_nn_interpolate
+from tiny_presets import COLLISION_TINY
 
 
 def test_fps_matches_a_naive_loop(rng):
@@ -100,8 +101,7 @@ def test_lr_schedules():
     assert lr_at(cos, 0, 100) == pytest.approx(0.002) and lr_at(cos, 100, 100) == pytest.approx(0.002 * 0.05)
 
 
-TINY = replace(PRESETS["cpu-small"], name="tiny", scene_points=64, gripper_points=32, layers=(
-    SALayer(16, (0.2, 0.4), (8, 8), ((8, 16), (8, 16))),), global_mlp=(32, 32), fc=(16,), dropout=0.0, batch=8, lr=5e-3)
+TINY = COLLISION_TINY
 
 
 @pytest.mark.parametrize("preset", [TINY, replace(PRESETS["cpu-small-fast"], name="tiny-fast", dropout=0.0)])

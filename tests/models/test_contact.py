@@ -12,7 +12,6 @@ from grasplab_core import gripper as G
 from grasplab_core.grasps import pose_from_contact, transform_points
 from grasplab_core.version import SCHEMA_VERSION
 from grasplab_models.contact.net import (
-    PRESETS,
     ContactGraspNet,
     centre_labels,
     control_points,
@@ -20,11 +19,9 @@ from grasplab_models.contact.net import (
     losses,
     predict_view,
 )
+from tiny_presets import CONTACT_TINY
 
-TINY = replace(PRESETS["cpu-small"], name="tiny", points=64, npoints=(32, 16, 8),
-               nsamples=((8, 8, 8), (8, 8, 8), (4, 4, 4)),
-               mlps=(((8, 16),) * 3, ((16, 16),) * 3, ((16, 32),) * 3), global_mlp=(32, 32),
-               fp=((32, 32), (32, 32), (32, 32)), topk=16, batch=2, lr=5e-3)
+TINY = CONTACT_TINY
 
 
 def test_gram_schmidt_is_orthonormal(rng):

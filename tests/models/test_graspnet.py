@@ -11,7 +11,6 @@ import torch
 from grasplab_core import gripper as G
 from grasplab_core.grasps import graspnet_to_pose, pose_to_graspnet
 from grasplab_models.graspnet.net import (
-    PRESETS,
     GraspNet,
     cylinder_query,
     decode,
@@ -20,10 +19,9 @@ from grasplab_models.graspnet.net import (
     graspnet_losses,
     view_angle_to_matrix,
 )
+from tiny_presets import GRASPNET_TINY
 
-TINY = replace(PRESETS["cpu-small"], name="tiny", points=400, sa_npoints=(128, 64, 32, 16), sa_nsamples=(8, 8, 8, 8),
-               sa_radii=(0.02, 0.05, 0.1, 0.2), sa_mlps=((16, 32), (32, 32), (32, 32), (32, 32)),
-               fp_mlps=((32,), (32,)), crop_nsample=16, crop_mlp=(16, 32), op_mlp=(32,), tol_mlp=(32,), num_view=60)
+TINY = GRASPNET_TINY
 
 
 def test_cylinder_query_matches_brute_force(rng):

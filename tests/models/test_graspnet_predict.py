@@ -163,8 +163,8 @@ def test_the_crv_model_reads_the_graspnet_crv_images_and_names_the_command_when_
 
 @pytest.mark.needs("evaluation")
 def test_graspnet_splits_of_the_models_and_of_the_evaluation_are_the_same_table():
+    from grasplab_core.graspnet import SPLITS
     from grasplab_evaluation.sources import GRASPNET_SPLITS
-    from grasplab_models.graspnet.root import SPLITS
 
     assert SPLITS == GRASPNET_SPLITS
 

@@ -9,18 +9,17 @@ import numpy as np
 import pytest
 import torch
 from click.testing import CliRunner
+from grasplab_core.cameras import load_intrinsics
 from grasplab_core.errors import InputError
-from grasplab_core.observation import load_intrinsics, load_observation
+from grasplab_core.observation import load_observation
 from grasplab_core.version import SCHEMA_VERSION
 from grasplab_models.checkpoints import save_checkpoint
 from grasplab_models.cli import cli
 from grasplab_models.contact.net import PRESETS, ContactGraspNet
+from tiny_presets import CONTACT_TINY
 
 K = np.array([[500.0, 0, 80], [0, 500.0, 60], [0, 0, 1]])
-TINY = replace(PRESETS["cpu-small"], name="tiny", points=256, npoints=(64, 16, 8),
-               nsamples=((8, 8, 8), (8, 8, 8), (4, 4, 4)),
-               mlps=(((8, 16),) * 3, ((16, 16),) * 3, ((16, 32),) * 3), global_mlp=(32, 32),
-               fp=((32, 32), (32, 32), (32, 32)), topk=16, batch=2)
+TINY = CONTACT_TINY.replace(points=256, lr=PRESETS["cpu-small"].lr)
 
 
 def _scene(tmp_path):
@@ -42,7 +41,8 @@ def _scene(tmp_path):
 
 def test_depth_files_back_project_to_the_known_geometry(tmp_path):
     depth, _ = _scene(tmp_path)
-    np.testing.assert_array_equal(load_intrinsics(tmp_path / "K.txt"), load_intrinsics(tmp_path / "K.json"))
+    size = (160, 120)  # a bare matrix takes the depth image's size
+    assert load_intrinsics(tmp_path / "K.txt", "--K", size) == load_intrinsics(tmp_path / "K.json", "--K", size)
     a = load_observation(tmp_path / "depth.npy", tmp_path / "K.txt", tmp_path / "seg.png")
     b = load_observation(tmp_path / "depth.png", tmp_path / "K.json")  # 16-bit millimetres
     np.testing.assert_allclose(a.depth, b.depth, atol=1e-6)
@@ -63,7 +63,7 @@ def test_depth_files_back_project_to_the_known_geometry(tmp_path):
         load_observation(tmp_path / "empty.npy", tmp_path / "K.txt").points()
     (tmp_path / "bad.txt").write_text("1 2 3")
     with pytest.raises(InputError, match="3x3 pinhole"):
-        load_intrinsics(tmp_path / "bad.txt")
+        load_intrinsics(tmp_path / "bad.txt", "--K", (160, 120))
 
 
 def test_local_regions_keep_grasps_on_their_segment_and_cli_round_trip(tmp_path):

@@ -4,13 +4,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 from click.testing import CliRunner
 from grasplab_core.grasps import pose_to_graspnet
 from grasplab_core.reader import ViewReader
+from tiny_presets import COLLISION_TINY
 
 
 @pytest.fixture(scope="module")
@@ -21,11 +21,10 @@ def col_views(built):
 
 @pytest.fixture(scope="module")
 def run(col_views, tmp_path_factory):
-    from grasplab_models.collision.net import PRESETS, SALayer
+    from grasplab_models.collision.net import PRESETS
     from grasplab_models.collision.train import train
 
-    tiny = replace(PRESETS["cpu-small"], name="tiny", scene_points=64, gripper_points=32, layers=(
-        SALayer(16, (0.2, 0.4), (8, 8), ((8, 16), (8, 16))),), global_mlp=(32, 32), fc=(16,), dropout=0.0, batch=8)
+    tiny = COLLISION_TINY.replace(lr=PRESETS["cpu-small"].lr)
     out = tmp_path_factory.mktemp("run") / "tiny"
     train(col_views, out, preset=tiny, steps=2, log_every=1, progress=False, max_test=80)
     return out

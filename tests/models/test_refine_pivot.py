@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from grasplab_core import gripper as G
+from grasplab_core.grasps import perturb
 from grasplab_core.sampling import random_rotations
-from grasplab_models.collision.refine import _within, perturb
+from grasplab_models.collision.refine import _within
 
 
 def _poses(n, rng):

@@ -100,7 +100,7 @@ _SEARCH = ("search", "accept", "max_tries", "threshold", "pivot", "min_points")
 KINDS: dict[str, Kind] = {k.name: k for k in (
     Kind("grasps", 1, (
         _f("cam_from_grasp", "float", _POSE, True, "Panda hand poses (ACRONYM hand frame) in the camera frame, m"),
-        _f("width", "float", required=True, doc="the gripper opening the grasp is tested with, m"),
+        _f("width", "float", required=True, doc="the gripper opening the grasp is tested with, m (not the contact distance: that is contact_width)"),
         _f("score", "float", required=True, doc="confidence, higher is better"),
         _f("contact_width", "float", doc="the predicted contact distance, m (Contact-GraspNet)"),
         _f("contact", "float", ("n", 3), doc="the predicted contact point, camera frame, m"),

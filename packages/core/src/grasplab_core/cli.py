@@ -84,6 +84,34 @@ def run(cli: Any, prog: str, argv: list[str] | None = None) -> None:
               "please report it with the command line (GRASPLAB_TRACEBACK=1 shows where)", EXIT_DATA)
 
 
+def tool(prog: str, package: str, doc: str, info: bool = True) -> Any:
+    """The click group of a grasplab tool: ``-h``, ``--version`` of ``package`` and (with ``info``) the shared
+    ``PROG info STORE`` command (a store's kind, schema version and row counts, version-checked).
+
+    Run it with :func:`run` (``main() = run(cli, prog)``).
+    """
+    import click
+
+    @click.group(name=prog, help=doc, context_settings={"help_option_names": ["-h", "--help"]})
+    @click.version_option(package_name=package)
+    def group() -> None:
+        pass
+
+    if info:
+        @group.command("info", help="Open a store through the shared schema (version-checked) and print its kind "
+                                    f"and row counts.\n\n\b\n{prog} info data/shards.zarr")
+        @click.argument("store", type=click.Path(exists=True))
+        def info_cmd(store: str) -> None:
+            import json
+
+            from grasplab_core.store import open_store
+
+            st = open_store(store)
+            click.echo(json.dumps({"kind": st.kind, "schema_version": st.header["schema_version"],
+                                   "counts": {g: st.n(g) for g in st.root.group_keys()}}, indent=2))
+    return group
+
+
 def writable_folder(path: str | os.PathLike, option: str) -> None:
     """Create ``path`` (a folder an option names) and check that files can be written in it, before
     any work is done (a command must not fail at its end for want of a writable ``--out``).

@@ -178,3 +178,60 @@ def quaternion_matrix(q: np.ndarray) -> np.ndarray:
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+TRUST_ANGLE = 0.261
+"""The perturbation trust region's rotation bound, rad (thesis §4.3.4: COL's perturbations, U[0, 0.261];
+the refinement's tries, §4.3.2)."""
+TRUST_TRANSLATION = 0.02
+"""The perturbation trust region's translation bound, m (U[0, 0.02])."""
+PIVOTS = ("centre", "hand")
+"""Where a perturbation turns a grasp: about the grasp centre (midway between the pads) or the hand base."""
+
+
+def perturbation_motions(poses: np.ndarray, rng: np.random.Generator, max_angle: float = TRUST_ANGLE,
+                         max_translation: float = TRUST_TRANSLATION) -> np.ndarray:
+    """(n, 4, 4) motions ``M`` (perturbed = ``M @ pose``, the frame of ``poses``) of the trust-region rule.
+
+    Each grasp turns by U[0, ``max_angle``] about a uniform random axis through its centre (midway
+    between the finger pads, :data:`~grasplab_core.gripper.PAD_DEPTH` along the approach) and moves by
+    U[0, ``max_translation``] in a uniform random direction; so its centre moves at most
+    ``max_translation``. Draws, per grasp in order: the axis, the angle, the direction, the length.
+    """
+    from grasplab_core.sampling import random_rotations
+
+    n = len(poses)
+    centre = transform_points(poses, np.array([[0.0, 0.0, PAD_DEPTH]]))[:, 0]
+    rot = random_rotations(n, max_angle, rng)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d *= rng.uniform(0.0, max_translation, size=(n, 1))
+    m = np.zeros((n, 4, 4))
+    m[:, :3, :3] = rot
+    m[:, :3, 3] = centre + d - (rot @ centre[:, :, None])[:, :, 0]
+    m[:, 3, 3] = 1.0
+    return m
+
+
+def perturb(poses: np.ndarray, rng: np.random.Generator, max_angle: float = TRUST_ANGLE,
+            max_translation: float = TRUST_TRANSLATION, pivot: str = "centre") -> np.ndarray:
+    """(n, 4, 4) perturbed copies of (n, 4, 4) poses within the trust region.
+
+    ``pivot`` 'centre': :func:`perturbation_motions` applied; 'hand': turned about the hand base
+    (``R P, t + d``: the pads swing by up to ~0.1 m x angle), the same draws.
+    """
+    if pivot not in PIVOTS:
+        raise ValueError(f"pivot {pivot!r}: one of {PIVOTS}")
+    if pivot == "centre":
+        return perturbation_motions(poses, rng, max_angle, max_translation) @ poses
+    from grasplab_core.sampling import random_rotations
+
+    n = len(poses)
+    rot = random_rotations(n, max_angle, rng)
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    d *= rng.uniform(0.0, max_translation, size=(n, 1))
+    out = np.array(poses, np.float64)
+    out[:, :3, :3] = poses[:, :3, :3] @ rot
+    out[:, :3, 3] = poses[:, :3, 3] + d
+    return out

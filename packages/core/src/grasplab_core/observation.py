@@ -107,29 +107,6 @@ def _read_image(path: Path, what: str) -> np.ndarray:
                          "expected .npy or .png") from None
 
 
-def load_intrinsics(path: str | Path) -> np.ndarray:
-    """A (3, 3) pinhole matrix from ``.txt`` / ``.npy`` (3x3) or ``.json`` (``fx fy cx cy`` or ``K``)."""
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"--K {path}: no such file")
-    try:
-        if path.suffix == ".json":
-            d = json.loads(path.read_text())
-            K = np.asarray(d["K"], float) if "K" in d else np.array(
-                [[d["fx"], 0, d["cx"]], [0, d["fy"], d["cy"]], [0, 0, 1]], float)
-        elif path.suffix == ".npy":
-            K = np.load(path).astype(float)
-        else:
-            K = np.loadtxt(path, dtype=float)
-    except (OSError, ValueError, KeyError) as e:
-        raise InputError(f"--K {path}: cannot read intrinsics ({e}); give a 3x3 matrix (.txt/.npy) or "
-                         "a .json with fx, fy, cx, cy") from None
-    K = np.asarray(K, float).reshape(-1)
-    if K.size != 9 or K[0] <= 0 or K[4] <= 0:
-        raise InputError(f"--K {path}: expected a 3x3 pinhole matrix with positive fx, fy; got {K.tolist()}")
-    return K.reshape(3, 3)
-
-
 def load_observation(depth: str | Path, K: str | Path, segmentation: str | Path | None = None,
                      depth_scale: float | None = None) -> Observation:
     """Read a depth image, its intrinsics and an optional segmentation.
@@ -160,7 +137,9 @@ def load_observation(depth: str | Path, K: str | Path, segmentation: str | Path 
     if neg:
         raise InputError(f"--depth {dpath}: {neg} pixels have negative depth (min {float(d.min()):.4g} m); depth is "
                          "the distance along the optical axis, 0 for no return")
-    K_ = load_intrinsics(K)
+    from grasplab_core.cameras import load_intrinsics
+
+    K_ = load_intrinsics(K, "--K", size=(d.shape[1], d.shape[0])).matrix
     check_size(d.shape, K_, Path(K), dpath)
     seg = None
     if segmentation is not None:

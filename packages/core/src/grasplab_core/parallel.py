@@ -1,15 +1,16 @@
-"""Run independent tasks serially, on a local Dask cluster, or on an existing one; with progress.
+"""Run independent tasks serially, on a local Dask cluster, or on an existing one; with progress: the one
+parallel helper of every package (``grasplab-core[parallel]``: dask.distributed, tqdm, threadpoolctl, imported
+only when called).
 
-Results are yielded as tasks finish (in completion order); callers write each result
-atomically, so an interrupted run resumes by skipping finished items.
+:func:`run_tasks` yields results as tasks finish (in completion order; callers write each result
+atomically, so an interrupted run resumes by skipping finished items); :func:`map_tasks` returns them in
+the order of the items.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
-
-from tqdm import tqdm
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -29,6 +30,8 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
         desc: progress-bar label.
         progress: show a progress bar.
     """
+    from tqdm import tqdm
+
     bar = tqdm(total=len(items), desc=desc, disable=not progress, unit="it", dynamic_ncols=True)
     try:
         if scheduler is None and workers <= 1:
@@ -61,3 +64,17 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
                 cluster.close()
     finally:
         bar.close()
+
+
+def _indexed(args: tuple[Callable[[Any], Any], int, Any]) -> tuple[int, Any]:
+    fn, i, item = args
+    return i, fn(item)
+
+
+def map_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, scheduler: str | None = None,
+              desc: str = "tasks", progress: bool = True) -> list[R]:
+    """``[fn(x) for x in items]`` through :func:`run_tasks` (the same pools), in the order of ``items``."""
+    out: list[Any] = [None] * len(items)
+    for i, r in run_tasks(_indexed, [(fn, i, x) for i, x in enumerate(items)], workers, scheduler, desc, progress):
+        out[i] = r
+    return out

@@ -200,7 +200,7 @@ GROUPS: dict[str, GroupSpec] = {
             (
                 _a("world_from_grasp", "f4", T44, "m", "world<-grasp", "hand-base pose"),
                 _a("contacts", "f4", (2, 3), "m", "world", "finger contacts of the simplified fork (left, right): first hits of rays from the pad centres along the closing axis; perturbed grasps carry their source's contacts moved with the hand"),
-                _a("width", "f4", (), "m", "", "opening between the two contacts"),
+                _a("width", "f4", (), "m", "", "contact width: the distance between the two finger contacts (not the gripper opening, which is the Panda's 0.08 m when a grasp is checked)"),
                 _a("scene_object", "i4", (), "index", "", "row of the grasped object within its scene's scene_objects"),
                 _a("object_grasp", "i8", (), "index", "", "row of the grasp in the object's grasp file; -1 for perturbed grasps"),
                 _a("physics_success", "bool", (), "label", "", "object grasp succeeded in isolation (pybullet shake test, or FleX for ACRONYM files); false for perturbed grasps, which were never simulated"),
@@ -232,7 +232,7 @@ GROUPS: dict[str, GroupSpec] = {
             (
                 _a("cam_from_grasp", "f4", T44, "m", "cam<-grasp", "hand-base pose in the camera frame"),
                 _a("contacts", "f4", (2, 3), "m", "cam", "finger contacts"),
-                _a("width", "f4", (), "m", "", "opening"),
+                _a("width", "f4", (), "m", "", "contact width: the distance between the two finger contacts (as grasps.width)"),
                 _a("col_label", "i1", (), "label", "", "copied from grasps.col_label"),
                 _a("visible", "bool", (), "label", "", "a contact maps to a sampled point within the contact radius"),
                 _a("scene_grasp", "i8", (), "index", "", "row in the scenes store's grasps group"),

@@ -6,27 +6,10 @@ import json
 from pathlib import Path
 
 import click
+from grasplab_core.cli import tool
+from grasplab_core.gripper import MAX_OPENING
 
-
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="grasplab-evaluation")
-def cli() -> None:
-    """GraspNet-1Billion AP, collision and refinement metrics: score predictions against scenes stores."""
-
-
-@cli.command()
-@click.argument("store", type=click.Path(exists=True))
-def info(store: str) -> None:
-    """Open a store through the shared schema (version-checked) and print its kind and row counts.
-
-    \b
-    evaluation info data/shards.zarr
-    """
-    from grasplab_core.store import open_store
-
-    st = open_store(store)
-    click.echo(json.dumps({"kind": st.kind, "schema_version": st.header["schema_version"],
-                           "counts": {g: st.n(g) for g in st.root.group_keys()}}, indent=2))
+cli = tool("evaluation", "grasplab-evaluation", "GraspNet-1Billion AP, collision and refinement metrics: score predictions against scenes stores.")
 
 
 @cli.command()
@@ -293,7 +276,7 @@ def _source_options(f):  # noqa: ANN001, ANN202 - the --data / --graspnet-root o
 @click.option("--predictions", required=True, type=click.Path(exists=True, file_okay=False),
               help="Prediction folder (`models predict`: %06d.npz per view, or DUMP/scene_%04d/<camera>/%04d.npy).")
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="Labels .npz to write.")
-@click.option("--opening", default=0.08, show_default=True, type=click.FloatRange(0, 0.08, min_open=True),
+@click.option("--opening", default=MAX_OPENING, show_default=True, type=click.FloatRange(0, MAX_OPENING, min_open=True),
               help="Opening of the Panda collision mesh, m (it approaches fully open).")
 @click.option("--min-points", default=5, show_default=True, type=click.IntRange(min=1),
               help="Object surface samples between the pads for 'grasping'.")

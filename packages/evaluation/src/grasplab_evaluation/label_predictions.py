@@ -137,16 +137,17 @@ def label_predictions(source: Any, predictions: str | Path, out: str | Path, pro
     Raises:
         InputError: the prediction folder does not fit the source (checked whole first).
     """
+    from grasplab_core.parallel import map_tasks
+
     from grasplab_evaluation.predictions import check_predictions
-    from grasplab_evaluation.run import map_parallel
 
     predictions = str(predictions)
     warnings = check_predictions(source, predictions, allow_missing=allow_missing)
     groups: dict[str, list[str]] = {}
     for k in source.keys():
         groups.setdefault(source.group_of(k), []).append(k)
-    parts = map_parallel(_label_frames, [(source, predictions, ks, proto, opening, min_points)
-                                         for ks in groups.values()], workers, "label")
+    parts = map_tasks(_label_frames, [(source, predictions, ks, proto, opening, min_points)
+                                      for ks in groups.values()], workers, desc="label")
     frames = [f for p in parts for f in p]
     frames.sort(key=lambda f: str(f["frame"][0]) if len(f["frame"]) else "")
     cat = {k: np.concatenate([f[k] for f in frames]) if frames else np.zeros(0) for k in FIELDS}

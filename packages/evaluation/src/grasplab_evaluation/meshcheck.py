@@ -21,21 +21,12 @@ from typing import Any
 
 import numpy as np
 from grasplab_core import gripper as G
+from grasplab_core.collision import bvh_model
 from grasplab_core.grasps import invert_transform, transform_points
 
 SURFACE_SAMPLES = 3000
 """Surface samples per object mesh for the *grasping* test."""
 _EPS = 1e-6  # m: guard band of the broad phase (anything it cannot decide goes to fcl)
-
-
-def _bvh(v: np.ndarray, f: np.ndarray):  # noqa: ANN202 - fcl type
-    import fcl
-
-    m = fcl.BVHModel()
-    m.beginModel(len(v), len(f))
-    m.addSubModel(np.asarray(v, np.float64), np.asarray(f, np.int32))
-    m.endModel()
-    return m
 
 
 @lru_cache(maxsize=1024)
@@ -51,13 +42,13 @@ def _mesh(path: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 @lru_cache(maxsize=1024)
 def _mesh_bvh(path: str):  # noqa: ANN202 - fcl type
     v, f, _ = _mesh(path)
-    return _bvh(v, f)
+    return bvh_model(v, f)
 
 
 @lru_cache(maxsize=4)
 def _gripper(opening: float):  # noqa: ANN202 - (vertices, fcl BVH)
     grip = G.collision_mesh(opening)
-    return np.asarray(grip.vertices, np.float64), _bvh(grip.vertices, grip.faces)
+    return np.asarray(grip.vertices, np.float64), bvh_model(grip.vertices, grip.faces)
 
 
 class MeshScene:

@@ -5,12 +5,12 @@ from __future__ import annotations
 import json
 import platform
 import time
-from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.files import atomic_path, atomic_write_text
+from grasplab_core.parallel import map_tasks
 from grasplab_core.store import json_default
 
 from grasplab_evaluation.ap import eval_frame, summarise
@@ -18,30 +18,20 @@ from grasplab_evaluation.protocol import DEVIATIONS, Protocol
 from grasplab_evaluation.sources import load_rows
 
 
-def map_parallel(fn: Callable[[Any], Any], items: Sequence[Any], workers: int, desc: str) -> list[Any]:
-    """``[fn(x) for x in items]`` with a progress bar; ``workers`` > 1 runs a Dask process pool."""
-    from tqdm import tqdm
-
-    if workers <= 1 or len(items) <= 1:
-        return [fn(x) for x in tqdm(items, desc=desc, unit="scene", dynamic_ncols=True)]
-    import dask
-    import dask.bag as db
-    from dask.diagnostics import ProgressBar
-
-    with dask.config.set(scheduler="processes", num_workers=workers), ProgressBar(minimum=2):
-        return db.from_sequence(items, npartitions=min(len(items), workers * 4)).map(fn).compute()
-
-
-def _eval_group(args: tuple[Any, str, list[str], Protocol, bool]) -> list[dict[str, Any]]:
+def eval_group(args: tuple[Any, str, list[str], Protocol, bool]) -> list[dict[str, Any]]:
+    """:func:`eval_frames` of one ``(source, predictions, keys, protocol, details)`` group, one BLAS thread (a
+    parallel worker's task; benchmarks call it in-process)."""
     from threadpoolctl import threadpool_limits
 
     # one BLAS thread: the products are small, extra threads only spin (and the results are the same)
     with threadpool_limits(1):
-        return _eval_frames(*args)
+        return eval_frames(*args)
 
 
-def _eval_frames(source: Any, predictions: str, keys: list[str], proto: Protocol, details: bool
-                 ) -> list[dict[str, Any]]:
+def eval_frames(source: Any, predictions: str, keys: list[str], proto: Protocol, details: bool
+                ) -> list[dict[str, Any]]:
+    """The AP protocol on the frames ``keys`` of ``source``: per frame its key, per-k precisions and (with
+    ``details``) the per-grasp record."""
     out = []
     for key in keys:
         frame = source.frame(key, proto)
@@ -72,8 +62,8 @@ def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), wor
     for k in keys:
         groups.setdefault(source.group_of(k), []).append(k)
     t0 = time.perf_counter()
-    parts = map_parallel(_eval_group, [(source, predictions, ks, proto, details is not None) for ks in groups.values()],
-                         workers, "evaluate")
+    parts = map_tasks(eval_group, [(source, predictions, ks, proto, details is not None) for ks in groups.values()],
+                      workers, desc="evaluate")
     wall = time.perf_counter() - t0
     frames = [f for p in parts for f in p]
     frames.sort(key=lambda f: f["key"])

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 from grasplab_core.errors import InputError
 from grasplab_core.graspnet import SPLITS, GraspNetLayout, model_file
+from grasplab_core.gripper import MAX_OPENING
 from grasplab_core.sampling import voxel_downsample
 
 from grasplab_evaluation.ap import Frame, FrameObject
@@ -307,7 +308,7 @@ class GraspNetSource:
 _TABLES: dict[float, _Table] = {}
 
 
-def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = 0.08) -> int:
+def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = MAX_OPENING) -> int:
     """Predictions from a views store's own ground truth (valid grasps) in our ``.npz`` format.
 
     Every view gets its valid (``col_label <= 0``) grasps with the Panda opening as width and a

@@ -10,7 +10,6 @@ holding any other Python object (a crafted pickle) is refused before anything in
 from __future__ import annotations
 
 import json
-import os
 import pickle
 from collections.abc import Collection
 from pathlib import Path
@@ -18,6 +17,7 @@ from typing import Any
 
 import torch
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_path
 
 FORMAT = "grasplab-checkpoint/2"
 MODEL_TYPES = {"collision-graspnet": "Collision-GraspNet", "contact-graspnet": "Contact-GraspNet",
@@ -35,9 +35,8 @@ def save_checkpoint(obj: dict[str, Any], path: Path) -> None:
     if "config" in obj:
         state["config_json"] = json.dumps(obj["config"])
     state["format"] = FORMAT
-    tmp = path.with_name(f".tmp-{os.getpid()}-{path.name}")
-    torch.save(state, tmp)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        torch.save(state, tmp)
 
 
 def _first_line(e: Exception) -> str:

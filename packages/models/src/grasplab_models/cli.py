@@ -5,27 +5,10 @@ from __future__ import annotations
 import json
 
 import click
+from grasplab_core.cli import tool
+from grasplab_core.gripper import MAX_OPENING
 
-
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
-@click.version_option(package_name="grasplab-models")
-def cli() -> None:
-    """Contact-GraspNet, Collision-GraspNet and the GraspNet baseline: learn from views stores."""
-
-
-@cli.command()
-@click.argument("store", type=click.Path(exists=True))
-def info(store: str) -> None:
-    """Open a store through the shared schema (version-checked) and print its kind and row counts.
-
-    \b
-    models info data/shards.zarr
-    """
-    from grasplab_core.store import open_store
-
-    st = open_store(store)
-    click.echo(json.dumps({"kind": st.kind, "schema_version": st.header["schema_version"],
-                           "counts": {g: st.n(g) for g in st.root.group_keys()}}, indent=2))
+cli = tool("models", "grasplab-models", "Contact-GraspNet, Collision-GraspNet and the GraspNet baseline: learn from views stores.")
 
 
 @cli.command()
@@ -141,7 +124,7 @@ def _frames(data: str | None, graspnet_root: str | None, camera: str, split: str
                                "--graspnet-root with --split")
     if data is not None:
         return ViewFrames(data)
-    from grasplab_models.graspnet.root import SPLITS
+    from grasplab_core.graspnet import SPLITS
 
     if split not in SPLITS:
         raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(SPLITS)}", param_hint="'--split'")
@@ -348,7 +331,7 @@ def _opening(value: str) -> float | str:
 @click.option("--collision", help="Drop grasps called colliding by 'mfcm' or by a Collision-GraspNet run folder.")
 @click.option("--split", help="--data: refuse a store rendered from scenes of another split (seen | similar | novel); "
               "--graspnet-root: the split to predict (seen | similar | novel | test | train).")
-@click.option("--opening", default="0.08", show_default=True,
+@click.option("--opening", default=str(MAX_OPENING), show_default=True,
               help="Contact-GraspNet: the width written: an opening in m (the Panda approaches open), 'predicted' "
                    "(the reference's min(w + 0.005, 0.08) of the predicted width) or 'contact' (the predicted width).")
 @click.option("--points", default=20000, show_default=True, type=click.IntRange(min=1),
@@ -383,7 +366,7 @@ def predict(checkpoint: str, data: str | None, graspnet_root: str | None, camera
         return _predict_depth(checkpoint, depth, K, segmap, depth_scale, crv, local_regions, out, n_grasps, s_high,
                               s_low, collision, opening_w, points, seed)
     if graspnet_root is not None:
-        from grasplab_models.graspnet.root import SPLITS
+        from grasplab_core.graspnet import SPLITS
 
         if split not in SPLITS:
             raise click.BadParameter(f"{split!r}: with --graspnet-root give one of {', '.join(SPLITS)}",
@@ -533,9 +516,9 @@ def _proposals(path: str) -> tuple[object, object]:
         return pose, width
     import numpy as np
 
-    z = read_artefact(path, "grasps", ("cam_from_grasp", "width"), require=("cam_from_grasp",))  # width: 0.08 m
+    z = read_artefact(path, "grasps", ("cam_from_grasp", "width"), require=("cam_from_grasp",))  # width: MAX_OPENING
     pose = z["cam_from_grasp"]
-    return pose, z["width"] if "width" in z else np.full(len(pose), 0.08)
+    return pose, z["width"] if "width" in z else np.full(len(pose), MAX_OPENING)
 
 
 @cli.command()

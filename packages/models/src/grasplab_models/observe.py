@@ -9,12 +9,13 @@ segment's label) are kept. Every output grasp records its segment (0 for whole-s
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_path
+from grasplab_core.gripper import MAX_OPENING
 from grasplab_core.observation import Observation
 
 REGION_EDGE = (0.3, 0.6)
@@ -33,7 +34,7 @@ def region_boxes(points: np.ndarray, labels: np.ndarray) -> dict[int, tuple[np.n
 
 def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, local_regions: bool = False,
                         s_high: float = 0.23, s_low: float = 0.19, collision: str | Any | None = None,
-                        seed: int = 0, points: int = 20000, opening: float | str | None = 0.08,
+                        seed: int = 0, points: int = 20000, opening: float | str | None = MAX_OPENING,
                         features: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """Grasps for one depth image, camera frame.
 
@@ -184,8 +185,7 @@ def plot_grasps(grasps: dict[str, np.ndarray], K: np.ndarray, out: str | Path, i
     ax.set_title(title or f"{len(grasps['score'])} grasps (best {len(order)} drawn)")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".tmp-{os.getpid()}-{out.name}")
-    fig.savefig(tmp, format="png", bbox_inches="tight")
+    with atomic_path(out) as tmp:
+        fig.savefig(tmp, format="png", bbox_inches="tight")
     plt.close(fig)
-    tmp.replace(out)
     return out

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_write_text
+from grasplab_core.gripper import MAX_OPENING
 
 PROGRESS = "predict.progress.json"
 
@@ -71,7 +72,7 @@ def _frame_done(path: Path) -> bool:
 
 def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str, split: str, out: str | Path,
                           n_grasps: int = 2048, s_high: float = 0.23, s_low: float = 0.19,
-                          collision: str | None = None, opening: float | str | None = 0.08,
+                          collision: str | None = None, opening: float | str | None = MAX_OPENING,
                           local_regions: bool = False, points: int = 20000, seed: int = 0,
                           scenes: list[int] | None = None, restart: bool = False,
                           progress: bool = True) -> dict[str, Any]:
@@ -144,9 +145,7 @@ def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str,
         raise InputError(f"{out} holds frame files but no {PROGRESS}; they are not known to be this run's: use "
                          "another --out, or --restart to replace them")
     (out / MANIFEST).unlink(missing_ok=True)  # complete only once every frame is there again
-    tmp = prog.with_name(f".tmp-{os.getpid()}-{PROGRESS}")
-    tmp.write_text(json.dumps(settings, indent=2, default=str))
-    tmp.replace(prog)
+    atomic_write_text(prog, json.dumps(settings, indent=2, default=str))
 
     check = None
     if collision:

@@ -113,7 +113,7 @@ def label_object(args: tuple[dict[str, Any], dict[str, Any], str]) -> dict[str, 
 def label_library(cfg: GraspsConfig, out: str | Path, workers: int = 1, scheduler: str | None = None,
                   progress: bool = True) -> list[dict[str, Any]]:
     """Label every selected object of the library into ``out`` (resumable); returns per-object summaries."""
-    from grasplab_datagen.parallel import run_tasks
+    from grasplab_core.parallel import run_tasks
 
     _, rows = library_rows(cfg.library)
     if cfg.split:

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 from grasplab_core.errors import InputError
+from grasplab_core.gripper import MAX_OPENING
 
 
-def gripper_lines(obj_from_grasp: np.ndarray, width: float = 0.08) -> np.ndarray:
+def gripper_lines(obj_from_grasp: np.ndarray, width: float = MAX_OPENING) -> np.ndarray:
     """ACRONYM's gripper marker as 4 segments per grasp: (n, 4, 2, 3) in the object frame."""
     from grasplab_core.grasps import transform_points
 

@@ -140,9 +140,9 @@ def relabel(cfg: LabelConfig, out: str | Path, workers: int = 1, scheduler: str 
         one summary per object (as in ``summary.json``).
     """
     import h5py
+    from grasplab_core.parallel import run_tasks
 
     from grasplab_datagen.grasps.label import library_rows
-    from grasplab_datagen.parallel import run_tasks
 
     phys = physics_config(cfg.physics)
     _, rows = library_rows(cfg.library)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from grasplab_core import gripper as G
+from grasplab_core.collision import bvh_model
 from grasplab_core.grasps import invert_transform, transform_points
 from grasplab_core.sampling import rng_from, sample_triangles
 
@@ -63,8 +64,8 @@ class GripperCollider:
         import fcl
 
         grip = G.collision_mesh(opening)
-        self._obj = fcl.CollisionObject(_bvh(vertices, faces), fcl.Transform())
-        self._grip_geom = _bvh(np.asarray(grip.vertices), np.asarray(grip.faces))
+        self._obj = fcl.CollisionObject(bvh_model(vertices, faces), fcl.Transform())
+        self._grip_geom = bvh_model(np.asarray(grip.vertices), np.asarray(grip.faces))
         self._grip = fcl.CollisionObject(self._grip_geom, fcl.Transform())
         self._req = fcl.CollisionRequest()
 
@@ -77,16 +78,6 @@ class GripperCollider:
             self._grip.setTransform(fcl.Transform(t[:3, :3], t[:3, 3]))
             out[i] = fcl.collide(self._grip, self._obj, self._req, fcl.CollisionResult()) > 0
         return out
-
-
-def _bvh(vertices: np.ndarray, faces: np.ndarray):  # noqa: ANN202 - fcl type
-    import fcl
-
-    m = fcl.BVHModel()
-    m.beginModel(len(vertices), len(faces))
-    m.addSubModel(np.asarray(vertices, np.float64), np.asarray(faces, np.int32))
-    m.endModel()
-    return m
 
 
 def _perpendicular(b: np.ndarray, angle: np.ndarray) -> np.ndarray:

@@ -17,6 +17,7 @@ import json
 import os
 import time
 from dataclasses import asdict
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -234,7 +235,7 @@ def build_library(cfg: LibraryConfig, out: str | Path, workers: int = 1, schedul
     Raises:
         InputError: bad source or unwritable output, or a library built with another config.
     """
-    from grasplab_datagen.parallel import run_tasks
+    from grasplab_core.parallel import run_tasks
 
     out = Path(out)
     try:
@@ -346,10 +347,17 @@ def _stats(x: np.ndarray) -> dict[str, float]:
     return {"min": float(x.min()), "median": float(np.median(x)), "max": float(x.max())}
 
 
-def library_rows(library: str | Path) -> tuple[Path, list[dict[str, Any]]]:
-    """The library folder and one dict per object (name, split, paths, physical properties)."""
+def read_library(library: str | Path) -> dict[str, dict[str, Any]]:
+    """The one reader of a library folder's objects: name -> row (index, name, split, mesh and hull paths
+    relative to the folder, physical properties: mass kg, friction, com (3,) m and inertia (3, 3) in the object
+    frame, scale, density kg/m^3, volume m^3, extents (3,) m, its stable poses (P, 4, 4) ``support_from_object``
+    and their probabilities (P,)).
+
+    Raises:
+        InputError: no library store in the folder.
+    """
     lib = Path(library)
-    store_path = lib / "library.zarr"
+    store_path = lib / STORE_NAME
     if not store_path.exists():
         raise InputError(f"--library {lib}: no library.zarr there; build one with `datagen objects --out {lib}`")
     st = open_store(store_path, kind="library")
@@ -357,11 +365,33 @@ def library_rows(library: str | Path) -> tuple[Path, list[dict[str, Any]]]:
     names, splits = o.strings("name"), o.strings("split")
     meshes, hulls = o.strings("mesh_path"), o.strings("hull_path")
     mass, friction, com = o["mass"][:], o["friction"][:], o["com"][:]
-    rows = [
-        {"index": i, "name": names[i], "split": splits[i], "mesh_path": meshes[i], "hull_path": hulls[i],
-         "mass": float(mass[i]), "friction": float(friction[i]), "com": com[i].tolist(),
-         "scale": float(o["scale"][i]), "density": float(o["density"][i]), "volume": float(o["volume"][i]),
-         "inertia": o["inertia"][i].tolist()}
-        for i in range(len(names))
-    ]
-    return lib, rows
+    scale, density, volume, inertia = o["scale"][:], o["density"][:], o["volume"][:], o["inertia"][:]
+    extents = np.asarray(o["extents"][:])
+    ends = np.asarray(o["stable_pose_ends"][:])
+    poses = np.asarray(st["stable_poses"]["support_from_object"][:])
+    probs = np.asarray(st["stable_poses"]["probability"][:])
+    out = {}
+    for i, name in enumerate(names):
+        s = 0 if i == 0 else int(ends[i - 1])
+        out[name] = {"index": i, "name": name, "split": splits[i], "mesh_path": meshes[i], "hull_path": hulls[i],
+                     "mass": float(mass[i]), "friction": float(friction[i]), "com": com[i].tolist(),
+                     "scale": float(scale[i]), "density": float(density[i]), "volume": float(volume[i]),
+                     "inertia": inertia[i].tolist(), "extents": extents[i],
+                     "stable_poses": poses[s:ends[i]], "stable_probs": probs[s:ends[i]]}
+    return out
+
+
+@lru_cache(maxsize=8)
+def _library_cached(library: str, stamp: int) -> dict[str, dict[str, Any]]:
+    return read_library(library)
+
+
+def library_index(library: str) -> dict[str, dict[str, Any]]:
+    """:func:`read_library`, read once per process and library version (rows shared: do not modify them)."""
+    head = Path(library) / STORE_NAME / "zarr.json"
+    return _library_cached(str(library), head.stat().st_mtime_ns if head.exists() else 0)
+
+
+def library_rows(library: str | Path) -> tuple[Path, list[dict[str, Any]]]:
+    """The library folder and one row per object (:func:`read_library`, fresh copies)."""
+    return Path(library), list(read_library(library).values())

@@ -115,13 +115,14 @@ FEATURE_NAMES = {"curvature": ["crv_r_concavity", "crv_g_convexity", "crv_b"]}
 def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int, cfg: RenderConfig,
                 scene: int, j: int, colours: list[np.ndarray | None] | None = None) -> dict[str, Any]:
     """One view of a scene: images, points, labels and grasps (camera frame), with timings."""
+    from grasplab_core.cameras import Intrinsics
     from grasplab_core.grasps import invert_transform, transform_points
 
-    from grasplab_datagen.render.cameras import Intrinsics, sample_camera_poses
+    from grasplab_datagen.render.cameras import sample_camera_poses
     from grasplab_datagen.render.points import DepthNoise, augment_depth, backproject, map_contacts, sample_pixels
 
     d = cfg.intrinsics
-    K = Intrinsics(int(d["width"]), int(d["height"]), d["fx"], d["fy"], d["cx"], d["cy"])
+    K = Intrinsics.from_dict(d)
     rng = np.random.default_rng(np.random.SeedSequence([cfg.seed, scene, j]))
     t0 = time.perf_counter()
     world_from_cam = sample_camera_poses(1, rng, cfg.distance, cfg.elevation_deg, cfg.azimuth_deg)[0]
@@ -247,9 +248,8 @@ def render_dataset(cfg: RenderConfig, out: str | Path, workers: int = 1, schedul
 
 def _render_dataset(cfg: RenderConfig, out: Path, workers: int, scheduler: str | None, overwrite: bool,
                     progress: bool) -> Path:
+    from grasplab_core.cameras import load_intrinsics
     from grasplab_core.store import RegionWriter, read_header
-
-    from grasplab_datagen.render.cameras import load_intrinsics
 
     src = scenes_store_path(cfg.dataset)
     if not src.exists():
@@ -324,9 +324,8 @@ def _saved_digest(path: Path) -> str | None:
 def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path, n_scenes: int, workers: int,
                        scheduler: str | None, progress: bool) -> None:
     """Render the tasks not done yet, then write the small arrays and the view grasps and commit."""
+    from grasplab_core.parallel import run_tasks
     from grasplab_core.store import reference
-
-    from grasplab_datagen.parallel import run_tasks
 
     p = cfg.scenes_per_task
     n_tasks = -(-n_scenes // p)

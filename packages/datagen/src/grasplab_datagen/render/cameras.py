@@ -1,4 +1,5 @@
-"""Virtual cameras: intrinsics presets and poses on a quarter sphere above the support (§4.3.1, §5.1.2.1).
+"""Virtual cameras: poses on a quarter sphere above the support (§4.3.1, §5.1.2.1); the intrinsics and their
+presets are core's (:mod:`grasplab_core.cameras`).
 
 Camera frame: OpenCV (x right, y down, z forward along the optical axis).
 
@@ -13,66 +14,7 @@ azimuths: that cap is exactly a quarter of the sphere (area ``2 pi (1 - sin 30) 
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass
-from pathlib import Path
-
 import numpy as np
-from grasplab_core.errors import InputError
-
-
-@dataclass(frozen=True)
-class Intrinsics:
-    """A pinhole camera.
-
-    Attributes:
-        width, height: image size, px.
-        fx, fy, cx, cy: focal lengths and principal point, px (pixel (u, v) centre at (u, v)).
-    """
-
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    @property
-    def matrix(self) -> np.ndarray:
-        """(3, 3) K."""
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    def to_dict(self) -> dict[str, float]:
-        return asdict(self)
-
-
-PRESETS: dict[str, Intrinsics] = {
-    # Contact-GraspNet's scene_renderer 'realsense' (640 x 480)
-    "realsense": Intrinsics(640, 480, 616.365, 616.203, 310.259, 236.600),
-    # Azure Kinect: Contact-GraspNet 'kinect_azure' = GraspNet-1Billion 'kinect' (1280 x 720)
-    "kinect": Intrinsics(1280, 720, 631.549, 631.208, 638.435, 366.499),
-    # GraspNet-1Billion RealSense D435 (1280 x 720)
-    "graspnet-realsense": Intrinsics(1280, 720, 927.17, 927.37, 651.32, 349.62),
-}
-
-
-def load_intrinsics(spec: str) -> Intrinsics:
-    """A preset name or a JSON file ``{"width", "height", "fx", "fy", "cx", "cy"}``.
-
-    Raises:
-        InputError: neither a preset nor a readable, complete JSON file.
-    """
-    if spec in PRESETS:
-        return PRESETS[spec]
-    p = Path(spec)
-    if not p.exists():
-        raise InputError(f"--camera {spec}: not a preset ({', '.join(PRESETS)}) and no such file")
-    try:
-        d = json.loads(p.read_text())
-        return Intrinsics(int(d["width"]), int(d["height"]), float(d["fx"]), float(d["fy"]), float(d["cx"]),
-                          float(d["cy"]))
-    except (ValueError, KeyError, TypeError) as e:
-        raise InputError(f"--camera {p}: expected JSON with width, height, fx, fy, cx, cy ({type(e).__name__}: {e})") from None
 
 
 def look_at(eye: np.ndarray, target: np.ndarray, up: tuple[float, float, float] = (0.0, 0.0, 1.0)) -> np.ndarray:

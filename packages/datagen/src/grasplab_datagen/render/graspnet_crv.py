@@ -37,9 +37,9 @@ def model_colours(root: str, oid: int, target_vertices: int, radius: float, boun
 def render_crv_frame(root: str | Path, scene: int, camera: str, ann: int, target_vertices: int = 1000,
                      radius: float = 0.01, bound: float = 0.1) -> np.ndarray:
     """(H, W, 3) uint8 curvature image of one frame (black where nothing is hit)."""
+    from grasplab_core.cameras import Intrinsics
     from grasplab_core.grasps import transform_points
 
-    from grasplab_datagen.render.cameras import Intrinsics
     from grasplab_datagen.render.raycast import SceneRaycaster
 
     meshes, cols = [], []

@@ -8,8 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from grasplab_datagen.render.cameras import Intrinsics
+from grasplab_core.cameras import Intrinsics
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-
-from grasplab_datagen.render.cameras import Intrinsics
+from grasplab_core.cameras import Intrinsics
 
 NO_HIT = -1
 EDGE_MARGIN = 1e-5  # m: rays this close to an edge of the support's triangles are cast, not computed

@@ -149,22 +149,34 @@ def _sat_separated(c, blo, bhi, ax, ra):  # noqa: ANN001, ANN202  # pragma: no c
 
 
 @numba.njit(cache=True, nogil=True)
-def _pair_status(ofg, gv, gf, part_c, part_h, part_g, group_f, lo, hi, left, right, first, count, tris, root, eps,
-                 stack, gvo, gbox, ggbox, gt, c, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
+def _pair_status(ofg, gv, gf, part_c, part_h, part_g, part_v, group_f, lo, hi, left, right, first, count, tris, root,
+                 eps, stack, gvo, gbox, ggbox, gdone, gt, c, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
     """0: the gripper in pose ``ofg`` (object from hand) is free of the object, 1: a gripper
     triangle intersects an object triangle (fcl's test, decided with the guard band), 2: fcl must decide.
 
-    Each gripper part's box (oriented, in the object frame) descends the object's tree; at a leaf
-    box it overlaps, the part's triangles whose boxes overlap the leaf's are tested against the
-    leaf's triangles.
+    Each gripper part's box (oriented, in the object frame) descends the object's tree, after a test
+    on the object frame's axes against the root box alone (the first three of its 15 axes); at a
+    leaf box it overlaps, the part's triangles whose boxes overlap the leaf's are tested against the
+    leaf's triangles. Only what a pair reaches is moved into the object frame: a part's vertices at
+    its first leaf, a group's triangle boxes at its first leaf (``gdone``).
     """
     rot = ofg[:3, :3]
-    moved = False
     status = 0
+    for g in range(gdone.shape[0]):
+        gdone[g] = False
     for p in range(part_c.shape[0]):
         for i in range(3):
             c[i] = (ofg[i, 0] * part_c[p, 0] + ofg[i, 1] * part_c[p, 1] + ofg[i, 2] * part_c[p, 2]) + ofg[i, 3]
-        _sat_axes(rot, part_h[p], eps, ax, ra)
+        e = part_h[p]  # the part box's radius on the object frame's axes (_sat_axes' first three)
+        r0 = e[0] * abs(rot[0, 0]) + e[1] * abs(rot[0, 1]) + e[2] * abs(rot[0, 2]) + eps
+        r1 = e[0] * abs(rot[1, 0]) + e[1] * abs(rot[1, 1]) + e[2] * abs(rot[1, 2]) + eps
+        r2 = e[0] * abs(rot[2, 0]) + e[1] * abs(rot[2, 1]) + e[2] * abs(rot[2, 2]) + eps
+        if (abs(c[0] - 0.5 * (hi[root, 0] + lo[root, 0])) > r0 + 0.5 * (hi[root, 0] - lo[root, 0])
+                or abs(c[1] - 0.5 * (hi[root, 1] + lo[root, 1])) > r1 + 0.5 * (hi[root, 1] - lo[root, 1])
+                or abs(c[2] - 0.5 * (hi[root, 2] + lo[root, 2])) > r2 + 0.5 * (hi[root, 2] - lo[root, 2])):
+            continue
+        _sat_axes(rot, e, eps, ax, ra)
+        moved = False
         stack[0] = root
         top = 1
         while top > 0:
@@ -180,23 +192,23 @@ def _pair_status(ofg, gv, gf, part_c, part_h, part_g, group_f, lo, hi, left, rig
             if count[node] < 0:  # a leaf without its triangles (no tree given): fcl decides
                 status = 2
                 continue
-            if not moved:  # the gripper's vertices and triangle boxes in the object frame, once per pair
-                for v in range(gv.shape[0]):
+            if not moved:  # this part's vertices in the object frame, once per pair
+                for v in range(part_v[p, 0], part_v[p, 1]):
                     for i in range(3):
                         gvo[v, i] = (ofg[i, 0] * gv[v, 0] + ofg[i, 1] * gv[v, 1] + ofg[i, 2] * gv[v, 2]) + ofg[i, 3]
-                for f in range(gf.shape[0]):
-                    for i in range(3):
-                        a0, a1, a2 = gvo[gf[f, 0], i], gvo[gf[f, 1], i], gvo[gf[f, 2], i]
-                        gbox[f, 0, i] = min(a0, min(a1, a2)) - eps
-                        gbox[f, 1, i] = max(a0, max(a1, a2)) + eps
-                for g in range(group_f.shape[0] - 1):  # and the boxes of the parts' triangle groups
-                    for i in range(3):
-                        ggbox[g, 0, i], ggbox[g, 1, i] = np.inf, -np.inf
-                        for f in range(group_f[g], group_f[g + 1]):
-                            ggbox[g, 0, i] = min(ggbox[g, 0, i], gbox[f, 0, i])
-                            ggbox[g, 1, i] = max(ggbox[g, 1, i], gbox[f, 1, i])
                 moved = True
             for g in range(part_g[p], part_g[p + 1]):
+                if not gdone[g]:  # the group's triangle boxes and its box, once per pair
+                    for i in range(3):
+                        ggbox[g, 0, i], ggbox[g, 1, i] = np.inf, -np.inf
+                    for f in range(group_f[g], group_f[g + 1]):
+                        for i in range(3):
+                            a0, a1, a2 = gvo[gf[f, 0], i], gvo[gf[f, 1], i], gvo[gf[f, 2], i]
+                            gbox[f, 0, i] = min(a0, min(a1, a2)) - eps
+                            gbox[f, 1, i] = max(a0, max(a1, a2)) + eps
+                            ggbox[g, 0, i] = min(ggbox[g, 0, i], gbox[f, 0, i])
+                            ggbox[g, 1, i] = max(ggbox[g, 1, i], gbox[f, 1, i])
+                    gdone[g] = True
                 if (ggbox[g, 0, 0] > hi[node, 0] or ggbox[g, 1, 0] < lo[node, 0] or ggbox[g, 0, 1] > hi[node, 1]
                         or ggbox[g, 1, 1] < lo[node, 1] or ggbox[g, 0, 2] > hi[node, 2] or ggbox[g, 1, 2] < lo[node, 2]):
                     continue
@@ -218,6 +230,16 @@ def _group_leaf(gvo, gf, gbox, f0, f1, lo, hi, first, count, tris, node, eps, gt
         for k in range(3):
             for i in range(3):
                 gt[k, i] = gvo[gf[f, k], i]
+        # the gripper triangle's normal, _tri_tri's first axis (the same arithmetic), once per triangle
+        ux, uy, uz = gt[1, 0] - gt[0, 0], gt[1, 1] - gt[0, 1], gt[1, 2] - gt[0, 2]
+        vx, vy, vz = gt[2, 0] - gt[0, 0], gt[2, 1] - gt[0, 1], gt[2, 2] - gt[0, 2]
+        lx, ly, lz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        nl = np.sqrt(lx * lx + ly * ly + lz * lz)
+        plane = nl >= 1e-12
+        pmin, pmax = np.inf, -np.inf
+        for k in range(3):
+            d = gt[k, 0] * lx + gt[k, 1] * ly + gt[k, 2] * lz
+            pmin, pmax = min(pmin, d), max(pmax, d)
         for t in range(first[node], first[node] + count[node]):
             tt = tris[t]
             if (min(tt[0, 0], min(tt[1, 0], tt[2, 0])) > gbox[f, 1, 0]
@@ -227,6 +249,13 @@ def _group_leaf(gvo, gf, gbox, f0, f1, lo, hi, first, count, tris, node, eps, gt
                     or min(tt[0, 2], min(tt[1, 2], tt[2, 2])) > gbox[f, 1, 2]
                     or max(tt[0, 2], max(tt[1, 2], tt[2, 2])) < gbox[f, 0, 2]):
                 continue  # the triangles' boxes are apart by more than the guard band
+            if plane:  # the object triangle beyond the gripper triangle's plane: separated on _tri_tri's first axis
+                qmin, qmax = np.inf, -np.inf
+                for k in range(3):
+                    d = tt[k, 0] * lx + tt[k, 1] * ly + tt[k, 2] * lz
+                    qmin, qmax = min(qmin, d), max(qmax, d)
+                if max(qmin - pmax, pmin - qmax) > eps * nl:
+                    continue
             r = _tri_tri(gt, tt, eps)
             if r == 1:
                 return 1
@@ -236,14 +265,15 @@ def _group_leaf(gvo, gf, gbox, f0, f1, lo, hi, first, count, tris, node, eps, gt
 
 
 @numba.njit(cache=True, nogil=True)
-def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o_from_w, obox, lo, hi, left, right,
-               first, count, tris, roots, skip, eps, hit, need_support, pair_i, pair_k):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
+def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, part_v, group_f, o_from_w, obox, lo, hi, left,
+               right, first, count, tris, roots, skip, eps, hit, need_support, pair_i, pair_k):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
     """Decide what can be decided without fcl; returns how many (pose, object) pairs fcl must check.
 
     Args:
         poses: (n, 4, 4) world from hand.  s_from_w: (4, 4) support from world.  half: (3,) support half extents.
         gv: (V, 3) gripper vertices, hand frame; gf: (F, 3) its triangles in groups, part by part
-            (part ``p``: groups ``part_g[p]:part_g[p + 1]``; group ``g``: ``gf[group_f[g]:group_f[g + 1]]``).
+            (part ``p``: groups ``part_g[p]:part_g[p + 1]``, vertices ``part_v[p, 0]:part_v[p, 1]``; group
+            ``g``: ``gf[group_f[g]:group_f[g + 1]]``).
             part_c, part_h: (P, 3) centres / half extents of the gripper parts' boxes, hand frame.
         o_from_w: (K, 4, 4) object from world.  obox: (K, 2, 3) object boxes, support frame.
         lo, hi, left, right, first, count, tris: all objects' trees (:func:`triangle_tree`),
@@ -262,6 +292,7 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o
     ax = np.empty((15, 3))
     ra = np.empty(15)
     gt = np.empty((3, 3))
+    gdone = np.zeros(group_f.shape[0] - 1, np.bool_)
     cen = np.empty(3)
     q = np.empty((4, 4))
     ofg = np.empty((4, 4))
@@ -301,6 +332,11 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o
                     bhi[r] = max(bhi[r], x)
                     dmax = max(dmax, abs(x) - half[r])
                 depth = min(depth, dmax)
+                if depth < -eps:  # a vertex inside the support decides; the rest of the box is not needed
+                    break
+            if depth < -eps:
+                hit[i] = True
+                continue
             for r in range(3):
                 if blo[r] > half[r] + eps or bhi[r] < -half[r] - eps:
                     near = False
@@ -321,8 +357,8 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o
                 for c in range(4):
                     ofg[r, c] = (o_from_w[k, r, 0] * poses[i, 0, c] + o_from_w[k, r, 1] * poses[i, 1, c]) + (
                         o_from_w[k, r, 2] * poses[i, 2, c] + o_from_w[k, r, 3] * poses[i, 3, c])
-            st = _pair_status(ofg, gv, gf, part_c, part_h, part_g, group_f, lo, hi, left, right, first, count, tris,
-                              roots[k], eps, stack, gvo, gbox, ggbox, gt, cen, ax, ra)
+            st = _pair_status(ofg, gv, gf, part_c, part_h, part_g, part_v, group_f, lo, hi, left, right, first, count,
+                              tris, roots[k], eps, stack, gvo, gbox, ggbox, gdone, gt, cen, ax, ra)
             if st == 0:
                 continue
             if st == 1:
@@ -332,3 +368,4 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o
             pair_k[m] = k
             m += 1
     return m
+

@@ -16,7 +16,8 @@ import numpy as np
 from grasplab_core import gripper as G
 from grasplab_core.errors import InputError
 from grasplab_core.grasps import transform_points
-from grasplab_core.store import open_store
+
+from grasplab_datagen.objects.library import library_index
 
 
 @dataclass
@@ -56,9 +57,9 @@ class ObjectAssets:
     def bvh(self) -> Any:
         """python-fcl BVH of the mesh (built on first use, then reused)."""
         if self._bvh is None:
-            from grasplab_datagen.grasps.sampling import _bvh
+            from grasplab_core.collision import bvh_model
 
-            self._bvh = _bvh(self.vertices, self.faces)
+            self._bvh = bvh_model(self.vertices, self.faces)
         return self._bvh
 
     @property
@@ -106,29 +107,6 @@ def fork_contacts(vertices: np.ndarray, faces: np.ndarray, obj_from_grasp: np.nd
     contacts = origins + np.where(hit, t, 0.0)[..., None] * dirs
     contacts[~hit] = 0.0
     return contacts, hit.all(axis=1)
-
-
-@lru_cache(maxsize=8)
-def library_index(library: str) -> dict[str, dict[str, Any]]:
-    """Name -> row (index, split, mesh path, stable poses and probabilities) of a library folder."""
-    lib = Path(library)
-    store_path = lib / "library.zarr"
-    if not store_path.exists():
-        raise InputError(f"--library {lib}: no library.zarr there; build one with `datagen objects --out {lib}`")
-    st = open_store(store_path, kind="library")
-    o = st["objects"]
-    names, splits, meshes = o.strings("name"), o.strings("split"), o.strings("mesh_path")
-    ends = np.asarray(o["stable_pose_ends"][:])
-    poses = np.asarray(st["stable_poses"]["support_from_object"][:])
-    probs = np.asarray(st["stable_poses"]["probability"][:])
-    extents = np.asarray(o["extents"][:])
-    out = {}
-    for i, name in enumerate(names):
-        s = 0 if i == 0 else int(ends[i - 1])
-        out[name] = {"index": i, "name": name, "split": splits[i], "mesh_path": meshes[i],
-                     "stable_poses": poses[s:ends[i]], "stable_probs": probs[s:ends[i]],
-                     "extents": extents[i]}
-    return out
 
 
 def grasp_file(grasps_dir: str | Path, name: str) -> Path:

@@ -23,6 +23,7 @@ from typing import Any, Literal
 import numpy as np
 from grasplab_core.errors import InputError
 from grasplab_core.files import atomic_path
+from grasplab_core.grasps import TRUST_ANGLE, TRUST_TRANSLATION
 
 from grasplab_datagen.config import Config, ConfigError, option
 
@@ -47,8 +48,8 @@ class ScenesConfig(Config):
     min_grasps: int = option(2, ge=1, doc="objects need this many successful grasps with fork contacts")
     support_clearance: float = option(0.0, ge=0, doc="lower the support for the grasp check, m (CGN: 0.02)")
     check_own_object: bool = option(False, doc="also check object grasps against their own object")
-    perturb_max_angle: float = option(0.261, ge=0, doc="COL perturbation rotation bound, rad")
-    perturb_max_translation: float = option(0.02, ge=0, doc="COL perturbation translation bound, m")
+    perturb_max_angle: float = option(TRUST_ANGLE, ge=0, doc="COL perturbation rotation bound, rad")
+    perturb_max_translation: float = option(TRUST_TRANSLATION, ge=0, doc="COL perturbation translation bound, m")
     perturb_tries: int = option(20, ge=1, doc="COL perturbations per source grasp")
     scenes_per_part: int = option(16, ge=1, doc="scenes per parallel task / part file")
     seed: int = 0
@@ -152,7 +153,8 @@ def eligible_objects(cfg: ScenesConfig) -> list[str]:
     Raises:
         InputError: no library, a library without grasps, a split too small, a support too small.
     """
-    from grasplab_datagen.scenes.assets import library_index, object_grasps
+    from grasplab_datagen.objects.library import library_index
+    from grasplab_datagen.scenes.assets import object_grasps
 
     gdir = Path(cfg.grasps)
     if not gdir.is_dir():
@@ -206,7 +208,7 @@ def _saved_config(path: Path) -> ScenesConfig | None:
 
 
 def _build_scenes(cfg: ScenesConfig, out: Path, workers: int, scheduler: str | None, progress: bool) -> Path:
-    from grasplab_datagen.parallel import run_tasks
+    from grasplab_core.parallel import run_tasks
 
     cfg_path = out / "config.json"
     if cfg_path.exists():

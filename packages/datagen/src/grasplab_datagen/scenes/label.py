@@ -24,9 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from grasplab_core import gripper as G
-from grasplab_core.grasps import transform_points
-from grasplab_core.sampling import random_rotations
+from grasplab_core.grasps import TRUST_ANGLE, TRUST_TRANSLATION, perturbation_motions, transform_points
 
 from grasplab_datagen.scenes.collide import SceneCollider
 from grasplab_datagen.scenes.compose import Composition
@@ -45,8 +43,8 @@ class PerturbConfig:
         tries: perturbations per source grasp before giving it up.
     """
 
-    max_angle: float = 0.261
-    max_translation: float = 0.02
+    max_angle: float = TRUST_ANGLE
+    max_translation: float = TRUST_TRANSLATION
     tries: int = 20
 
 
@@ -62,21 +60,9 @@ class SceneGrasps:
 
 
 def perturbations(world_from_grasp: np.ndarray, rng: np.random.Generator, cfg: PerturbConfig) -> np.ndarray:
-    """(n, 4, 4) world-frame motions ``M`` (perturbed = ``M @ pose``) of the COL rule.
-
-    The rotation is about the grasp centre (midway between the finger pads).
-    """
-    n = len(world_from_grasp)
-    centre = transform_points(world_from_grasp, np.array([[0.0, 0.0, G.PAD_DEPTH]]))[:, 0]
-    rot = random_rotations(n, cfg.max_angle, rng)
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    d *= rng.uniform(0.0, cfg.max_translation, size=(n, 1))
-    m = np.zeros((n, 4, 4))
-    m[:, :3, :3] = rot
-    m[:, :3, 3] = centre + d - (rot @ centre[:, :, None])[:, :, 0]
-    m[:, 3, 3] = 1.0
-    return m
+    """(n, 4, 4) world-frame motions ``M`` (perturbed = ``M @ pose``) of the COL rule: the trust region's
+    (:func:`grasplab_core.grasps.perturbation_motions`; the rotation about the grasp centre) with ``cfg``'s bounds."""
+    return perturbation_motions(world_from_grasp, rng, cfg.max_angle, cfg.max_translation)
 
 
 def _empty() -> dict[str, np.ndarray]:
@@ -167,38 +153,38 @@ def _perturb_until_colliding(poses: np.ndarray, order: np.ndarray, wanted: int, 
     """Perturb sources (in ``order``) until ``wanted`` collide; returns sources, motions, checks made.
 
     Sources are tried in rounds (one perturbation each per round, all checked in one batch); a
-    source leaves after its first colliding perturbation or after ``cfg.tries`` attempts.
+    source leaves after its first colliding perturbation or after ``cfg.tries`` attempts. A round
+    tops the active sources up to ``ceil(1.25 need) + 4`` from ``order`` (``need``: collisions still
+    wanted), keeps the first ``need`` colliding ones in the active order, and carries the others
+    that stay free and have tries left over, in order, ahead of the newcomers.
     """
-    found_src: list[int] = []
+    found_src: list[np.ndarray] = []
     found_m: list[np.ndarray] = []
+    n_found = 0
     tries = np.zeros(len(order), np.int64)
-    active: list[int] = []
+    active = np.zeros(0, np.int64)  # positions in ``order``
     ptr = 0
     checks = 0
-    while len(found_src) < wanted:
-        need = wanted - len(found_src)
-        want_active = int(np.ceil(need * 1.25)) + 4
-        while len(active) < want_active and ptr < len(order):
-            active.append(ptr)
-            ptr += 1
-        if not active:
+    while n_found < wanted:
+        need = wanted - n_found
+        add = min(max(int(np.ceil(need * 1.25)) + 4 - len(active), 0), len(order) - ptr)
+        if add:
+            active = np.concatenate([active, np.arange(ptr, ptr + add, dtype=np.int64)])
+            ptr += add
+        if not len(active):
             break
-        act = np.array(active)
-        base = poses[order[act]]
+        base = poses[order[active]]
         motion = perturbations(base, rng, cfg)
         hit = collider.collides(motion @ base)
-        checks += len(act)
-        tries[act] += 1
-        keep = []
-        for j, a in enumerate(act):
-            if hit[j] and len(found_src) < wanted:
-                found_src.append(int(order[a]))
-                found_m.append(motion[j])
-            elif not hit[j] and tries[a] < cfg.tries:
-                keep.append(int(a))
-        active = keep
-    return (np.array(found_src, np.int64),
-            np.array(found_m).reshape(-1, 4, 4), checks)
+        checks += len(active)
+        tries[active] += 1
+        first = np.flatnonzero(hit)[:need]
+        found_src.append(order[active[first]])
+        found_m.append(motion[first])
+        n_found += len(first)
+        active = active[~hit & (tries[active] < cfg.tries)]
+    return (np.concatenate(found_src).astype(np.int64) if found_src else np.zeros(0, np.int64),
+            np.concatenate(found_m).reshape(-1, 4, 4) if found_m else np.zeros((0, 4, 4)), checks)
 
 
 def _col_rows(cand: dict[str, np.ndarray], valid: np.ndarray, colliding: np.ndarray, src: np.ndarray,

@@ -3,7 +3,8 @@
 Each proposal gets ``tries`` perturbations at once, always relative to the *original* pose (the
 trust region): a rotation by U[0, ``max_angle``] about a uniform random axis and a translation by
 U[0, ``max_translation``] in a uniform random direction. The rotation's pivot is a choice
-(``pivot``):
+(``pivot``; the draws are :func:`grasplab_core.grasps.perturb`'s, the bounds
+:data:`~grasplab_core.grasps.TRUST_ANGLE` and :data:`~grasplab_core.grasps.TRUST_TRANSLATION`):
 
 * ``"hand"``: the thesis' rule, ``R_pert = R P`` and ``t_pert = t + d`` (§4.3.2): the hand frame
   turns about its own origin, the hand base, so a 0.261 rad turn swings the finger pads by up to
@@ -26,31 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 from grasplab_core import gripper as G
-from grasplab_core.sampling import random_rotations
-
-PIVOTS = ("centre", "hand")
-
-
-def perturb(poses: np.ndarray, rng: np.random.Generator, max_angle: float = 0.261,
-            max_translation: float = 0.02, pivot: str = "centre") -> np.ndarray:
-    """(n, 4, 4) perturbed copies of (n, 4, 4) poses (see the module docstring for ``pivot``)."""
-    if pivot not in PIVOTS:
-        raise ValueError(f"pivot {pivot!r}: one of {PIVOTS}")
-    n = len(poses)
-    rot = random_rotations(n, max_angle, rng)
-    d = rng.normal(size=(n, 3))
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    d *= rng.uniform(0, max_translation, (n, 1))
-    if pivot == "hand":  # R P, t + d
-        out = np.array(poses, np.float64)
-        out[:, :3, :3] = poses[:, :3, :3] @ rot
-        out[:, :3, 3] = poses[:, :3, 3] + d
-        return out
-    centre = poses[:, :3, 3] + G.PAD_DEPTH * poses[:, :3, 2]
-    m = np.tile(np.eye(4), (n, 1, 1))
-    m[:, :3, :3] = rot
-    m[:, :3, 3] = centre + d - (rot @ centre[:, :, None])[:, :, 0]
-    return m @ poses
+from grasplab_core.grasps import TRUST_ANGLE, TRUST_TRANSLATION, perturb
 
 
 def points_between_fingers(scene: np.ndarray, poses: np.ndarray, nearest: int = 256, chunk: int = 4096,
@@ -78,8 +55,8 @@ def points_between_fingers(scene: np.ndarray, poses: np.ndarray, nearest: int = 
     return out
 
 
-def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, max_angle: float = 0.261,
-           max_translation: float = 0.02, min_points: int = 5, threshold: float = 0.5,
+def refine(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, max_angle: float = TRUST_ANGLE,
+           max_translation: float = TRUST_TRANSLATION, min_points: int = 5, threshold: float = 0.5,
            seed: int = 0, batch: int = 4096, pivot: str = "centre",
            opening: float = G.MAX_OPENING) -> dict[str, np.ndarray]:
     """Refine (P, 4, 4) proposals against one view's points (N, 3).
@@ -118,7 +95,7 @@ def _within(orig: np.ndarray, cand: np.ndarray, max_angle: float, max_translatio
 
 
 def refine_greedy(model: object, scene: np.ndarray, poses: np.ndarray, tries: int = 100, rounds: int = 5,
-                  max_angle: float = 0.261, max_translation: float = 0.02, min_points: int = 5,
+                  max_angle: float = TRUST_ANGLE, max_translation: float = TRUST_TRANSLATION, min_points: int = 5,
                   threshold: float = 0.5, seed: int = 0, batch: int = 4096, pivot: str = "centre",
                   opening: float = G.MAX_OPENING) -> dict[str, np.ndarray]:
     """A stronger search within the same trust region and try budget: ``rounds`` rounds of

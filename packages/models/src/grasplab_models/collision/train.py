@@ -28,6 +28,8 @@ from typing import Any
 import numpy as np
 import torch
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_write_text
+from grasplab_core.gripper import MAX_OPENING
 from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
@@ -156,9 +158,7 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
             raise InputError(f"{out} holds a run of another preset, data or seed ({cfg_path}); use another --out")
     run_cfg["processes"] = ctx.world
     if ctx.is_main:
-        tmp = cfg_path.with_name(".tmp-config.json")
-        tmp.write_text(json.dumps(run_cfg, indent=2, default=str))
-        tmp.replace(cfg_path)
+        atomic_write_text(cfg_path, json.dumps(run_cfg, indent=2, default=str))
     torch.manual_seed(seed)
     model = build_model(cfg)
     net, model, opt, step = runs.start(model, out, ctx, cfg.lr)
@@ -263,7 +263,7 @@ def baseline_scores(method: str, data: str | Path, out: str | Path, test_fractio
     for v in np.unique(sub.view):
         m = np.flatnonzero(sub.view == v)
         item = reader[int(v)]
-        rows = pose_to_graspnet(np.asarray(read_rows(poses, sub.grasp[m])), 0.08)
+        rows = pose_to_graspnet(np.asarray(read_rows(poses, sub.grasp[m])), MAX_OPENING)
         if method == "mfcm":
             score[m] = mfcm_scores(item["points"].astype(np.float64), rows, cfg)
         elif method == "occlusion-aware":

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import torch
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_write_text
 from grasplab_core.reader import ViewReader
 from grasplab_core.version import SCHEMA_VERSION
 
@@ -75,7 +76,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     if not len(train_idx):
         raise InputError(f"{data}: no training views")
     if ctx.is_main:
-        (out / "config.json").write_text(json.dumps({
+        atomic_write_text(out / "config.json", json.dumps({
             "model": "contact-graspnet", "preset": preset, "config": cfg.to_dict(), "data": str(Path(data).resolve()),
             "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
     torch.manual_seed(seed)

@@ -35,45 +35,13 @@ from typing import Any
 import numpy as np
 import torch
 from grasplab_core.errors import InputError
+from grasplab_core.graspnet import SPLITS, GraspNetLayout
 from grasplab_core.observation import Observation
 
 from grasplab_models.graspnet.net import GraspNetConfig, grasp_views, view_angle_to_matrix
 
 THRESH_BAD = 0.1
 """Seeds whose best score label is at most this carry no operation label (graspnet-baseline)."""
-
-
-SPLITS: dict[str, range] = {"seen": range(100, 130), "similar": range(130, 160), "novel": range(160, 190),
-                            "test": range(100, 190), "train": range(0, 100)}
-"""Scene ids of GraspNet-1Billion's splits (graspnetAPI; the same table as the evaluation package's)."""
-CAMERAS = ("realsense", "kinect")
-
-
-def read_frame(frame_dir: Path, ann: int) -> tuple[Observation, dict[str, np.ndarray]]:
-    """One frame of ``scenes/scene_XXXX/<camera>``: its depth (m), intrinsics and segmentation, and the meta.
-
-    Raises:
-        InputError: naming the frame when a file is missing or unreadable.
-    """
-    import scipy.io
-    from PIL import Image
-
-    try:
-        meta = scipy.io.loadmat(frame_dir / "meta" / f"{ann:04d}.mat")
-        with Image.open(frame_dir / "depth" / f"{ann:04d}.png") as im:
-            depth = np.asarray(im).astype(np.float32) / float(np.asarray(meta["factor_depth"]).reshape(-1)[0])
-        seg = None
-        lab = frame_dir / "label" / f"{ann:04d}.png"
-        if lab.exists():
-            with Image.open(lab) as im:
-                seg = np.asarray(im).astype(np.int64)
-        K = np.asarray(meta["intrinsic_matrix"], float).reshape(3, 3)
-    except (OSError, KeyError, ValueError) as e:
-        raise InputError(f"{frame_dir}: frame {ann:04d} is unreadable ({e}); expected depth/, meta/ (and label/) "
-                         "files") from None
-    if seg is not None and seg.shape != depth.shape:
-        raise InputError(f"{frame_dir / 'label' / f'{ann:04d}.png'}: shape {seg.shape}, the depth is {depth.shape}")
-    return Observation(depth, K, seg), meta
 
 
 class GraspNetFrames:
@@ -93,9 +61,8 @@ class GraspNetFrames:
     def __init__(self, root: str | Path, camera: str, split: str, scenes: list[int] | None = None) -> None:
         if split not in SPLITS:
             raise InputError(f"--split {split}: GraspNet-1Billion splits are {', '.join(SPLITS)}")
-        if camera not in CAMERAS:
-            raise InputError(f"--camera {camera}: GraspNet-1Billion cameras are {', '.join(CAMERAS)}")
         self.root, self.camera, self.split = Path(root), camera, split
+        self.layout = GraspNetLayout(root, camera)  # the camera checked, scenes/ there
         ids = [s for s in SPLITS[split] if scenes is None or s in scenes]
         self.frames: list[tuple[int, int]] = []
         for s in ids:
@@ -109,14 +76,14 @@ class GraspNetFrames:
                              "depth/NNNN.png and meta/NNNN.mat; expected the published GraspNet-1Billion layout")
 
     def frame_dir(self, scene: int) -> Path:
-        return self.root / "scenes" / f"scene_{scene:04d}" / self.camera
+        return self.layout.camera_dir(scene)
 
     def keys(self) -> list[str]:
         return [f"{s:04d}/{a:04d}" for s, a in self.frames]
 
     def observation(self, key: str) -> Observation:
         s, a = (int(x) for x in key.split("/"))
-        return read_frame(self.frame_dir(s), a)[0]
+        return self.layout.read_frame(s, a)[0]
 
     def curvature(self, key: str) -> np.ndarray:
         """(H, W, 3) float32 GraspNet-CRV colours in [0, 1] (the views stores' ``point_features`` scale).
@@ -158,6 +125,7 @@ class GraspNetRoot:
                  points: int = 20000) -> None:
         self.root = Path(root)
         self.camera = camera
+        self.layout = GraspNetLayout(root, camera)
         self.points = points
         self.frames: list[tuple[int, int]] = []
         for s in scenes:
@@ -173,14 +141,14 @@ class GraspNetRoot:
         return len(self.frames)
 
     def _dir(self, scene: int) -> Path:
-        return self.root / "scenes" / f"scene_{scene:04d}" / self.camera
+        return self.layout.camera_dir(scene)
 
     def item(self, i: int, rng: np.random.Generator) -> dict[str, Any]:
         """``points`` (P, 3) f32 camera frame, ``point_instance`` (P,) (obj_id + 1, 0 background),
         ``objects`` [(obj_id, cam_from_obj (4, 4))], ``scene``."""
         s, a = self.frames[i]
         d = self._dir(s)
-        obs, meta = read_frame(d, a)
+        obs, meta = self.layout.read_frame(s, a)
         if obs.segmentation is None:
             raise InputError(f"{d / 'label' / f'{a:04d}.png'}: missing; training needs the segmentation")
         pts, inst = obs.points(self.points, seed=rng)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 from grasplab_core.errors import InputError
+from grasplab_core.files import atomic_write_text
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_models import distributed as dist
@@ -107,7 +108,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
     if not len(train_idx):
         raise InputError(f"{data or graspnet_root}: no training views")
     if ctx.is_main:
-        (out / "config.json").write_text(json.dumps({
+        atomic_write_text(out / "config.json", json.dumps({
             "model": "graspnet", "preset": preset, "config": cfg.to_dict(),
             "data": str(Path(data or graspnet_root).resolve()), "graspnet_root": graspnet_root is not None,
             "steps": steps, "seed": seed, "schema_version": SCHEMA_VERSION, "processes": ctx.world}, indent=2))
