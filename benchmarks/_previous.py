@@ -348,3 +348,17 @@ def previous_raycaster():  # noqa: ANN201
         yield
     finally:
         raycast.SceneRaycaster.__init__ = init
+
+
+@contextmanager
+def box_windows():  # noqa: ANN201
+    """Within the block, the renderer casts every pixel of each object's box window (commit 1bdd361), not only
+    those inside the projections of its boxes."""
+    from grasplab_datagen.render import raycast
+
+    saved = raycast._silhouette_lines
+    raycast._silhouette_lines = lambda *a, **k: None  # noqa: ARG005
+    try:
+        yield
+    finally:
+        raycast._silhouette_lines = saved

@@ -19,8 +19,10 @@ Zarr's included), ``workers=1`` (the tasks run in this process, one core):
 The end-to-end figure is also measured for the previous renderer (``benchmarks/_previous.py``:
 every pixel of the meshes' common window cast against every mesh, the support included) in the
 same process, and the two stores are compared: segmentation, point samples and labels identical,
-depth and points within float rounding. The floor: Open3D's cost per ray measured alone (a whole
-640x480 image against one scene), times the rays still cast (the objects' windows).
+depth and points within float rounding; likewise for the renderer of commit 1bdd361
+(``_previous.box_windows``: every pixel of each object's box window cast, not only those inside the
+projections of its boxes). The floor: Open3D's cost per ray measured alone (a whole 640x480 image
+against one scene), times the rays still cast (the pixels that can see an object).
 
 The 10,000-scene figures are projections (per-view cost x 40,000 views).
 """
@@ -94,7 +96,7 @@ def _cast_floor(r, scenes, K) -> dict:  # noqa: ANN001
     t = time.process_time()
     rc.scene.cast_rays(rays, nthreads=1)
     per_ray = (time.process_time() - t) / rays.shape[0]
-    share = []
+    share, box_share = [], []
     for i in range(0, len(r), 4):
         v = r[i]
         m, _, _ = scene_geometries(scenes, range(int(v["scene_index"]), int(v["scene_index"]) + 1))[0]
@@ -103,11 +105,14 @@ def _cast_floor(r, scenes, K) -> dict:  # noqa: ANN001
         for corners in c._obj_corners.reshape(-1, 8, 3):
             rows, cols = c.image_window(K, v["world_from_cam"], corners)
             w[rows, cols] = True
-        share.append(w.mean())
+        box_share.append(w.mean())
+        share.append(c.object_pixels(K, v["world_from_cam"], np.zeros((K.height, K.width), bool)).mean())
     return {"open3d_cpu_ns_per_ray": 1e9 * per_ray, "share_of_pixels_cast": float(np.mean(share)),
+            "share_of_pixels_in_box_windows": float(np.mean(box_share)),
             "cast_cpu_ms_per_view": 1e3 * per_ray * K.height * K.width * float(np.mean(share)),
             "what": "Open3D RaycastingScene.cast_rays alone, one thread, on the whole image; times the share "
-                    "of pixels inside the objects' windows, the rays that still need it"}
+                    "of pixels that can see an object (inside the projections of its boxes), the rays that "
+                    "still need it (the support's close calls not counted)"}
 
 
 def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: int = 5) -> None:
@@ -163,6 +168,16 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
                                                               Path("data/bench/col-views-prev2.zarr")))
     for i in range(3):
         shutil.rmtree(f"data/bench/col-views-prev{i}.zarr", ignore_errors=True)
+    with _previous.box_windows():
+        box_runs = [render(Path(f"data/bench/col-views-boxwin{i}.zarr")) for i in range(3)]
+    box_rates = [n / c for c, _ in box_runs]
+    rep["end_to_end"].update(box_windows_views_per_cpu_second=float(np.median(box_rates)),
+                             box_windows_views_per_cpu_second_runs=box_rates,
+                             speedup_vs_box_windows=float(np.median(warm)) / float(np.median(box_rates)),
+                             same_as_box_windows=_compare_stores(Path(f"data/bench/col-views-run{repeats - 1}.zarr"),
+                                                                 Path("data/bench/col-views-boxwin2.zarr")))
+    for i in range(3):
+        shutil.rmtree(f"data/bench/col-views-boxwin{i}.zarr", ignore_errors=True)
     noisy = [render(Path(f"data/bench/col-views-noise{i}.zarr"), depth_noise=True) for i in range(3)]
     rep["end_to_end_depth_noise"] = {"views_per_cpu_second": float(np.median([n / c for c, _ in noisy])),
                                      "views_per_cpu_second_runs": [n / c for c, _ in noisy],

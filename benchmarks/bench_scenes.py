@@ -12,8 +12,10 @@ Writes reports/bench_scenes.json (through ``_report.write_report``). CPU time of
 "CGN-style seconds per scene" is that filter measured on whole scenes, not a projection.
 
 Whole scenes and the filter are also timed with the previous collider (``benchmarks/_previous.py``:
-a float32 box broad phase and python-fcl on every (grasp, object) pair it leaves), the grasp
-arrays of every scene compared for identity.
+a float32 box broad phase and python-fcl on every (grasp, object) pair it leaves), and whole scenes
+with the first compiled pass (``_previous.first_compiled_pass``: commit 48555fe's kernels, gripper
+built per scene, the per-source perturbation loop; timed alternately with ours, the least CPU time
+of ``repeats`` runs each), the grasp arrays of every scene compared for identity.
 
 The library is built once into ``data/bench/`` from the embedded pybullet_data objects (no hulls,
 which scenes do not need); each object gets 1000 antipodal grasps, all taken as successful (the
@@ -34,7 +36,7 @@ from _report import write_report  # noqa: E402
 from bench_fixtures import library_with_grasps  # noqa: E402
 
 
-def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes: int = 2) -> None:
+def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes: int = 2, repeats: int = 3) -> None:
     import _previous
     import trimesh
     from grasplab_core import gripper as G
@@ -54,20 +56,34 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
         cfg = ScenesConfig(variant=variant, library=str(lib), grasps=str(grasps), scenes=n_scenes)
         names = eligible_objects(cfg)
         make_scene(cfg, names, 0)  # warm the per-process object cache (as a long run does)
-        t = time.process_time()
-        res = [make_scene(cfg, names, k) for k in range(n_scenes)]
-        cur = (time.process_time() - t) / n_scenes
+        with _previous.first_compiled_pass():
+            make_scene(cfg, names, 0)
+        cur = first_s = np.inf
+        for _ in range(repeats):  # ours and the first compiled pass alternately, the least CPU time of each
+            t = time.process_time()
+            res = [make_scene(cfg, names, k) for k in range(n_scenes)]
+            cur = min(cur, (time.process_time() - t) / n_scenes)
+            with _previous.first_compiled_pass():
+                t = time.process_time()
+                first = [make_scene(cfg, names, k) for k in range(n_scenes)]
+                first_s = min(first_s, (time.process_time() - t) / n_scenes)
         with _previous.previous_scene_collider():
             t = time.process_time()
             prev = [make_scene(cfg, names, k) for k in range(n_scenes)]
             prev_s = (time.process_time() - t) / n_scenes
-        same = all(set(a["grasps"]) == set(b["grasps"]) and all(np.array_equal(a["grasps"][f], b["grasps"][f])
-                                                                 for f in a["grasps"]) for a, b in zip(res, prev,
-                                                                                                         strict=True))
+        def identical(xs: list, ys: list) -> bool:
+            return all(set(a["grasps"]) == set(b["grasps"]) and all(
+                a["grasps"][f].dtype == b["grasps"][f].dtype and np.array_equal(a["grasps"][f], b["grasps"][f])
+                for f in a["grasps"]) for a, b in zip(xs, ys, strict=True))
+
+        same = identical(res, prev)
         st = [r["stats"] for r in res]
         per_variant[variant] = {"cpu_seconds_per_scene": cur,
                                 "previous_cpu_seconds_per_scene": prev_s, "speedup_vs_previous": prev_s / cur,
                                 "grasps_identical_to_previous": bool(same),
+                                "first_compiled_pass_cpu_seconds_per_scene": first_s,
+                                "speedup_vs_first_compiled_pass": first_s / cur,
+                                "grasps_identical_to_first_compiled_pass": identical(res, first),
                                 "wall_split_seconds_per_scene": {
                                     k: float(np.median([x[f"{k}_seconds"] for x in st]))
                                     for k in ("compose", "label", "collide")},
@@ -76,6 +92,8 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
                                 "grasps_per_scene": float(np.mean([len(r["grasps"]["width"]) for r in res])),
                                 "candidates_per_scene": float(np.mean([r["stats"]["candidates"] for r in res]))}
     rep["ours_whole_scene"] = per_variant
+    rep["cpu_split_col_seconds_per_scene"] = _cpu_split(ScenesConfig(variant="col", library=str(lib),
+                                                                     grasps=str(grasps), scenes=n_scenes), repeats)
     rep["pool_objects"] = len(names)
 
     # the collision filter alone, ours vs trimesh's CollisionManager (object BVHs built once, one
@@ -142,6 +160,49 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
                                                 for v, d in per_variant.items()}
     write_report(out, rep)
     print(rep)
+
+
+def _cpu_split(cfg: object, repeats: int) -> dict[str, float]:
+    """CPU seconds per COL scene of each stage of ``make_scene`` (the run of least total CPU time)."""
+    from grasplab_datagen.scenes import _collide_kernels, collide, compose, label
+    from grasplab_datagen.scenes.build import eligible_objects, make_scene
+
+    stages = {"compiled_pass": (_collide_kernels, "scene_pass"), "fcl_close_calls": (collide.SceneCollider, "_collide"),
+              "perturbation_draws": (label, "perturbations"), "compose": (compose, "compose_scene"),
+              "candidates": (label, "candidate_grasps"), "collider_setup": (label, "SceneCollider"),
+              "col_rows": (label, "_col_rows")}
+    acc: dict[str, float] = {}
+    saved = {k: getattr(o, n) for k, (o, n) in stages.items()}
+
+    def timed(key: str, f: object) -> object:
+        def g(*a: object, **kw: object) -> object:
+            t = time.process_time()
+            try:
+                return f(*a, **kw)
+            finally:
+                acc[key] = acc.get(key, 0.0) + time.process_time() - t
+        return g
+
+    names = eligible_objects(cfg)
+    n = cfg.scenes
+    best: tuple[float, dict[str, float]] = (np.inf, {})
+    try:
+        for k, (o, name) in stages.items():
+            setattr(o, name, timed(k, saved[k]))
+        for _ in range(repeats):
+            acc.clear()
+            t = time.process_time()
+            for j in range(n):
+                make_scene(cfg, names, j)
+            total = (time.process_time() - t) / n
+            if total < best[0]:
+                best = (total, {k: v / n for k, v in acc.items()})
+    finally:
+        for k, (o, name) in stages.items():
+            setattr(o, name, saved[k])
+    out = {"total": best[0], **best[1]}
+    out["rest"] = best[0] - sum(best[1].values())
+    return out
 
 
 if __name__ == "__main__":

@@ -60,3 +60,21 @@ def test_analytic_support_renders_what_the_triangle_cast_renders(rng):
         np.testing.assert_allclose(d, d_ref, rtol=0, atol=1e-5)
         edge_views += bool(((s_ref == 0) & (np.roll(s_ref, 1, 1) == NO_HIT)).any())
     assert edge_views >= 3  # the support's edge is in view: the close calls are exercised
+
+
+def test_object_pixels_hold_every_pixel_that_sees_an_object_and_fewer_than_the_box_windows(rng):
+    meshes = _scene(rng)
+    fast, full = SceneRaycaster(meshes), SceneRaycaster(meshes)
+    full._box = None
+    full.image_window = lambda K, pose, corners=None: (slice(0, K.height), slice(0, K.width))
+    poses = sample_camera_poses(8, rng, (0.5, 1.3), (10.0, 90.0), (0.0, 360.0))
+    for pose in poses:
+        _, s_ref = full.render(K, pose)
+        mask = fast.object_pixels(K, pose, np.zeros((K.height, K.width), bool))
+        assert mask[s_ref > 0].all()  # an object seen anywhere is inside the mask
+        windows = np.zeros_like(mask)
+        for c in fast._obj_corners.reshape(-1, 8, 3):
+            rows, cols = fast.image_window(K, pose, c)
+            windows[rows, cols] = True
+        assert not (mask & ~windows).any()
+        assert mask.sum() < windows.sum()

@@ -68,3 +68,19 @@ def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # no
                     hit[i, j] = True
             elif gmax >= gmin and gmin > 0.0:  # a near miss
                 cast[i, j] = True
+
+
+@numba.njit(cache=True, nogil=True)
+def mark_inside(cast, r0, r1, c0, c1, lines):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
+    """Mark ``cast`` at the pixels of rows ``r0:r1``, columns ``c0:c1`` whose centre ``(u, v) = (column,
+    row)`` satisfies every ``a u + b v + c >= 0`` of ``lines`` (L, 3) (a convex polygon, its margin in ``c``)."""
+    n = lines.shape[0]
+    for i in range(r0, r1):
+        for j in range(c0, c1):
+            inside = True
+            for k in range(n):
+                if lines[k, 0] * j + lines[k, 1] * i + lines[k, 2] < 0.0:
+                    inside = False
+                    break
+            if inside:
+                cast[i, j] = True

@@ -27,8 +27,8 @@ class SceneRaycaster:
     the cost of one BVH per mesh, and casts are faster too); a triangle's mesh and label are
     looked up from the primitive id. Only the pixels inside the image rectangle that bounds the
     projected mesh boxes are cast (the others cannot hit anything). When the first mesh is a box
-    (the support), only the pixels inside the other meshes' box windows are cast, and the box is
-    intersected analytically elsewhere (:meth:`_render_with_box`; the same images, depth within
+    (the support), only the pixels inside the projections of the other meshes' boxes are cast
+    (:meth:`object_pixels`), and the box is intersected analytically elsewhere (:meth:`_render_with_box`; the same images, depth within
     float rounding).
 
     Args:
@@ -57,6 +57,7 @@ class SceneRaycaster:
             obj = [(v.min(0), v.max(0)) for v in self._verts[1:] if len(v)]
             self._obj_corners = (np.concatenate([lo + corners * (hi - lo) for lo, hi in obj]) if obj
                                  else np.zeros((0, 3)))
+            self._obj_boxes = [_oriented_box(v) for v in self._verts[1:] if len(v)]  # (8, 3) each
         self.threads = threads
 
     def _build(self, which: range) -> object:
@@ -161,12 +162,28 @@ class SceneRaycaster:
                 "uv": uv}
         return depth, seg, info
 
+    def object_pixels(self, K: Intrinsics, world_from_cam: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Mark in ``out`` (H, W) bool the pixels whose ray can reach a mesh other than the first (the
+        box): per mesh, the pixels of its box window that lie inside the projections of both its
+        world-axis box and its principal-axes box (grown by :data:`SILHOUETTE_MARGIN` px; the whole
+        window when a corner is behind the camera). Returns ``out``."""
+        from grasplab_datagen.render._raycast_kernels import mark_inside
+
+        for c, ob in zip(self._obj_corners.reshape(-1, 8, 3), self._obj_boxes, strict=True):
+            rows, cols = self.image_window(K, world_from_cam, c)
+            lines = _silhouette_lines(K, world_from_cam, (c, ob))
+            if lines is None:
+                out[rows, cols] = True
+            else:
+                mark_inside(out, rows.start, rows.stop, cols.start, cols.stop, lines)
+        return out
+
     def _render_with_box(self, K: Intrinsics, world_from_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`render` with the first mesh, a box (the support), intersected analytically
         wherever nothing else can be seen.
 
-        Pixels inside the union of the other meshes' box windows are cast (Open3D) against every
-        mesh, exactly as before. Elsewhere only the box can be hit: its depth is the slab
+        The pixels that can see another mesh (:meth:`object_pixels`: inside its box window and the
+        projections of its two boxes) are cast (Open3D) against every mesh, exactly as before. Elsewhere only the box can be hit: its depth is the slab
         method's in float64, rounded to f4 (within a few um of the triangle cast's f4 value), and
         the rays that pass within :data:`EDGE_MARGIN` of an edge of its triangles (its edges and
         its faces' diagonals, where Open3D's float32 test and its BVH decide hit or miss) are cast
@@ -179,9 +196,7 @@ class SceneRaycaster:
         depth = np.zeros((K.height, K.width), np.float32)
         on_box = np.zeros((K.height, K.width), bool)
         cast = np.zeros((K.height, K.width), bool)  # the pixels that go to Open3D: the windows, then close calls
-        for c in self._obj_corners.reshape(-1, 8, 3):
-            rows, cols = self.image_window(K, world_from_cam, c)
-            cast[rows, cols] = True
+        self.object_pixels(K, world_from_cam, cast)
         box_depth(float(K.fx), float(K.fy), float(K.cx), float(K.cy), rot.T @ R, rot.T @ (t - centre), half, diag,
                   EDGE_MARGIN, depth, on_box, cast)
         seg = np.where(on_box, self.labels[0], np.int16(NO_HIT)).astype(np.int16)
@@ -197,6 +212,61 @@ class SceneRaycaster:
             seg.reshape(-1)[pix] = s
             depth.reshape(-1)[pix] = np.where(s != NO_HIT, r["t_hit"].numpy(), np.float32(0.0))
         return depth, seg
+
+
+SILHOUETTE_MARGIN = 1.5  # px: a pixel whose centre is this close to a box's projection is cast
+
+
+def _oriented_box(vertices: np.ndarray) -> np.ndarray:
+    """(8, 3) corners of a box holding every vertex (V, 3), on the vertices' principal axes (float64,
+    grown by 1 um against rounding)."""
+    v = np.asarray(vertices, np.float64)
+    c = v.mean(0)
+    _, axes = np.linalg.eigh(np.cov((v - c).T) if len(v) > 1 else np.eye(3))
+    p = (v - c) @ axes
+    lo, hi = p.min(0) - 1e-6, p.max(0) + 1e-6
+    s = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], np.float64)
+    return c + (lo + s * (hi - lo)) @ axes.T
+
+
+def _silhouette_lines(K: Intrinsics, world_from_cam: np.ndarray, boxes: tuple[np.ndarray, ...]) -> np.ndarray | None:
+    """(L, 3) half-planes ``a u + b v + c >= 0`` in pixel coordinates whose intersection holds the
+    projection of everything inside each of ``boxes`` ((8, 3) world-frame corners each; each box's
+    projection is the convex hull of its projected corners), each grown by :data:`SILHOUETTE_MARGIN`;
+    None when a corner is not in front of the camera."""
+    R, t = world_from_cam[:3, :3], world_from_cam[:3, 3]
+    out = []
+    for corners in boxes:
+        c = (np.asarray(corners, np.float64) - t) @ R  # camera frame
+        if (c[:, 2] <= 1e-6).any():
+            return None
+        uv = np.stack([K.fx * c[:, 0] / c[:, 2] + K.cx, K.fy * c[:, 1] / c[:, 2] + K.cy], 1)
+        hull = _convex_hull_2d(uv)
+        if len(hull) < 3:
+            return None
+        a, b = hull, np.roll(hull, -1, 0)  # counter-clockwise edges a -> b: inside on the left
+        e = b - a
+        n = np.stack([-e[:, 1], e[:, 0]], 1)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        out.append(np.concatenate([n, (SILHOUETTE_MARGIN - (n * a).sum(1))[:, None]], 1))
+    return np.concatenate(out)
+
+
+def _convex_hull_2d(p: np.ndarray) -> np.ndarray:
+    """(H, 2) the convex hull of 2-D points ``p`` (n, 2), counter-clockwise (monotone chain)."""
+    pts = sorted(map(tuple, np.asarray(p, np.float64).tolist()))
+
+    def half(seq: list) -> list:
+        h: list = []
+        for q in seq:
+            while len(h) >= 2 and ((h[-1][0] - h[-2][0]) * (q[1] - h[-2][1])
+                                   - (h[-1][1] - h[-2][1]) * (q[0] - h[-2][0])) <= 0:
+                h.pop()
+            h.append(q)
+        return h
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1], np.float64).reshape(-1, 2)
 
 
 def _as_box(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
