@@ -67,6 +67,12 @@ def fig_scenes(_: str) -> str:
                 f"({'the same grasp arrays' if same else 'different grasp arrays'}; "
                 f"{o['col']['previous_fcl_calls_per_scene']:,.0f} fcl calls per COL scene then, "
                 f"{o['col']['fcl_calls_per_scene']:,.0f} now).")
+    if "first_compiled_pass_cpu_seconds_per_scene" in o["col"]:
+        same = all(o[v].get("grasps_identical_to_first_compiled_pass") for v in ("fork01", "col"))
+        prev += (f" The first compiled pass (the gripper prepared per scene, the whole gripper moved at a pair's "
+                 f"first leaf, a Python loop over perturbed sources) took {o['fork01']['first_compiled_pass_cpu_seconds_per_scene']:.3f} s / "
+                 f"{o['col']['first_compiled_pass_cpu_seconds_per_scene']:.3f} s in the same run "
+                 f"({'the same grasp arrays' if same else 'different grasp arrays'}).")
     return (f"Measured on this 2-core machine (`reports/bench_scenes.json`, CPU time, one process), on every "
             f"candidate grasp of {f['scenes']} whole scenes ({cand} candidates): {_k(rate['ours'])} checks per CPU "
             f"second vs {_k(rate['min_distance_single_cgn'])}/s for trimesh's `min_distance_single`, the query "
@@ -95,6 +101,13 @@ def fig_render(_: str) -> str:
                 f"{sp['max_depth_difference_m'] * 1e6:.0f} um); Open3D's cast alone costs "
                 f"{r['floor']['open3d_cpu_ns_per_ray']:.0f} ns per ray, {r['floor']['cast_cpu_ms_per_view']:.1f} ms "
                 f"per view for the {100 * r['floor']['share_of_pixels_cast']:.0f} % of pixels still cast.")
+    if "box_windows_views_per_cpu_second" in e:
+        sb = e["same_as_box_windows"]
+        same = all(sb[k] for k in ("segmentation_identical", "point_instance_identical", "point_grasp_identical",
+                                   "grasps_identical"))
+        prev += (f" Casting each object's whole box window ({100 * r['floor']['share_of_pixels_in_box_windows']:.0f} % "
+                 f"of the pixels) instead of the projections of its boxes made {e['box_windows_views_per_cpu_second']:.1f} "
+                 f"views/s in the same run ({'the same segmentation, points and labels' if same else 'different images'}).")
     return (f"End to end, the whole `render_dataset` call on one core (every task, the first included, and the "
             f"final commit) makes {e['views_per_cpu_second']:.1f} views per CPU second at 640x480 "
             f"({n['views_per_cpu_second']:.1f} with depth noise), {e['bytes_per_view'] / 1000:.0f} kB per view; "
