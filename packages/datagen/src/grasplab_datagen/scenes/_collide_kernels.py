@@ -149,25 +149,56 @@ def _sat_separated(c, blo, bhi, ax, ra):  # noqa: ANN001, ANN202  # pragma: no c
 
 
 @numba.njit(cache=True, nogil=True)
-def _pair_status(ofg, gv, gf, part_c, part_h, part_g, part_v, group_f, lo, hi, left, right, first, count, tris, root,
-                 eps, stack, gvo, gbox, ggbox, gdone, gt, c, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
-    """0: the gripper in pose ``ofg`` (object from hand) is free of the object, 1: a gripper
-    triangle intersects an object triangle (fcl's test, decided with the guard band), 2: fcl must decide.
+def _hand_frame(gv, gf, group_f, eps, htris, hfbox, hgbox, hplane):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
+    """The gripper's triangles ``htris`` (F, 3, 3), their boxes grown by ``eps`` ``hfbox`` (F, 2, 3), the
+    boxes of their groups ``hgbox`` (G, 2, 3) and their planes ``hplane`` (F, 6): :func:`_tri_tri`'s first
+    axis (the normal, unnormalised), its length, and the triangle's range on it; hand frame."""
+    for f in range(gf.shape[0]):
+        for k in range(3):
+            for i in range(3):
+                htris[f, k, i] = gv[gf[f, k], i]
+        for i in range(3):
+            hfbox[f, 0, i] = min(htris[f, 0, i], min(htris[f, 1, i], htris[f, 2, i])) - eps
+            hfbox[f, 1, i] = max(htris[f, 0, i], max(htris[f, 1, i], htris[f, 2, i])) + eps
+        p = htris[f]
+        ux, uy, uz = p[1, 0] - p[0, 0], p[1, 1] - p[0, 1], p[1, 2] - p[0, 2]
+        vx, vy, vz = p[2, 0] - p[0, 0], p[2, 1] - p[0, 1], p[2, 2] - p[0, 2]
+        lx, ly, lz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+        pmin, pmax = np.inf, -np.inf
+        for k in range(3):
+            d = p[k, 0] * lx + p[k, 1] * ly + p[k, 2] * lz
+            pmin, pmax = min(pmin, d), max(pmax, d)
+        hplane[f, 0], hplane[f, 1], hplane[f, 2] = lx, ly, lz
+        hplane[f, 3] = np.sqrt(lx * lx + ly * ly + lz * lz)
+        hplane[f, 4], hplane[f, 5] = pmin, pmax
+    for g in range(group_f.shape[0] - 1):
+        for i in range(3):
+            hgbox[g, 0, i], hgbox[g, 1, i] = np.inf, -np.inf
+            for f in range(group_f[g], group_f[g + 1]):
+                hgbox[g, 0, i] = min(hgbox[g, 0, i], hfbox[f, 0, i])
+                hgbox[g, 1, i] = max(hgbox[g, 1, i], hfbox[f, 1, i])
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_status(ofg, hfo, part_c, part_h, part_g, group_f, lo, hi, left, right, first, count, tris, root, eps,
+                 stack, htris, hfbox, hgbox, hplane, lt, ltb, c, ax, ra):  # noqa: ANN001, ANN202  # pragma: no cover - compiled
+    """0: the gripper in pose ``ofg`` (object from hand; ``hfo`` its inverse) is free of the object, 1: a
+    gripper triangle intersects an object triangle (fcl's test, decided with the guard band), 2: fcl must decide.
 
     Each gripper part's box (oriented, in the object frame) descends the object's tree, after a test
-    on the object frame's axes against the root box alone (the first three of its 15 axes); at a
-    leaf box it overlaps, the part's triangles whose boxes overlap the leaf's are tested against the
-    leaf's triangles. Only what a pair reaches is moved into the object frame: a part's vertices at
-    its first leaf, a group's triangle boxes at its first leaf (``gdone``).
+    on the object frame's axes against the root box alone (the first three of its 15 axes). At a
+    leaf box it overlaps, the leaf's triangles are moved into the hand frame, where the gripper's
+    triangles, their boxes (grown by the guard band), their groups' boxes and their planes are
+    fixed (:func:`_hand_frame`): the part's groups and triangles whose boxes overlap the leaf's are
+    tested against the leaf's triangles, first on the gripper triangle's plane (the first axis of
+    :func:`_tri_tri`), then with :func:`_tri_tri`.
     """
     rot = ofg[:3, :3]
     status = 0
-    for g in range(gdone.shape[0]):
-        gdone[g] = False
     for p in range(part_c.shape[0]):
         for i in range(3):
             c[i] = (ofg[i, 0] * part_c[p, 0] + ofg[i, 1] * part_c[p, 1] + ofg[i, 2] * part_c[p, 2]) + ofg[i, 3]
-        e = part_h[p]  # the part box's radius on the object frame's axes (_sat_axes' first three)
+        e = part_h[p]
         r0 = e[0] * abs(rot[0, 0]) + e[1] * abs(rot[0, 1]) + e[2] * abs(rot[0, 2]) + eps
         r1 = e[0] * abs(rot[1, 0]) + e[1] * abs(rot[1, 1]) + e[2] * abs(rot[1, 2]) + eps
         r2 = e[0] * abs(rot[2, 0]) + e[1] * abs(rot[2, 1]) + e[2] * abs(rot[2, 2]) + eps
@@ -176,7 +207,6 @@ def _pair_status(ofg, gv, gf, part_c, part_h, part_g, part_v, group_f, lo, hi, l
                 or abs(c[2] - 0.5 * (hi[root, 2] + lo[root, 2])) > r2 + 0.5 * (hi[root, 2] - lo[root, 2])):
             continue
         _sat_axes(rot, e, eps, ax, ra)
-        moved = False
         stack[0] = root
         top = 1
         while top > 0:
@@ -192,88 +222,59 @@ def _pair_status(ofg, gv, gf, part_c, part_h, part_g, part_v, group_f, lo, hi, l
             if count[node] < 0:  # a leaf without its triangles (no tree given): fcl decides
                 status = 2
                 continue
-            if not moved:  # this part's vertices in the object frame, once per pair
-                for v in range(part_v[p, 0], part_v[p, 1]):
-                    for i in range(3):
-                        gvo[v, i] = (ofg[i, 0] * gv[v, 0] + ofg[i, 1] * gv[v, 1] + ofg[i, 2] * gv[v, 2]) + ofg[i, 3]
-                moved = True
-            for g in range(part_g[p], part_g[p + 1]):
-                if not gdone[g]:  # the group's triangle boxes and its box, once per pair
-                    for i in range(3):
-                        ggbox[g, 0, i], ggbox[g, 1, i] = np.inf, -np.inf
-                    for f in range(group_f[g], group_f[g + 1]):
-                        for i in range(3):
-                            a0, a1, a2 = gvo[gf[f, 0], i], gvo[gf[f, 1], i], gvo[gf[f, 2], i]
-                            gbox[f, 0, i] = min(a0, min(a1, a2)) - eps
-                            gbox[f, 1, i] = max(a0, max(a1, a2)) + eps
-                            ggbox[g, 0, i] = min(ggbox[g, 0, i], gbox[f, 0, i])
-                            ggbox[g, 1, i] = max(ggbox[g, 1, i], gbox[f, 1, i])
-                    gdone[g] = True
-                if (ggbox[g, 0, 0] > hi[node, 0] or ggbox[g, 1, 0] < lo[node, 0] or ggbox[g, 0, 1] > hi[node, 1]
-                        or ggbox[g, 1, 1] < lo[node, 1] or ggbox[g, 0, 2] > hi[node, 2] or ggbox[g, 1, 2] < lo[node, 2]):
-                    continue
-                status = _group_leaf(gvo, gf, gbox, group_f[g], group_f[g + 1], lo, hi, first, count, tris, node, eps,
-                                     gt, status)
-                if status == 1:
-                    return 1
-    return status
-
-
-@numba.njit(cache=True, nogil=True)
-def _group_leaf(gvo, gf, gbox, f0, f1, lo, hi, first, count, tris, node, eps, gt, status):  # noqa: ANN001, ANN202  # pragma: no cover
-    """The gripper triangles ``f0:f1`` (moved) against an object leaf's triangles: 1 on a sure
-    intersection, else ``status`` raised to 2 on a close call."""
-    for f in range(f0, f1):
-        if (gbox[f, 0, 0] > hi[node, 0] or gbox[f, 1, 0] < lo[node, 0] or gbox[f, 0, 1] > hi[node, 1]
-                or gbox[f, 1, 1] < lo[node, 1] or gbox[f, 0, 2] > hi[node, 2] or gbox[f, 1, 2] < lo[node, 2]):
-            continue
-        for k in range(3):
-            for i in range(3):
-                gt[k, i] = gvo[gf[f, k], i]
-        # the gripper triangle's normal, _tri_tri's first axis (the same arithmetic), once per triangle
-        ux, uy, uz = gt[1, 0] - gt[0, 0], gt[1, 1] - gt[0, 1], gt[1, 2] - gt[0, 2]
-        vx, vy, vz = gt[2, 0] - gt[0, 0], gt[2, 1] - gt[0, 1], gt[2, 2] - gt[0, 2]
-        lx, ly, lz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
-        nl = np.sqrt(lx * lx + ly * ly + lz * lz)
-        plane = nl >= 1e-12
-        pmin, pmax = np.inf, -np.inf
-        for k in range(3):
-            d = gt[k, 0] * lx + gt[k, 1] * ly + gt[k, 2] * lz
-            pmin, pmax = min(pmin, d), max(pmax, d)
-        for t in range(first[node], first[node] + count[node]):
-            tt = tris[t]
-            if (min(tt[0, 0], min(tt[1, 0], tt[2, 0])) > gbox[f, 1, 0]
-                    or max(tt[0, 0], max(tt[1, 0], tt[2, 0])) < gbox[f, 0, 0]
-                    or min(tt[0, 1], min(tt[1, 1], tt[2, 1])) > gbox[f, 1, 1]
-                    or max(tt[0, 1], max(tt[1, 1], tt[2, 1])) < gbox[f, 0, 1]
-                    or min(tt[0, 2], min(tt[1, 2], tt[2, 2])) > gbox[f, 1, 2]
-                    or max(tt[0, 2], max(tt[1, 2], tt[2, 2])) < gbox[f, 0, 2]):
-                continue  # the triangles' boxes are apart by more than the guard band
-            if plane:  # the object triangle beyond the gripper triangle's plane: separated on _tri_tri's first axis
-                qmin, qmax = np.inf, -np.inf
+            # the leaf's triangles in the hand frame, their boxes and the leaf's box
+            nt = count[node]
+            b0x, b0y, b0z, b1x, b1y, b1z = np.inf, np.inf, np.inf, -np.inf, -np.inf, -np.inf
+            for t in range(nt):
+                tt = tris[first[node] + t]
                 for k in range(3):
-                    d = tt[k, 0] * lx + tt[k, 1] * ly + tt[k, 2] * lz
-                    qmin, qmax = min(qmin, d), max(qmax, d)
-                if max(qmin - pmax, pmin - qmax) > eps * nl:
+                    for i in range(3):
+                        lt[t, k, i] = (hfo[i, 0] * tt[k, 0] + hfo[i, 1] * tt[k, 1] + hfo[i, 2] * tt[k, 2]) + hfo[i, 3]
+                for i in range(3):
+                    ltb[t, 0, i] = min(lt[t, 0, i], min(lt[t, 1, i], lt[t, 2, i]))
+                    ltb[t, 1, i] = max(lt[t, 0, i], max(lt[t, 1, i], lt[t, 2, i]))
+                b0x, b0y, b0z = min(b0x, ltb[t, 0, 0]), min(b0y, ltb[t, 0, 1]), min(b0z, ltb[t, 0, 2])
+                b1x, b1y, b1z = max(b1x, ltb[t, 1, 0]), max(b1y, ltb[t, 1, 1]), max(b1z, ltb[t, 1, 2])
+            for g in range(part_g[p], part_g[p + 1]):
+                if (hgbox[g, 0, 0] > b1x or hgbox[g, 1, 0] < b0x or hgbox[g, 0, 1] > b1y or hgbox[g, 1, 1] < b0y
+                        or hgbox[g, 0, 2] > b1z or hgbox[g, 1, 2] < b0z):
                     continue
-            r = _tri_tri(gt, tt, eps)
-            if r == 1:
-                return 1
-            if r == 2:
-                status = 2
+                for f in range(group_f[g], group_f[g + 1]):
+                    if (hfbox[f, 0, 0] > b1x or hfbox[f, 1, 0] < b0x or hfbox[f, 0, 1] > b1y or hfbox[f, 1, 1] < b0y
+                            or hfbox[f, 0, 2] > b1z or hfbox[f, 1, 2] < b0z):
+                        continue
+                    lx, ly, lz, nl, pmin, pmax = (hplane[f, 0], hplane[f, 1], hplane[f, 2], hplane[f, 3], hplane[f, 4],
+                                                  hplane[f, 5])
+                    for t in range(nt):
+                        if (ltb[t, 0, 0] > hfbox[f, 1, 0] or ltb[t, 1, 0] < hfbox[f, 0, 0]
+                                or ltb[t, 0, 1] > hfbox[f, 1, 1] or ltb[t, 1, 1] < hfbox[f, 0, 1]
+                                or ltb[t, 0, 2] > hfbox[f, 1, 2] or ltb[t, 1, 2] < hfbox[f, 0, 2]):
+                            continue
+                        q = lt[t]
+                        if nl >= 1e-12:
+                            qmin, qmax = np.inf, -np.inf
+                            for k in range(3):
+                                d = q[k, 0] * lx + q[k, 1] * ly + q[k, 2] * lz
+                                qmin, qmax = min(qmin, d), max(qmax, d)
+                            if max(qmin - pmax, pmin - qmax) > eps * nl:
+                                continue
+                        r = _tri_tri(htris[f], q, eps)
+                        if r == 1:
+                            return 1
+                        if r == 2:
+                            status = 2
     return status
 
 
 @numba.njit(cache=True, nogil=True)
-def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, part_v, group_f, o_from_w, obox, lo, hi, left,
-               right, first, count, tris, roots, skip, eps, hit, need_support, pair_i, pair_k):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
+def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, group_f, o_from_w, obox, lo, hi, left, right,
+               first, count, tris, roots, skip, eps, hit, need_support, pair_i, pair_k):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
     """Decide what can be decided without fcl; returns how many (pose, object) pairs fcl must check.
 
     Args:
         poses: (n, 4, 4) world from hand.  s_from_w: (4, 4) support from world.  half: (3,) support half extents.
         gv: (V, 3) gripper vertices, hand frame; gf: (F, 3) its triangles in groups, part by part
-            (part ``p``: groups ``part_g[p]:part_g[p + 1]``, vertices ``part_v[p, 0]:part_v[p, 1]``; group
-            ``g``: ``gf[group_f[g]:group_f[g + 1]]``).
+            (part ``p``: groups ``part_g[p]:part_g[p + 1]``; group ``g``: ``gf[group_f[g]:group_f[g + 1]]``).
             part_c, part_h: (P, 3) centres / half extents of the gripper parts' boxes, hand frame.
         o_from_w: (K, 4, 4) object from world.  obox: (K, 2, 3) object boxes, support frame.
         lo, hi, left, right, first, count, tris: all objects' trees (:func:`triangle_tree`),
@@ -286,18 +287,24 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, part_v, gr
     n = poses.shape[0]
     n_obj = o_from_w.shape[0]
     stack = np.empty(256, np.int64)
-    gvo = np.empty_like(gv)
-    gbox = np.empty((gf.shape[0], 2, 3))
-    ggbox = np.empty((group_f.shape[0] - 1, 2, 3))
     ax = np.empty((15, 3))
     ra = np.empty(15)
-    gt = np.empty((3, 3))
-    gdone = np.zeros(group_f.shape[0] - 1, np.bool_)
     cen = np.empty(3)
     q = np.empty((4, 4))
     ofg = np.empty((4, 4))
+    hfo = np.empty((4, 4))
     blo = np.empty(3)
     bhi = np.empty(3)
+    htris = np.empty((gf.shape[0], 3, 3))
+    hfbox = np.empty((gf.shape[0], 2, 3))
+    hgbox = np.empty((group_f.shape[0] - 1, 2, 3))
+    hplane = np.empty((gf.shape[0], 6))
+    _hand_frame(gv, gf, group_f, eps, htris, hfbox, hgbox, hplane)
+    mc = 1  # the most triangles of a leaf
+    for j in range(count.shape[0]):
+        mc = max(mc, count[j])
+    lt = np.empty((mc, 3, 3))
+    ltb = np.empty((mc, 2, 3))
     m = 0
     for i in range(n):
         hit[i] = False
@@ -357,8 +364,12 @@ def scene_pass(poses, s_from_w, half, gv, gf, part_c, part_h, part_g, part_v, gr
                 for c in range(4):
                     ofg[r, c] = (o_from_w[k, r, 0] * poses[i, 0, c] + o_from_w[k, r, 1] * poses[i, 1, c]) + (
                         o_from_w[k, r, 2] * poses[i, 2, c] + o_from_w[k, r, 3] * poses[i, 3, c])
-            st = _pair_status(ofg, gv, gf, part_c, part_h, part_g, part_v, group_f, lo, hi, left, right, first, count,
-                              tris, roots[k], eps, stack, gvo, gbox, ggbox, gdone, gt, cen, ax, ra)
+            for r in range(3):  # hand from object
+                for c in range(3):
+                    hfo[r, c] = ofg[c, r]
+                hfo[r, 3] = -(ofg[0, r] * ofg[0, 3] + ofg[1, r] * ofg[1, 3] + ofg[2, r] * ofg[2, 3])
+            st = _pair_status(ofg, hfo, part_c, part_h, part_g, group_f, lo, hi, left, right, first, count, tris,
+                              roots[k], eps, stack, htris, hfbox, hgbox, hplane, lt, ltb, cen, ax, ra)
             if st == 0:
                 continue
             if st == 1:

@@ -86,7 +86,7 @@ class _Gripper:
     Attributes:
         vertices: (V, 3) float64.  faces: (F, 3) int64, the parts' triangles in groups of at most
             :data:`GRIPPER_GROUP` (group ``g``: ``faces[group_f[g]:group_f[g + 1]]``), part by part
-            (part ``p``: groups ``part_g[p]:part_g[p + 1]``; its vertices ``part_v[p, 0]:part_v[p, 1]``).
+            (part ``p``: groups ``part_g[p]:part_g[p + 1]``).
         part_c, part_h: (P, 3) centres and half extents of the parts' boxes (hand, fingers).
         bvh: fcl's BVH of the whole mesh (geometry only, shared by every collider's own CollisionObject).
     """
@@ -95,7 +95,6 @@ class _Gripper:
     faces: np.ndarray
     group_f: np.ndarray
     part_g: np.ndarray
-    part_v: np.ndarray
     part_c: np.ndarray
     part_h: np.ndarray
     bvh: object
@@ -112,10 +111,8 @@ def _gripper(opening: float) -> _Gripper:
     if len(faces) != sum(len(m.faces) for m in parts):
         raise AssertionError("the Panda collision mesh is not its parts concatenated")
     order, group_f, part_g, f0 = [], [0], [0], 0
-    part_v = np.zeros((len(parts), 2), np.int64)
-    for p, m in enumerate(parts):  # each part's triangles in small groups (the leaves of its own tree), each with a box
+    for m in parts:  # each part's triangles in small groups (the leaves of its own tree), each with a box
         own = faces[f0:f0 + len(m.faces)]
-        part_v[p] = own.min(), own.max() + 1
         _, _, left, _, first, count, _, leaf_order = triangle_tree(grip.vertices, own, leaf=GRIPPER_GROUP,
                                                                    with_order=True)
         base = len(order)
@@ -124,11 +121,11 @@ def _gripper(opening: float) -> _Gripper:
         part_g.append(len(group_f) - 1)
         f0 += len(m.faces)
     out = _Gripper(vertices=np.asarray(grip.vertices, np.float64).copy(), faces=faces[np.array(order, np.int64)],
-                   group_f=np.array(group_f, np.int64), part_g=np.array(part_g, np.int64), part_v=part_v,
+                   group_f=np.array(group_f, np.int64), part_g=np.array(part_g, np.int64),
                    part_c=np.array([np.mean(m.bounds, axis=0) for m in parts], np.float64),
                    part_h=np.array([np.ptp(m.bounds, axis=0) / 2 for m in parts], np.float64),
                    bvh=bvh_model(grip.vertices, grip.faces))
-    for a in (out.vertices, out.faces, out.group_f, out.part_g, out.part_v, out.part_c, out.part_h):
+    for a in (out.vertices, out.faces, out.group_f, out.part_g, out.part_c, out.part_h):
         a.setflags(write=False)
     return out
 
@@ -172,7 +169,7 @@ class SceneCollider:
         self.object_boxes = np.array(boxes).reshape(-1, 2, 3)
         self._o_from_w = np.array(o_from_w).reshape(-1, 4, 4)
         self._tree, self._roots = _concat_trees(trees, [m[0] for m in meshes])
-        self._part_c, self._part_h, self._part_v = grip.part_c, grip.part_h, grip.part_v
+        self._part_c, self._part_h = grip.part_c, grip.part_h
         self._grip_faces, self._group_f, self._part_g = grip.faces, grip.group_f, grip.part_g
         self._request = fcl.CollisionRequest()
         self.stats = CollisionStats()
@@ -212,7 +209,7 @@ class SceneCollider:
         cap = n * len(self._objects)
         pair_i, pair_k = np.empty(cap, np.int64), np.empty(cap, np.int64)
         m = K.scene_pass(poses, self.support_from_world, self.support_half, self.grip_vertices, self._grip_faces,
-                         self._part_c, self._part_h, self._part_g, self._part_v, self._group_f, self._o_from_w,
+                         self._part_c, self._part_h, self._part_g, self._group_f, self._o_from_w,
                          self.object_boxes, *self._tree, self._roots, skip, _EPS, hit, need_support, pair_i, pair_k)
         for i in np.flatnonzero(need_support & ~hit).tolist():
             self.stats.support_fcl += 1
