@@ -53,13 +53,13 @@ ABLATIONS = {  # one constant set back at a time, on the calibration subset
 }
 
 NEIGHBOURS = {  # the calibrated point's neighbours, on every mug grasp: how flat the optimum is
-    "shake tilt 0.35 rad": {"shake_tilt": 0.35},
-    "shake tilt 0.45 rad": {"shake_tilt": 0.45},
-    "closing force 5 N": {"close_force": 5.0},
-    "closing force 7 N": {"close_force": 7.0},
-    "shake rotation 0.5 rad": {"shake_rotation": 0.5},
-    "the previous protocol (close 0.1 m/s, hold 0.1 s, settle 0.1 s, tilt 0.3, 8 N)":
-        {"close_speed": 0.1, "close_hold_seconds": 0.1, "settle_seconds": 0.1, "shake_tilt": 0.3, "close_force": 8.0},
+    "shake tilt 0.30 rad": {"shake_tilt": 0.30},
+    "shake tilt 0.40 rad": {"shake_tilt": 0.40},
+    "closing force 6 N": {"close_force": 6.0},
+    "closing force 6 N, shake tilt 0.40 rad": {"close_force": 6.0, "shake_tilt": 0.40},
+    "the previous protocol (close 0.1 m/s, hold 0.1 s, settle 0.1 s, tilt 0.3)":
+        {"close_speed": 0.1, "close_hold_seconds": 0.1, "settle_seconds": 0.1, "shake_tilt": 0.3},
+    "a converged solver (50 iterations)": {"solver_iterations": 50},
 }
 
 

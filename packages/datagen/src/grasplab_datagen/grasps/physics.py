@@ -99,7 +99,7 @@ class PhysicsConfig:
     substeps: int = 1
     solver_iterations: int = 20
     margin: float = 0.001
-    close_force: float = 6.0
+    close_force: float = 8.0
     close_speed: float = 0.2
     close_seconds: float = 0.5
     squeeze_ramp_seconds: float = 0.05
@@ -109,7 +109,7 @@ class PhysicsConfig:
     shake_hz: float = 2.0
     shake_translation: float = 0.03
     shake_rotation: float = 0.4
-    shake_tilt: float = 0.4
+    shake_tilt: float = 0.35
     finger_friction: float = 0.16
     spinning_friction: float = 0.0
     friction_anchor: bool = True
