@@ -54,6 +54,22 @@ def test_fingers_stay_coupled_when_gravity_pulls_along_the_closing_axis():
     assert np.all(np.abs(r.fingers[:, 0] - r.fingers[:, 1]) < 3e-3), r.fingers  # uncoupled: about 2 cm
 
 
+def test_a_squarely_held_light_cube_stays_held_at_every_roll_with_a_converged_solver():
+    # 10 g cube, pads across two faces through its centre, 8 N at effective friction 0.16: 2.6 N of
+    # friction against 0.09 N of weight, so every roll about the closing axis must hold through the
+    # full default shake. At the default 20 solver iterations Bullet does not always converge here
+    # (roll 2.0 falls out, docs/physics.md); with 50 it must, or the contact model itself is wrong.
+    cube = trimesh.creation.box([0.04, 0.04, 0.04])
+    rolls = np.array([0.0, 1.0, 2.0, 3.0])
+    poses = poses_from_chords(np.tile([[-0.02, 0.0, 0.0]], (4, 1)), np.tile([[0.02, 0.0, 0.0]], (4, 1)), rolls,
+                              np.full(4, G.PAD_DEPTH))
+    with ShakeSimulator([cube.vertices], 150 * 0.04 ** 3, np.zeros(3), 1.0,
+                        replace(PhysicsConfig(), solver_iterations=50)) as sim:
+        r = sim.label(poses)
+    assert r.success.tolist() == [1, 1, 1, 1]
+    assert np.all(r.shaking_angular < 0.05), r.shaking_angular  # held firmly, not caught again after a spin
+
+
 def test_box_held_by_friction_only_up_to_its_limit():
     # closing axis horizontal, pads on two vertical faces: only friction (2 mu F) carries the weight
     pose = poses_from_chords(np.array([[-0.02, 0, 0]]), np.array([[0.02, 0, 0]]), np.array([np.pi / 2]),
