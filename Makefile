@@ -79,8 +79,8 @@ reproduce-curvature: setup ## thesis §5.2 (Table 5.3): Contact-GraspNet vs Cont
 	bash pipelines/reproduce_curvature.sh "$(PROFILE)" "$(DATA)" "$(WORKERS)"
 
 CPU_SCENES ?= 400
-CPU_STEPS ?= 3000
-CPU_GN_STEPS ?= 2000
+CPU_STEPS ?= 2500
+CPU_GN_STEPS ?= 800
 SHIP ?=
 
 train-cpu: setup ## the `cpu` training profile: data + Contact-GraspNet + GraspNet on one core, AP per split -> $(DATA)/cpu/ (SHIP=checkpoints: refresh the demo's)

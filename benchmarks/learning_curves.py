@@ -8,7 +8,7 @@ batch; scenes = views / views per scene of the training store). Writes a report 
 against steps and against scenes seen).
 
 Usage: python benchmarks/learning_curves.py OUT.json FIG.png --data TEST.zarr --split novel
-       NAME=RUN [NAME=RUN ...] [--collision mfcm] [--every K]
+       NAME=RUN [NAME=RUN ...] [--collision mfcm] [--every K] [--s-low 0]
 """
 
 from __future__ import annotations
@@ -22,18 +22,18 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 
-def predict(ckpt: Path, data: str, out: Path, collision: str | None) -> None:
+def predict(ckpt: Path, data: str, out: Path, collision: str | None, s_low: float = 0.19) -> None:
     from grasplab_models.checkpoints import read_checkpoint
     from grasplab_models.predict import MODELS, predict_views
 
     kind = read_checkpoint(ckpt)["model_type"]
     if kind in MODELS:
-        predict_views(ckpt, data, out, progress=False, collision=collision)
+        predict_views(ckpt, data, out, progress=False, collision=collision, s_low=s_low)
     else:
         raise SystemExit(f"{ckpt}: a {kind} checkpoint; learning curves are for the grasp generators")
 
 
-def curve(run: Path, data: str, collision: str | None, every: int) -> list[dict]:
+def curve(run: Path, data: str, collision: str | None, every: int, s_low: float = 0.19) -> list[dict]:
     from grasplab_core.reader import ViewReader
     from learning_eval import evaluate_predictions
 
@@ -56,7 +56,7 @@ def curve(run: Path, data: str, collision: str | None, every: int) -> list[dict]
             continue
         done.add(step)
         with tempfile.TemporaryDirectory() as tmp:
-            predict(ck, data, Path(tmp) / "p", collision)
+            predict(ck, data, Path(tmp) / "p", collision, s_low)
             res = evaluate_predictions(Path(tmp) / "p", data)
         rows.append({"step": step, "cpu_seconds": cpu.get(step), "views_seen": step * batch,
                      "scenes_seen": step * batch / views_per_scene, "AP": res["AP"], "AP_ci95": res["AP_ci95"],
@@ -103,14 +103,15 @@ def main(argv: list[str]) -> None:
     p.add_argument("--split", required=True)
     p.add_argument("--collision")
     p.add_argument("--every", type=int, default=1)
+    p.add_argument("--s-low", type=float, default=0.19, help="Contact-GraspNet's top-up threshold (0: every centre)")
     a = p.parse_args(argv)
     curves = {}
     for spec in a.runs:
         name, run = spec.split("=", 1)
-        curves[name] = curve(Path(run), a.data, a.collision, a.every)
+        curves[name] = curve(Path(run), a.data, a.collision, a.every, a.s_low)
     plot(curves, a.fig, f"AP on {Path(a.data).name} ({a.split}){' + ' + a.collision if a.collision else ''}")
     write_report(a.out, {"what": "learning curves in AP (per-view 95 % CI)", "data": a.data, "split": a.split,
-                         "collision": a.collision, "figure": a.fig,
+                         "collision": a.collision, "s_low": a.s_low, "figure": a.fig,
                          "runs": {n: {"run": r.split('=', 1)[1], "points": curves[n]}
                                   for n, r in zip(curves, a.runs, strict=True)}},
                  ["python", "benchmarks/learning_curves.py", *argv])

@@ -8,13 +8,14 @@
 #           scenes of the seen objects, 2 views each
 #   models: the `cpu` presets (cpu-small on the support plane's frame, <= 20 % support points, its
 #           sides left out), STEPS / GN_STEPS optimiser steps, seed SEED, snapshots for the curves
-#   test:   8 scenes x 2 views per split (seen, similar: seed 1000; novel: the demo's own scenes)
+#   test:   8 scenes x 2 views per split (seen, similar: seed 1000; novel: the demo's own scenes),
+#           AP with its 95 % CI over views (benchmarks/learning_eval.py) -> DATA/cpu/reports/learning_eval.json
 # Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the two
 # trained models as small, provenance-stamped checkpoints (scripts/ship_checkpoint.py) into DIR.
 # Usage: pipelines/train_cpu.sh DATA_DIR [SCENES] [STEPS] [GN_STEPS] [SEED]
 set -euo pipefail
-DATA=${1:-data}; SCENES=${2:-400}; STEPS=${3:-3000}; GN_STEPS=${4:-2000}; SEED=${5:-0}
-GRASPS=${GRASPS:-512}; SNAP=${SNAP:-250}; STAGES=${STAGES:-data train eval}
+DATA=${1:-data}; SCENES=${2:-400}; STEPS=${3:-2500}; GN_STEPS=${4:-800}; SEED=${5:-0}
+GRASPS=${GRASPS:-512}; SNAP=${SNAP:-250}; GN_SNAP=${GN_SNAP:-100}; STAGES=${STAGES:-data train eval}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 BIN=.venv/bin; OUT="$DATA/cpu"; RUNS="$OUT/runs"; LIB="$DATA/demo/library"
 want() { [[ " $STAGES " == *" $1 "* ]]; }
@@ -53,31 +54,33 @@ if want train; then
   $BIN/models train --model contact-graspnet --preset cpu --data "$OUT/train-views.zarr" --out "$RUNS/contact" \
     --steps "$STEPS" --seed "$SEED" --snapshot-every "$SNAP"
   $BIN/models train --model graspnet --preset cpu --data "$OUT/train-views.zarr" --out "$RUNS/graspnet" \
-    --steps "$GN_STEPS" --seed "$SEED" --snapshot-every "$SNAP"
+    --steps "$GN_STEPS" --seed "$SEED" --snapshot-every "$GN_SNAP"
 fi
 
 if want eval; then
-  echo "== [cpu] 5. predictions and GraspNet-1Billion AP per split =="
-  TABLE=()
+  echo "== [cpu] 5. predictions per split, GraspNet-1Billion AP with the 95 % CI of the mean over views =="
+  # Contact-GraspNet tops up from every centre (--s-low 0): after a CPU budget its scores stay low
+  # (docs/learning.md §4), and AP ranks by score, so the thesis' s > 0.19 only throws grasps away.
+  ROWS=()
   for split in seen similar novel; do
     for row in "contact-graspnet:contact:" "contact-graspnet + mfcm:contact:mfcm" "graspnet:graspnet:" \
                "graspnet + mfcm:graspnet:mfcm"; do
       IFS=: read -r name run filter <<< "$row"
       tag="$run${filter:+-$filter}-$split"
-      coll=(); [ -n "$filter" ] && coll=(--collision "$filter")
-      $BIN/models predict --checkpoint "$RUNS/$run" --data "$OUT/test-$split.zarr" "${coll[@]}" \
-        --out "$OUT/predictions/$tag"
-      $BIN/evaluation ap --split "$split" --data "$OUT/test-$split.zarr" --predictions "$OUT/predictions/$tag" \
-        --out "$OUT/reports/ap-$tag" --workers 1
-      TABLE+=(--report "$name=$OUT/reports/ap-$tag")
+      args=(); [ -n "$filter" ] && args=(--collision "$filter")
+      [ "$run" = contact ] && args+=(--s-low 0)
+      [ -d "$OUT/predictions/$tag" ] || $BIN/models predict --checkpoint "$RUNS/$run" --data "$OUT/test-$split.zarr" \
+        "${args[@]}" --out "$OUT/predictions/$tag"
+      ROWS+=("{\"name\": \"$name\", \"split\": \"$split\", \"predictions\": \"$OUT/predictions/$tag\", \"data\": \"$OUT/test-$split.zarr\"}")
     done
   done
-  $BIN/evaluation table ap "${TABLE[@]}" --profile cpu --out "$OUT/table_ap"
+  (IFS=,; echo "{\"what\": \"the cpu profile: AP per split (${RECIPE})\", \"rows\": [${ROWS[*]}]}") > "$OUT/eval_spec.json"
+  .venv/bin/python benchmarks/learning_eval.py "$OUT/reports/learning_eval.json" "$OUT/eval_spec.json"
 fi
 
 if [ -n "${SHIP:-}" ]; then
-  for run in contact graspnet; do
-    .venv/bin/python scripts/ship_checkpoint.py "$RUNS/$run" "$SHIP/$run-cpu.pt" --recipe "$RECIPE" \
-      --data "$OUT/train-views.zarr" --check-step "$SNAP"
+  for run in contact:$SNAP graspnet:$GN_SNAP; do
+    .venv/bin/python scripts/ship_checkpoint.py "$RUNS/${run%%:*}" "$SHIP/${run%%:*}-cpu.pt" --recipe "$RECIPE" \
+      --data "$OUT/train-views.zarr" --check-step "${run##*:}"
   done
 fi

@@ -1,0 +1,109 @@
+"""The checkpoints the demo ships (checkpoints/): they load safely, say how they were made, and the recipe remakes them.
+
+How a shipped checkpoint is tied to its recipe (checkpoints/README.md):
+
+* cheap: the file loads with ``weights_only=True``, carries complete provenance (recipe, command,
+  seed, steps, CPU seconds, commit, the training data's digest), its weights hash to the recorded
+  digest, its configuration is the ``cpu`` preset's; and the ``cpu`` preset's training loop is bit
+  for bit a function of the data and the seed (two runs of a few steps on a small store agree in
+  every weight, another seed does not);
+* slow (``-m slow``, about 15 CPU-minutes): the recipe's data stage run again from scratch gives the
+  recorded data digest, and its first ``check_step`` optimiser steps give the recorded weights at
+  that step bit for bit. The rest of the run is the same deterministic loop for more steps.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import subprocess
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = sorted((ROOT / "checkpoints").glob("*.pt"))
+REQUIRED = ("recipe", "train_command", "model_type", "preset", "seed", "steps", "cpu_seconds", "commit", "torch",
+            "data_digest", "weights_sha256", "check_step", "check_sha256")
+
+
+def _ship():
+    spec = importlib.util.spec_from_file_location("ship_checkpoint", ROOT / "scripts" / "ship_checkpoint.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _preset(model_type: str):
+    if model_type == "contact-graspnet":
+        from grasplab_models.contact.net import PRESETS
+    else:
+        from grasplab_models.graspnet.net import PRESETS
+    return PRESETS["cpu"]
+
+
+def test_the_demo_ships_a_contact_graspnet_and_a_graspnet_checkpoint():
+    assert {p.name for p in SHIPPED} == {"contact-cpu.pt", "graspnet-cpu.pt"}
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_a_shipped_checkpoint_loads_weights_only_with_complete_provenance_and_its_recorded_weights(path):
+    state = torch.load(path, weights_only=True, map_location="cpu")
+    prov = json.loads(state["provenance_json"])
+    assert prov == json.loads(path.with_suffix(".json").read_text())
+    missing = [k for k in REQUIRED if prov.get(k) in (None, "")]
+    assert not missing, missing
+    assert _ship().weights_digest(state["model"]) == prov["weights_sha256"]
+    assert int(state["step"]) == prov["steps"] and prov["check_step"] < prov["steps"]
+    assert json.loads(state["config_json"]) == _preset(prov["model_type"]).to_dict()
+    assert "optimizer" not in state and path.stat().st_size < 5e6
+
+
+@pytest.mark.parametrize("model", ["contact-graspnet", "graspnet"])
+def test_cpu_preset_training_is_a_bit_exact_function_of_data_and_seed(model, built, tmp_path):
+    from grasplab_models.checkpoints import read_checkpoint
+    from grasplab_models.contact.train import train_contact
+    from grasplab_models.graspnet.train import train_graspnet
+
+    train = train_contact if model == "contact-graspnet" else train_graspnet
+    cpu = replace(_preset(model), points=1024)  # the cpu preset's loop on fewer points (a quicker test)
+    data = built("views_col_refine")
+    digest = _ship().weights_digest
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        got = []
+        for name, seed in (("a", 0), ("b", 0), ("c", 1)):
+            train(data, tmp_path / name, preset=cpu, steps=2, seed=seed, progress=False)
+            got.append(digest(read_checkpoint(tmp_path / name)["model"]))
+    finally:
+        torch.set_num_threads(threads)
+    assert got[0] == got[1]
+    assert got[2] != got[0]
+
+
+@pytest.mark.slow
+def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_path):
+    from grasplab_core.reader import ViewReader
+    from grasplab_models.checkpoints import read_checkpoint
+
+    provs = {p.stem: json.loads(p.with_suffix(".json").read_text()) for p in SHIPPED}
+    recipe = next(iter(provs.values()))["recipe"].split()
+    scenes, steps, gn_steps, seed = recipe[2:6]
+    env = {**os.environ, "STAGES": "data", "OMP_NUM_THREADS": "1"}
+    subprocess.run(["bash", "pipelines/train_cpu.sh", str(tmp_path), scenes, steps, gn_steps, seed], cwd=ROOT,
+                   env=env, check=True, capture_output=True)
+    train = tmp_path / "cpu" / "train-views.zarr"
+    for prov in provs.values():
+        assert ViewReader(train).store.header.get("content_digest") == prov["data_digest"]
+    for name, prov in provs.items():
+        model = "contact-graspnet" if prov["model_type"] == "contact-graspnet" else "graspnet"
+        run = tmp_path / name
+        subprocess.run([str(ROOT / ".venv/bin/models"), "train", "--model", model, "--preset", prov["preset"],
+                        "--data", str(train), "--out", str(run), "--steps", str(prov["steps"]),
+                        "--stop-after", str(prov["check_step"]), "--seed", str(prov["seed"])],
+                       cwd=ROOT, env=env, check=True, capture_output=True)
+        assert _ship().weights_digest(read_checkpoint(run)["model"]) == prov["check_sha256"]
