@@ -31,22 +31,25 @@ $BIN/evaluation collision --results cgn-fast="$RUNS/cgn-fast/test.npz" --results
 $BIN/models refine --checkpoint "$RUNS/cgn-fast" --data "$DATA/demo/col-views.zarr" --tries 100 --out "$RUNS/refined.npz"
 $BIN/evaluation recheck --data "$DATA/demo/col-views.zarr" --refined "$RUNS/refined.npz" --out "$RUNS/refined-checked.npz"
 $BIN/evaluation refine --results "$RUNS/refined-checked.npz" --out "$DATA/demo/reports/refine"
-echo "== 7. Contact-GraspNet (CPU preset, a short training) on the seen-object shards, AP on the novel scenes =="
-$BIN/models train --model contact-graspnet --preset cpu-small --data "$DATA/demo/col-views.zarr" --out "$RUNS/contact" --steps 60
-$BIN/models predict --checkpoint "$RUNS/contact" --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/contact"
+# The two grasp generators are the checkpoints shipped in checkpoints/ (trained by the `cpu` profile,
+# `make train-cpu`, 38 CPU-minutes of training; checkpoints/README.md says how each was made).
+# Contact-GraspNet tops up from every centre (--s-low 0): its scores stay under the thesis' 0.19
+# after a CPU budget, and AP ranks grasps by score (docs/learning.md).
+CONTACT=checkpoints/contact-cpu.pt; GRASPNET=checkpoints/graspnet-cpu.pt
+echo "== 7. Contact-GraspNet (the shipped cpu-profile checkpoint), AP on the novel scenes =="
+$BIN/models predict --checkpoint "$CONTACT" --data "$DATA/demo/novel-views.zarr" --s-low 0 --out "$DATA/demo/predictions/contact"
 $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact" \
   --out "$DATA/demo/reports/ap-contact" --workers "$WORKERS"
 for filter in mfcm cgn-fast; do  # Tables 5.1-5.2: the same predictions, collision-filtered
   check=$filter; [ "$filter" = cgn-fast ] && check="$RUNS/cgn-fast"
-  $BIN/models predict --checkpoint "$RUNS/contact" --data "$DATA/demo/novel-views.zarr" --collision "$check" \
+  $BIN/models predict --checkpoint "$CONTACT" --data "$DATA/demo/novel-views.zarr" --s-low 0 --collision "$check" \
     --out "$DATA/demo/predictions/contact-$filter"
   $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact-$filter" \
     --out "$DATA/demo/reports/ap-contact-$filter" --workers "$WORKERS"
 done
-echo "== 8. the GraspNet baseline (CPU preset, a short training) on the same shards, AP with and without MFCM =="
-$BIN/models train --model graspnet --preset cpu-small --data "$DATA/demo/col-views.zarr" --out "$RUNS/graspnet" --steps 40
-$BIN/models predict --checkpoint "$RUNS/graspnet" --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/graspnet"
-$BIN/models predict --checkpoint "$RUNS/graspnet" --data "$DATA/demo/novel-views.zarr" --collision mfcm \
+echo "== 8. the GraspNet baseline (the shipped cpu-profile checkpoint), AP with and without MFCM =="
+$BIN/models predict --checkpoint "$GRASPNET" --data "$DATA/demo/novel-views.zarr" --out "$DATA/demo/predictions/graspnet"
+$BIN/models predict --checkpoint "$GRASPNET" --data "$DATA/demo/novel-views.zarr" --collision mfcm \
   --out "$DATA/demo/predictions/graspnet-mfcm"
 for p in graspnet graspnet-mfcm; do
   $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/$p" \
