@@ -9,7 +9,9 @@ How a shipped checkpoint is tied to its recipe (checkpoints/README.md):
   every weight, another seed does not);
 * slow (``-m slow``, about 15 CPU-minutes): the recipe's data stage run again from scratch gives the
   recorded data digest, and its first ``check_step`` optimiser steps give the recorded weights at
-  that step bit for bit. The rest of the run is the same deterministic loop for more steps.
+  that step bit for bit. The rest of the run is the same deterministic loop for more steps. A
+  change to datagen or core since the recorded commit that changes the data fails it, naming the
+  changed files: the checkpoints are then to be retrained (``make train-cpu SHIP=checkpoints``).
 """
 
 from __future__ import annotations
@@ -97,8 +99,13 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
     subprocess.run(["bash", "pipelines/train_cpu.sh", str(tmp_path), scenes, steps, gn_steps, seed], cwd=ROOT,
                    env=env, check=True, capture_output=True)
     train = tmp_path / "cpu" / "train-views.zarr"
+    changed = subprocess.run(["git", "diff", "--stat", next(iter(provs.values()))["commit"], "HEAD", "--",
+                              "packages/core/src", "packages/datagen/src", "pipelines"],
+                             cwd=ROOT, capture_output=True, text=True).stdout.strip()
     for prov in provs.values():
-        assert ViewReader(train).store.header.get("content_digest") == prov["data_digest"]
+        assert ViewReader(train).store.header.get("content_digest") == prov["data_digest"], (
+            "the recipe no longer remakes the shipped checkpoints' data; refresh them with "
+            f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
     for name, prov in provs.items():
         model = "contact-graspnet" if prov["model_type"] == "contact-graspnet" else "graspnet"
         run = tmp_path / name
