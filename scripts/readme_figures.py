@@ -217,7 +217,8 @@ def fig_scale_data(_: str) -> str:
     g, s, c, r = _load("bench_grasps"), _load("bench_scenes"), _load("bench_curvature"), _load("bench_render")
     o, p = s["ours_whole_scene"], s["projection_10000_scenes_cpu_hours"]
     e, n = r["end_to_end"], r["end_to_end_depth_noise"]
-    samp, phys = g["sampling"]["per_cpu_second"], g["physics"]["ours_per_cpu_second"]
+    pf = _load("physics_fidelity")["objects"]  # the labelling speed of the calibrated physics, one world per grasp
+    samp, phys = g["sampling"]["per_cpu_second"], sum(v["labels_per_cpu_second_per_core"] for v in pf.values()) / len(pf)
     hours = {"sampling": 1000 * 2000 / samp / 3600, "physics": 1000 * 2000 / phys / 3600, "fork01": p["fork01"],
              "col": p["col"], "crv": c["projection_10000_scenes_cpu_hours"],
              "render": 40000 / e["views_per_cpu_second"] / 3600, "noise": 40000 / n["views_per_cpu_second"] / 3600}
@@ -230,7 +231,8 @@ def fig_scale_data(_: str) -> str:
         "|---|---|---|---|---|",
         f"| object grasps, 2000 per object for ~1000 objects: antipodal sampling | {samp:.0f} candidates/s | "
         f"`reports/bench_grasps.json` | {hours['sampling']:.1f} core-h | {cost(hours['sampling'])} |",
-        f"| object grasps: pybullet shake labels ({g['physics']['batch']} per world) | {phys:.1f} grasps/s | same | "
+        f"| object grasps: pybullet shake labels (calibrated, one world per grasp; ACRONYM's mug and table) | "
+        f"{phys:.1f} grasps/s | `reports/physics_fidelity.json` | "
         f"{hours['physics']:.0f} core-h | {cost(hours['physics'])} |",
         f"| scenes, FORK01 | {o['fork01']['cpu_seconds_per_scene']:.3f} s per scene | `reports/bench_scenes.json` | "
         f"{hours['fork01']:.2f} core-h | {cost(hours['fork01'])} |",
