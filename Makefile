@@ -49,7 +49,6 @@ library: setup ## build the full embedded object library into $(DATA)/library
 
 bench: setup ## benchmarks (ratios against in-process baselines) -> reports/*.json
 	$(PY) benchmarks/bench_grasps.py reports/bench_grasps.json
-	$(PY) benchmarks/bench_physics.py reports/bench_physics.json
 	$(PY) benchmarks/bench_physics_fidelity.py reports/physics_fidelity.json
 	$(PY) benchmarks/embedded_success_rates.py reports/embedded_success_rates.json
 	$(PY) benchmarks/bench_scenes.py reports/bench_scenes.json

@@ -1,4 +1,4 @@
-"""Benchmark: object-grasp sampling, the gripper collision check and physics labelling, per core.
+"""Benchmark: object-grasp sampling and the gripper collision check, per core.
 
 Writes reports/bench_grasps.json (through ``_report.write_report``). CPU time of this process,
 on the same object and the same poses:
@@ -7,14 +7,12 @@ on the same object and the same poses:
   (:class:`GripperCollider`: python-fcl, object and gripper BVHs built once) against the best realistic alternative, trimesh's ``CollisionManager`` with the object
   added once and ``in_collision_single(gripper, transform)`` per pose; labels must agree. An
   extra row, labelled naive, rebuilds both BVHs for every pose.
-* physics labels: 32 grasps per pybullet world (ours) against one grasp per world, all 64
-  poses both ways (no extrapolation); the share of labels that agree is reported (the batch
-  changes the contact solver's order, see bench_physics.py), and a second batched run must
-  reproduce the first exactly.
+* physics labels: not here; ``bench_physics_fidelity.py`` measures the calibrated physics' labels per
+  CPU second on ACRONYM's objects (``reports/physics_fidelity.json``), one world per grasp.
 * sampling: antipodal candidates per CPU second (an absolute rate; no alternative sampler is
   measured).
 
-The hours for the embedded library are a projection (rates x 1000 objects x 2000 grasps).
+The sampling hours for the embedded library are a projection (rate x 1000 objects x 2000 grasps).
 """
 
 from __future__ import annotations
@@ -41,17 +39,13 @@ def main(out: str = "reports/bench_grasps.json") -> None:
     import trimesh
     from grasplab_core import gripper as G
     from grasplab_core.collision import bvh_model
-    from grasplab_datagen.config import LibraryConfig
-    from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
     from grasplab_datagen.grasps.sampling import GripperCollider, sample_antipodal
-    from grasplab_datagen.objects.library import convex_hulls
     from grasplab_datagen.objects.repair import repair_mesh
     from grasplab_datagen.objects.sources import pybullet_data_dir
 
     m = trimesh.load(pybullet_data_dir() / "random_urdfs/000/000.obj", force="mesh")
     m.apply_scale(0.015)
     mesh, _ = repair_mesh(m)
-    hulls = [h.vertices for h in convex_hulls(mesh, LibraryConfig())]
     rep: dict = {"object": "random_urdfs/000 (x 0.015, repaired)", "vertices": len(mesh.vertices),
                  "timing": "CPU seconds of this process"}
 
@@ -93,27 +87,7 @@ def main(out: str = "reports/bench_grasps.json") -> None:
                             "labels_agree": bool(np.array_equal(ours, naive))},
     }
 
-    sim_poses = s.obj_from_grasp[:64]
-
-    def label(cfg: PhysicsConfig | None = None) -> np.ndarray:
-        args = (hulls, 0.02, mesh.center_mass, 1.0) + ((cfg,) if cfg is not None else ())
-        with ShakeSimulator(*args) as sim:
-            return np.asarray(sim.label(sim_poses).success)
-
-    r1, batched_s = _cpu(label)
-    r_single, single_s = _cpu(lambda: label(PhysicsConfig(batch=1)))
-    r2 = label()
-    rep["physics"] = {
-        "poses": len(sim_poses), "batch": PhysicsConfig().batch,
-        "ours": f"{PhysicsConfig().batch} grasps per pybullet world (DIRECT)",
-        "baseline": "one grasp per world, same poses",
-        "ours_per_cpu_second": len(sim_poses) / batched_s, "baseline_per_cpu_second": len(sim_poses) / single_s,
-        "speedup_vs_baseline": single_s / batched_s,
-        "labels_agreeing_with_baseline": float(np.mean(r1 == r_single)),
-        "same_labels_twice": bool(np.array_equal(r1, r2)), "success_rate": float(np.mean(r1)),
-    }
-    rep["projection_embedded_library_2000_per_object_cpu_hours"] = 1000 * 2000 * (
-        1 / rep["sampling"]["per_cpu_second"] + 1 / rep["physics"]["ours_per_cpu_second"]) / 3600
+    rep["projection_embedded_library_2000_per_object_sampling_cpu_hours"] = 1000 * 2000 / rep["sampling"]["per_cpu_second"] / 3600
     write_report(out, rep)
     print(rep)
 
