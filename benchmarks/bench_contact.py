@@ -117,7 +117,7 @@ def main(out: str = "reports/bench_contact.json") -> None:
         rep["inference"][name] = row = _inference(name, view["points"])
         rep["inference_cpu_seconds_per_scene"][name] = row["current_cpu_s_1_thread"]
     torch.set_num_threads(1)
-    rep["thesis_floor"] = _sa_matmul_floor(view["points"])
+    rep["floor_sa_matmuls"] = _sa_matmul_floor(view["points"])
     write_report(out, rep)
     print(rep)
 

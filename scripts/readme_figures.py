@@ -191,7 +191,7 @@ def fig_contact(_: str) -> str:
             f"CPU-s per 20000-point view with the `thesis` preset, {r['inference_cpu_seconds_per_scene']['cpu-small']:.3f} "
             f"with `cpu-small`")
     if "inference" in r:
-        th, fl = r["inference"]["thesis"], r["thesis_floor"]
+        th, fl = r["inference"]["thesis"], r["floor_sa_matmuls"]
         text += (f", one thread ({th['previous_cpu_s_1_thread']:.2f} s for the previous version in the same run, "
                  f"the same grasps, poses within {th['max_abs_difference']['cam_from_grasp']:.0e}); the "
                  f"set-abstraction matmuls alone take {fl['cpu_s']:.2f} s ({fl['gflop_per_s']:.0f} GFLOP/s)")
