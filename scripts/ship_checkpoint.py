@@ -8,7 +8,9 @@ the same JSON beside it (``NAME.json``):
   ``train_command``: the ``models train`` line of the run (model, preset, steps, seed);
 * ``seed``, ``steps``, ``cpu_seconds`` (the training process' CPU time, ``metrics.json``),
   ``commit`` (HEAD when training started, from ``trained_at.json``, and whether the tree was dirty), ``torch`` version, threads;
-* ``data_digest``: the training store's content digest (``datagen render`` writes it);
+* ``data_digest``: the digest of the training store's data alone (``grasplab_core.store.data_digest``: the
+  same for any run of the recipe that writes the same arrays) and ``data_content_digest``: that store's
+  content digest (its header too: command, timings, paths);
 * ``weights_sha256`` of the shipped weights and ``check_step`` / ``check_sha256``: the digest of
   the run's snapshot at an early step, which the reproduction test retrains bit for bit
   (``tests/models/test_shipped_checkpoints.py``).
@@ -48,6 +50,7 @@ def ship(run: Path, out: Path, recipe: str, data: str, check_step: int) -> dict[
     """Write the shipped checkpoint and its JSON twin; returns the provenance."""
     import torch
     from grasplab_core.reader import ViewReader
+    from grasplab_core.store import data_digest
     from grasplab_models.checkpoints import read_checkpoint, save_checkpoint
 
     st = read_checkpoint(run)
@@ -67,7 +70,8 @@ def ship(run: Path, out: Path, recipe: str, data: str, check_step: int) -> dict[
         "cpu_seconds": float(metrics.get("cpu_seconds", metrics.get("train", {}).get("cpu_seconds", float("nan")))),
         "commit": trained["commit"], "dirty": bool(trained["dirty"]),
         "torch": torch.__version__, "threads": torch.get_num_threads(),
-        "data_digest": ViewReader(data).store.header.get("content_digest"), "data_views": len(ViewReader(data)),
+        "data_digest": data_digest(data), "data_content_digest": ViewReader(data).store.header.get("content_digest"),
+        "data_views": len(ViewReader(data)),
         "weights_sha256": weights_digest(st["model"]),
         "check_step": int(check_step), "check_sha256": weights_digest(read_checkpoint(snap)["model"]),
         "metrics": {k: v for k, v in metrics.items() if isinstance(v, (int, float, str))},

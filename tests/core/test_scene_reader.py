@@ -99,3 +99,22 @@ def test_scene_index_out_of_range(tmp_path):
     r = SceneReader(make_scene_tree(tmp_path / "t")["scenes"])
     with pytest.raises(IndexError, match="scene 2 out of range for the 2 scenes"):
         r.scene(2)
+
+
+def test_data_digest_is_equal_for_the_same_arrays_under_other_headers_and_differs_for_other_data(tmp_path):
+    from pathlib import Path
+
+    from grasplab_core.integrity import build_manifest
+    from grasplab_core.integrity import data_digest as digest_of
+    from grasplab_core.store import data_digest, read_header
+
+    a = make_scene_tree(tmp_path / "a")["scenes"]
+    b = make_scene_tree(tmp_path / "b")["scenes"]  # the same arrays; the header names other absolute paths
+    assert read_header(a)["content_digest"] != read_header(b)["content_digest"]
+    assert data_digest(a) == data_digest(b)
+    c = tmp_path / "c.zarr"
+    shutil.copytree(a, c)
+    chunk = next(p for p in sorted(c.rglob("*")) if p.is_file() and p.name != "zarr.json")
+    chunk.write_bytes(chunk.read_bytes() + b"\0")  # one byte more in one array file: other data
+    assert digest_of(build_manifest(c)) != data_digest(a)
+    assert digest_of(build_manifest(Path(a))) == data_digest(a)  # the recorded manifest is the files' own

@@ -89,7 +89,7 @@ def test_cpu_preset_training_is_a_bit_exact_function_of_data_and_seed(model, bui
 
 @pytest.mark.slow
 def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_path):
-    from grasplab_core.reader import ViewReader
+    from grasplab_core.store import data_digest
     from grasplab_models.checkpoints import read_checkpoint
 
     provs = {p.stem: json.loads(p.with_suffix(".json").read_text()) for p in SHIPPED}
@@ -103,7 +103,7 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
                               "packages/core/src", "packages/datagen/src", "pipelines"],
                              cwd=ROOT, capture_output=True, text=True).stdout.strip()
     for prov in provs.values():
-        assert ViewReader(train).store.header.get("content_digest") == prov["data_digest"], (
+        assert data_digest(train) == prov["data_digest"], (
             "the recipe no longer remakes the shipped checkpoints' data; refresh them with "
             f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
     for name, prov in provs.items():

@@ -107,6 +107,17 @@ def content_digest(header: Mapping[str, Any], manifest: Mapping[str, Any]) -> st
     return hashlib.sha256(blob.encode()).hexdigest()[:24]
 
 
+def data_digest(manifest: Mapping[str, Any]) -> str:
+    """SHA-256 (first 24 hex) of a store's data alone: every file of the manifest (each array's chunks and
+    metadata, and the external files) but the root group's ``zarr.json``, whose header records the
+    command, its timings and absolute paths. Two runs that wrote the same arrays have the same data
+    digest, whatever their headers say; :func:`content_digest` tells the two runs apart."""
+    files = {k: v for k, v in (manifest.get("files") or {}).items() if k != "zarr.json"}
+    blob = json.dumps({"files": files, "external": manifest.get("external") or {}}, sort_keys=True,
+                      separators=(",", ":"))
+    return hashlib.sha256(blob.encode()).hexdigest()[:24]
+
+
 def is_checked(header: Mapping[str, Any]) -> bool:
     """Whether a store's schema carries checksums and a manifest (1.2 on)."""
     from grasplab_core.version import parse_version

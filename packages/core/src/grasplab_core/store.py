@@ -688,6 +688,21 @@ def reference(path: str | Path) -> dict[str, Any]:
             "content_digest": h.get("content_digest"), "kind": h.get("kind")}
 
 
+def data_digest(path: str | Path) -> str:
+    """The digest of a finished store's data alone (:func:`grasplab_core.integrity.data_digest`): equal for
+    two runs that wrote the same arrays, though their headers (command, timings, paths) differ.
+
+    Raises:
+        StoreError: the store is missing, unfinished, or carries no manifest (schema < 1.2).
+    """
+    header = read_header(path)
+    manifest = _root_attrs(path)[1].get(integrity.MANIFEST_ATTR)
+    if not header.get("complete") or not isinstance(manifest, dict):
+        raise StoreError(f"{path}: no manifest of a finished store (schema {header.get('schema_version')}); "
+                         f"{integrity.rebuild_hint(header)}")
+    return integrity.data_digest(manifest)
+
+
 def resolve_reference(where: str | Path, role: str, ref: Mapping[str, Any]) -> str:
     """Where the ``role`` input of the store at ``where`` is now: its path relative to that store (a tree
     moved or copied as a whole), else the absolute path it was built from. The first of the two that
