@@ -102,3 +102,17 @@ def test_every_thesis_constant_names_its_table_or_section_and_page():
         if k in thesis.SOURCES:
             assert ("Table" in src or "§" in src or "Fig." in src) and "p. " in src, f"{k}: {src}"
     assert set(thesis.SOURCES) | set(thesis.REFERENCE_SOURCES) == set(names)
+
+
+def test_a_shipped_checkpoint_file_names_its_preset_and_steps_from_its_json_twin(tmp_path):
+    import json
+
+    from grasplab_evaluation.tables import checkpoint_info
+
+    ck = tmp_path / "checkpoints" / "contact-cpu.pt"
+    ck.parent.mkdir()
+    ck.write_bytes(b"weights")
+    assert "preset" not in checkpoint_info(ck)  # no run folder, no twin: nothing to say
+    ck.with_suffix(".json").write_text(json.dumps({"preset": "cpu", "steps": 2500, "seed": 0}))
+    info = checkpoint_info(ck)
+    assert (info["preset"], info["steps"], info["shipped"]) == ("cpu", 2500, str(ck))

@@ -73,6 +73,18 @@ def run_info(results: str | Path) -> dict[str, Any]:
     return info
 
 
+def checkpoint_info(checkpoint: str | Path) -> dict[str, Any]:
+    """Preset, steps and batch of the model a ``predict.json`` names: its ``models train`` run folder, or
+    for a shipped checkpoint file (``checkpoints/NAME.pt``) the provenance in its JSON twin."""
+    ck = Path(checkpoint)
+    info = run_info((ck if ck.is_dir() else ck.parent) / "metrics.json")
+    if "preset" not in info and ck.is_file():
+        prov = _json(ck.with_suffix(".json")) or {}
+        if prov.get("preset") and prov.get("steps"):
+            info.update(preset=prov["preset"], steps=prov["steps"], shipped=str(ck))
+    return info
+
+
 def _views_data(views: str | Path | None) -> dict[str, Any] | None:
     """Dataset identity of a views store: variant, library source, scenes, views."""
     if views is None:
@@ -132,8 +144,7 @@ def _labels_data(labels: str | Path | None) -> dict[str, Any] | None:
     pred = _json(Path(str(src.get("predictions", ""))) / "predict.json") or {}
     out["generator"] = {k: pred.get(k) for k in ("model", "s_high", "s_low", "n_grasps", "opening") if k in pred}
     if pred.get("checkpoint"):
-        ck = Path(pred["checkpoint"])
-        info = run_info((ck if ck.is_dir() else ck.parent) / "metrics.json")
+        info = checkpoint_info(pred["checkpoint"])
         out["generator"].update({k: info.get(k) for k in ("preset", "steps", "batch") if info.get(k) is not None})
     return out
 
@@ -437,8 +448,7 @@ def _ap_info(report: dict[str, Any]) -> dict[str, Any]:
                          else f"fixed {o} m opening" if isinstance(o, int | float) and not isinstance(o, bool)
                          else "decoded width")
     if pred.get("checkpoint"):
-        ck = Path(pred["checkpoint"])
-        info = run_info((ck if ck.is_dir() else ck.parent) / "metrics.json")
+        info = checkpoint_info(pred["checkpoint"])
         settings.update({k: info.get(k) for k in ("preset", "steps", "batch") if info.get(k) is not None})
     return {**ds, "settings": settings}
 
