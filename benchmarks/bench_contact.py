@@ -173,7 +173,7 @@ def _inference(name: str, pts: np.ndarray) -> dict:
     n = min(len(cur["score"]), len(prev["score"]))
     row["same_grasp_count"] = len(cur["score"]) == len(prev["score"])
     row["max_abs_difference"] = {k: float(np.abs(cur[k][:n] - prev[k][:n]).max()) if n else 0.0
-                                 for k in ("score", "contact", "cam_from_grasp", "width")}
+                                 for k in ("score", "contact", "cam_from_grasp", "contact_width")}
     return row
 
 

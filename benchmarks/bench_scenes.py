@@ -89,7 +89,7 @@ def main(out: str = "reports/bench_scenes.json", n_scenes: int = 6, whole_scenes
                                     for k in ("compose", "label", "collide")},
                                 "fcl_calls_per_scene": float(np.mean([x["fcl_calls"] for x in st])),
                                 "previous_fcl_calls_per_scene": float(np.mean([r["stats"]["fcl_calls"] for r in prev])),
-                                "grasps_per_scene": float(np.mean([len(r["grasps"]["width"]) for r in res])),
+                                "grasps_per_scene": float(np.mean([len(r["grasps"]["contact_width"]) for r in res])),
                                 "candidates_per_scene": float(np.mean([r["stats"]["candidates"] for r in res]))}
     rep["ours_whole_scene"] = per_variant
     rep["cpu_split_col_seconds_per_scene"] = _cpu_split(ScenesConfig(variant="col", library=str(lib),

@@ -47,7 +47,7 @@ def measure(path: str, views: int) -> dict:
         rows["sides"].append(float((h < -0.005).mean()))
         rows["objects"].append(float((h > 0.005).mean()))
         rows["positive"].append(int((pg >= 0).sum()))
-        rows["grasps"].append(len(v["grasps"]["width"]))
+        rows["grasps"].append(len(v["grasps"]["contact_width"]))
         for k, (npts, m, frame, share, drop) in OPTIONS.items():
             idx, t = view_input(p, npts, np.random.default_rng(i), frame, share, drop, seed=i)
             x = p[idx] @ t[:3, :3].T + t[:3, 3]

@@ -42,13 +42,13 @@ def test_every_kind_round_trips_its_fields_and_attributes_with_its_kind_and_vers
 @pytest.mark.parametrize(("change", "words"), [
     (lambda a: a.pop("score"), "missing ['score']"),
     (lambda a: a.update(extra=np.zeros(3)), "unknown entries ['extra']"),
-    (lambda a: a.update(width=np.zeros(2)), "width has 2 rows, cam_from_grasp has 3"),
+    (lambda a: a.update(opening=np.zeros(2)), "opening has 2 rows, cam_from_grasp has 3"),
     (lambda a: a.update(contact=np.zeros((3, 2))), "contact has shape (3, 2), expected (n, 3)"),
     (lambda a: a.update(score=np.array(["a", "b", "c"])), "score has dtype <U1, expected float"),
     (lambda a: a.update(score=np.array([{}, {}, {}], dtype=object)), "Python objects"),
 ])
 def test_the_writer_refuses_what_does_not_fit_the_kind_and_writes_nothing(tmp_path, change, words):
-    arrays = {k: v for k, v in _example("grasps").items() if k in ("cam_from_grasp", "width", "score", "contact")}
+    arrays = {k: v for k, v in _example("grasps").items() if k in ("cam_from_grasp", "opening", "score", "contact")}
     change(arrays)
     with pytest.raises(InputError, match="refusing to write|Python objects") as e:
         write_artefact(tmp_path / "g.npz", "grasps", arrays)
@@ -115,7 +115,7 @@ def test_a_file_without_the_header_is_version_1_with_its_0d_entries_as_attribute
     with pytest.raises(InputError, match="label holds values other than 0 and 1"):
         read_artefact(tmp_path / "bad.npz", "collision_scores")
     np.savez(tmp_path / "poses.npz", cam_from_grasp=np.tile(np.eye(4), (2, 1, 1)))
-    with pytest.raises(InputError, match=r"missing \['width', 'score'\]"):
+    with pytest.raises(InputError, match=r"missing \['opening', 'score'\]"):
         read_artefact(tmp_path / "poses.npz", "grasps")
     assert len(read_artefact(tmp_path / "poses.npz", "grasps", require=("cam_from_grasp",))) == 2
 

@@ -32,7 +32,7 @@ def test_values_survive_exactly(tmp_path):
     w.append("scenes", support_extents=[[0.6, 0.6, 0.6]], world_from_support=[np.eye(4)], seed=[7],
              object_ends=[2], grasp_ends=[1])
     w.append("scene_objects", object_index=[4, 5], object_name=["a", "bb"], world_from_object=[pose, pose])
-    w.append("grasps", world_from_grasp=[pose], contacts=[[[0, 0, 0], [0.05, 0, 0]]], width=[0.05],
+    w.append("grasps", world_from_grasp=[pose], contacts=[[[0, 0, 0], [0.05, 0, 0]]], contact_width=[0.05],
              scene_object=[1], object_grasp=[9], physics_success=[True], collision_free=[False],
              col_label=[1], col_kind=[2], source_grasp=[0])
     st = open_store(w.commit(), kind="scenes")
@@ -47,9 +47,9 @@ def test_major_version_refused_with_fix(tmp_path):
     path = make_tiny_store(tmp_path / "lib.zarr", "library")
     root = zarr.open_group(str(path), mode="r+")
     header = dict(root.attrs[ATTR])
-    header["schema_version"] = "2.0"
+    header["schema_version"] = "3.0"
     root.attrs[ATTR] = header
-    with pytest.raises(SchemaVersionError, match=r"pip install -U 'grasplab-core>=2.0,<3'"):
+    with pytest.raises(SchemaVersionError, match=r"pip install -U 'grasplab-core>=3.0,<4'"):
         open_store(path)
     header["schema_version"] = "0.3"
     root.attrs[ATTR] = header
@@ -62,7 +62,7 @@ def test_newer_minor_warns_but_reads(tmp_path):
     path = make_tiny_store(tmp_path / "lib.zarr", "library")
     root = zarr.open_group(str(path), mode="r+")
     header = dict(root.attrs[ATTR])
-    header["schema_version"] = "1.9"
+    header["schema_version"] = "2.9"
     root.attrs[ATTR] = header
     with pytest.warns(UserWarning, match="newer than this reader"):
         st = open_store(path)

@@ -181,7 +181,7 @@ def test_fork01_grasps_are_collision_free_under_an_independent_check(fork_store)
     grip = G.collision_mesh()
     for i in range(2):
         _, meshes, g, _ = _scene(fork_store, i)
-        assert len(g["width"]) > 20 and g["collision_free"].all() and (g["col_label"] == -1).all()
+        assert len(g["contact_width"]) > 20 and g["collision_free"].all() and (g["col_label"] == -1).all()
         cm = _reference_manager(meshes)
         hits = [cm.in_collision_single(grip, transform=p.astype(np.float64)) for p in g["world_from_grasp"]]
         assert not any(hits)
@@ -200,7 +200,7 @@ def test_contacts_lie_on_the_grasped_object_surface(fork_store):
         rs.add_triangles(o3d.core.Tensor(m.vertices.astype(np.float32)), o3d.core.Tensor(m.faces.astype(np.uint32)))
         dist = rs.compute_distance(o3d.core.Tensor(c.astype(np.float32))).numpy()
         assert dist.max() < 1e-3
-        np.testing.assert_allclose(g["width"][sel], np.linalg.norm(g["contacts"][sel, 0] - g["contacts"][sel, 1], axis=1),
+        np.testing.assert_allclose(g["contact_width"][sel], np.linalg.norm(g["contacts"][sel, 0] - g["contacts"][sel, 1], axis=1),
                                    atol=1e-6)
 
 
@@ -315,7 +315,7 @@ def test_export_cgn_places_centred_meshes_like_our_poses(fork_store, tmp_path):
         raw = trimesh.load(f"{lib}/{path}", force="mesh", process=False)
         raw.apply_translation(-raw.vertices.mean(axis=0))  # what Contact-GraspNet's loader does
         np.testing.assert_allclose(transform_points(t, raw.vertices), transform_points(lift, m.vertices), atol=1e-9)
-    assert z["obj_grasp_idcs"][-1] == len(z["grasp_transforms"]) == len(g["width"])
+    assert z["obj_grasp_idcs"][-1] == len(z["grasp_transforms"]) == len(g["contact_width"])
     counts = np.diff(np.concatenate([[0], z["obj_grasp_idcs"]]))
     np.testing.assert_array_equal(counts, np.bincount(g["scene_object"], minlength=len(meshes)))
     np.testing.assert_allclose(z["scene_contact_points"], transform_points(lift, g["contacts"].reshape(-1, 3)).reshape(-1, 2, 3),

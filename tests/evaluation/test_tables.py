@@ -77,7 +77,7 @@ def test_ap_table_records_data_width_and_training_and_refuses_other_files(tmp_pa
     assert ("| contact-graspnet | n/a | n/a | 1.50 | 9.64 | 12.24 | 3.70 | **not comparable**: data: our embedded "
             "scenes, not GraspNet-1Billion; trained 60 steps (the thesis: 144000 iterations at batch 3) |") in md
     # the width convention of each row is in the table: fixed opening (Contact-GraspNet) vs decoded (GraspNet)
-    assert "| graspnet+mfcm | seen | GraspNet-1Billion (kinect) | 2 | 512 | ? | ? | decoded width; collision mfcm |" in md
+    assert "| graspnet+mfcm | seen | GraspNet-1Billion (kinect) | 2 | 512 | ? | ? | decoded opening; collision mfcm |" in md
     assert "| contact-graspnet | novel | embedded views store (fork01) | ? | 4 | cpu-small | 60 | fixed 0.08 m opening; thresholds 0.23/0.19 |" in md
     assert "contact-graspnet-crv (thesis only) | not run" in md
     data = json.loads((tmp_path / "ap.json").read_text())

@@ -100,7 +100,7 @@ def test_a_depth_image_that_fits_k_gives_grasps(chain, tmp_path):
     r = run("models", "predict", "--checkpoint", chain.contact_ckpt, "--depth", tmp_path / "d.npy", "--K", k,
             "--out", tmp_path / "g.npz", "--grasps", 5, "--s-high", 0, "--s-low", 0)
     assert r.code == 0, r
-    assert set(np.load(tmp_path / "g.npz").files) >= {"cam_from_grasp", "width", "score"}
+    assert set(np.load(tmp_path / "g.npz").files) >= {"cam_from_grasp", "opening", "score"}
 
 
 USAGE = [

@@ -105,7 +105,7 @@ def test_a_malformed_prediction_file_is_refused_naming_it(chain, tmp_path, preds
         if case == "npz-missing-score":
             z.pop("score")
         elif case == "npz-unequal":
-            z["width"] = z["width"][:-1]
+            z["opening"] = z["opening"][:-1]
         else:
             z["score"] = z["score"].astype(str)
         np.savez(npy, **z)
@@ -119,7 +119,7 @@ def test_nan_rows_are_dropped_with_a_warning_and_the_rest_scored(chain, tmp_path
     z = dict(np.load(preds / "000001.npz"))
     n = len(z["score"])
     z["cam_from_grasp"] = np.concatenate([z["cam_from_grasp"], np.full((3, 4, 4), np.nan)])
-    z["width"] = np.concatenate([z["width"], np.full(3, 0.08)])
+    z["opening"] = np.concatenate([z["opening"], np.full(3, 0.08)])
     z["score"] = np.concatenate([z["score"], np.full(3, -1.0)])  # lowest scores: no effect on the rest
     np.savez(preds / "000001.npz", **z)
     r, ap = ap_of(chain, tmp_path, predictions=preds)

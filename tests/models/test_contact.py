@@ -51,7 +51,7 @@ def test_the_model_overfits_one_scene():
     pts = torch.from_numpy(np.concatenate([plane, ball], 1).astype(np.float32))
     pg = torch.cat([torch.full((2, 32), -1), torch.zeros(2, 32, dtype=torch.long)], 1)
     pose = torch.eye(4).repeat(2, 1, 1, 1)
-    grasps = {"cam_from_grasp": pose, "width": torch.full((2, 1), 0.04)}
+    grasps = {"cam_from_grasp": pose, "contact_width": torch.full((2, 1), 0.04)}
     mask = torch.ones(2, 1, dtype=torch.bool)
     model = ContactGraspNet(TINY)
     for m in model.modules():  # overfitting is about the fit, not the regulariser
@@ -86,7 +86,7 @@ def test_predicted_contacts_lie_on_the_observed_cloud(rng):
 
 def test_a_centre_at_the_second_contact_gets_the_flipped_baseline():
     pose = torch.eye(4)[None, None]  # one grasp: baseline +x, contacts at x = -0.02 and x = +0.02
-    grasps = {"cam_from_grasp": pose, "width": torch.tensor([[0.04]]),
+    grasps = {"cam_from_grasp": pose, "contact_width": torch.tensor([[0.04]]),
               "contacts": torch.tensor([[[[-0.02, 0.0, G.PAD_DEPTH], [0.02, 0.0, G.PAD_DEPTH]]]])}
     centres = torch.tensor([[[-0.02, 0.0, G.PAD_DEPTH], [0.02, 0.0, G.PAD_DEPTH]]])
     lab = centre_labels(torch.tensor([[0, 1]]), torch.tensor([[0, 0]]), grasps, torch.tensor([[True]]), centres)
@@ -146,7 +146,7 @@ def test_predict_with_the_mfcm_post_filter_drops_exactly_the_colliding_grasps(tm
     dropped = 0
     for i in range(len(r)):
         full, kept = np.load(tmp_path / "all" / f"{i:06d}.npz"), np.load(tmp_path / "mfcm" / f"{i:06d}.npz")
-        col = mfcm_filter(r[i]["points"], pose_to_graspnet(full["cam_from_grasp"], full["width"]))
+        col = mfcm_filter(r[i]["points"], pose_to_graspnet(full["cam_from_grasp"], full["opening"]))
         np.testing.assert_array_equal(kept["cam_from_grasp"], full["cam_from_grasp"][~col])
         dropped += int(col.sum())
     assert b["dropped_as_colliding"] == dropped and b["grasps"] == a["grasps"] - dropped

@@ -159,17 +159,18 @@ def test_inference_takes_fps_coverage_above_the_high_threshold_and_fills_up_from
     assert len(g["score"]) == 15  # "fill up to 2048": all that pass the low threshold
     g = predict_view(model, pts, n_grasps=3, s_high=0.5, s_low=0.19, seed=0)
     assert len(g["score"]) == 3 and (g["score"] > 0.5).all()  # more than enough high ones: FPS picks 3 of them
-    assert g["width"] == pytest.approx(np.full(3, width_bin_values(10)[3]))
-    assert g["opening"] == pytest.approx(np.minimum(g["width"] + 0.005, G.MAX_OPENING))
+    assert g["contact_width"] == pytest.approx(np.full(3, width_bin_values(10)[3]))
+    assert g["opening"] == pytest.approx(np.minimum(g["contact_width"] + 0.005, G.MAX_OPENING))
     # the grasp sits at its contact: t = c + w/2 b - d a
-    np.testing.assert_allclose(g["cam_from_grasp"][:, :3, 3], g["contact"] + [g["width"][0] / 2, 0, -G.PAD_DEPTH])
+    np.testing.assert_allclose(g["cam_from_grasp"][:, :3, 3],
+                               g["contact"] + [g["contact_width"][0] / 2, 0, -G.PAD_DEPTH])
 
 
-def test_the_written_width_is_a_fixed_opening_the_reference_s_opening_or_the_contact_width():
-    g = {"width": np.array([0.02, 0.078]), "score": np.array([0.5, 0.6])}
-    assert apply_opening(g, 0.08)["width"].tolist() == [0.08, 0.08]
-    assert apply_opening(g, "predicted")["width"] == pytest.approx([0.025, 0.08])
-    assert apply_opening(g, "contact")["width"].tolist() == [0.02, 0.078]
+def test_the_written_opening_is_a_fixed_opening_the_reference_s_opening_or_the_contact_width():
+    g = {"contact_width": np.array([0.02, 0.078]), "score": np.array([0.5, 0.6])}
+    assert apply_opening(g, 0.08)["opening"].tolist() == [0.08, 0.08]
+    assert apply_opening(g, "predicted")["opening"] == pytest.approx([0.025, 0.08])
+    assert apply_opening(g, "contact")["opening"].tolist() == [0.02, 0.078]
     assert apply_opening(g, 0.08)["contact_width"].tolist() == [0.02, 0.078]
     with pytest.raises(ValueError, match="predicted"):
         apply_opening(g, "wide")

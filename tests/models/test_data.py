@@ -16,8 +16,8 @@ def test_dataset_items_match_the_store_and_resample_reproducibly(tmp_path):
     for i in range(5):
         it = ds[i]
         assert torch.equal(it["points"], torch.from_numpy(r[i]["points"]))
-        assert len(it["grasps"]["width"]) == r.grasp_slice(i).stop - r.grasp_slice(i).start
-        assert int(it["point_grasp"].max()) < len(it["grasps"]["width"])
+        assert len(it["grasps"]["contact_width"]) == r.grasp_slice(i).stop - r.grasp_slice(i).start
+        assert int(it["point_grasp"].max()) < len(it["grasps"]["contact_width"])
     sub = ViewDataset(path, points=50, seed=3)  # more points than stored: with replacement
     a, b = sub[2]["points"], sub[2]["points"]
     assert a.shape == (50, 3) and torch.equal(a, b)

@@ -76,7 +76,7 @@ def _box_grasp(closing: str, centre=(0.0, 0.0), top=0.5, into=0.02):
 def test_labels_on_a_box_give_the_analytic_view_angle_and_depth():
     cfg = replace(TINY, num_view=300)
     poses = np.stack([_box_grasp("x", (0.0, 0.0)), _box_grasp("y", (0.05, 0.0))])
-    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "width": torch.tensor([[0.04, 0.06]]),
+    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "contact_width": torch.tensor([[0.04, 0.06]]),
               "col_label": torch.zeros(1, 2, dtype=torch.int8)}
     seeds = torch.tensor([[[0.0, 0.0, 0.5], [0.05, 0.0, 0.5], [0.3, 0.3, 0.6]]])
     inst = torch.tensor([[1, 1, 0]])
@@ -101,7 +101,7 @@ def test_the_model_overfits_one_scene_and_decodes_its_grasps(rng):
     inst = torch.cat([torch.ones(1, 150, dtype=torch.long), torch.zeros(1, 250, dtype=torch.long)], 1)
     centres = [(x, y) for x in np.linspace(-0.03, 0.03, 5) for y in np.linspace(-0.03, 0.03, 5)]
     poses = np.stack([_box_grasp("x", c) for c in centres])
-    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "width": torch.full((1, 25), 0.06),
+    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "contact_width": torch.full((1, 25), 0.06),
               "col_label": torch.zeros(1, 25, dtype=torch.int8)}
     mask = torch.ones(1, 25, dtype=torch.bool)
     cfg = replace(TINY, label_radius=0.02)

@@ -90,7 +90,7 @@ def test_local_regions_keep_grasps_on_their_segment_and_cli_round_trip(tmp_path)
                          "--s-high", "0", "--s-low", "0", "--grasps", "10", "--out", str(tmp_path / "g.npz")])
     assert r.exit_code == 0, r.output
     z = np.load(tmp_path / "g.npz")
-    assert {"cam_from_grasp", "width", "score", "contact", "segment"} <= set(z.files)
+    assert {"cam_from_grasp", "opening", "contact_width", "score", "contact", "segment"} <= set(z.files)
     r = run.invoke(cli, ["show", "--grasps", str(tmp_path / "g.npz"), "--depth", str(tmp_path / "depth.npy"),
                          "--K", str(tmp_path / "K.txt"), "--out", str(tmp_path / "g.png")])
     assert r.exit_code == 0, r.output

@@ -32,6 +32,13 @@ writes the kind.
 A file without the header (written by hand, by another tool, or before kinds were versioned) is
 read as version 1 of the kind asked for: its 0-d entries named in ``attrs`` become its attributes,
 and entries the kind does not know are ignored rather than refused (they are not loaded).
+
+A file of an older version is read through its migration: a field renamed since
+(:attr:`Field.formerly`, :attr:`Field.since`) is read under its current name from its old one, the
+values and their meaning unchanged. Versions:
+
+* ``grasps`` 2: the gripper opening is ``opening`` (it was ``width``, easily taken for the contact
+  distance, which is ``contact_width``); ``prediction_labels`` 2: the same for its ``opening``.
 """
 
 from __future__ import annotations
@@ -63,6 +70,8 @@ class Field:
         shape: per axis a dimension name (``"n"``: one row per grasp / sample) or a fixed length.
         required: the file must hold it.
         doc: what it is, with frame and unit.
+        since: the kind's version that named it so.
+        formerly: its name in files of a version older than ``since`` ("" when it is new there).
     """
 
     name: str
@@ -70,6 +79,8 @@ class Field:
     shape: tuple[str | int, ...]
     required: bool = False
     doc: str = ""
+    since: int = 1
+    formerly: str = ""
 
 
 @dataclass(frozen=True)
@@ -89,8 +100,9 @@ class Kind:
         object.__setattr__(self, "by_name", {f.name: f for f in self.fields})
 
 
-def _f(name: str, dtype: str, shape: tuple[str | int, ...] = ("n",), required: bool = False, doc: str = "") -> Field:
-    return Field(name, dtype, shape, required, doc)
+def _f(name: str, dtype: str, shape: tuple[str | int, ...] = ("n",), required: bool = False, doc: str = "",
+       since: int = 1, formerly: str = "") -> Field:
+    return Field(name, dtype, shape, required, doc, since, formerly)
 
 
 _POSE = ("n", 4, 4)
@@ -98,9 +110,10 @@ _RUN = ("checkpoint", "preset", "steps")
 _SEARCH = ("search", "accept", "max_tries", "threshold", "pivot", "min_points")
 
 KINDS: dict[str, Kind] = {k.name: k for k in (
-    Kind("grasps", 1, (
+    Kind("grasps", 2, (
         _f("cam_from_grasp", "float", _POSE, True, "Panda hand poses (ACRONYM hand frame) in the camera frame, m"),
-        _f("width", "float", required=True, doc="the gripper opening the grasp is tested with, m (not the contact distance: that is contact_width)"),
+        _f("opening", "float", required=True, doc="the gripper opening the grasp is tested with, m (not the contact "
+           "distance: that is contact_width); 'width' before version 2", since=2, formerly="width"),
         _f("score", "float", required=True, doc="confidence, higher is better"),
         _f("contact_width", "float", doc="the predicted contact distance, m (Contact-GraspNet)"),
         _f("contact", "float", ("n", 3), doc="the predicted contact point, camera frame, m"),
@@ -139,12 +152,13 @@ KINDS: dict[str, Kind] = {k.name: k for k in (
         _f("row", "int", doc="row in the frame's prediction file (labelled predictions)"),
         _f("scene", "int", doc="scene id (labelled predictions)"),
     ), attrs=(*_SEARCH, *_RUN), made_by="models refine", doc="refined collision-classified proposals"),
-    Kind("prediction_labels", 1, (
+    Kind("prediction_labels", 2, (
         _f("frame", "str", required=True, doc="the frame key"),
         _f("row", "int", required=True, doc="row in the frame's prediction file"),
         _f("scene", "int", required=True, doc="scene id"),
         _f("score", "float", required=True, doc="the prediction's score"),
-        _f("width", "float", required=True, doc="the prediction's opening, m"),
+        _f("opening", "float", required=True, doc="the prediction's gripper opening, m; 'width' before version 2",
+           since=2, formerly="width"),
         _f("label", "bool", required=True, doc="1 = colliding (= colliding)"),
         _f("colliding", "bool", required=True, doc="the Panda mesh touches an object or the support"),
         _f("grasping", "bool", required=True, doc="object surface samples between the pads"),
@@ -305,8 +319,19 @@ def _header(path: Path, members: dict[str, Any], k: Kind) -> tuple[int, dict[str
     return version, attrs, True
 
 
+def _migrate(k: Kind, version: int, shapes: dict[str, Any]) -> dict[str, str]:
+    """Rename in place the entries of a file of an older ``version`` to the kind's current names;
+    returns ``{current name: name in the file}`` of the renamed ones."""
+    stored = {}
+    for f in k.fields:
+        if f.formerly and version < f.since and f.formerly in shapes and f.name not in shapes:
+            shapes[f.name] = shapes.pop(f.formerly)
+            stored[f.name] = f.formerly
+    return stored
+
+
 def _inspect(path: str | Path, k: Kind, require: Sequence[str] | None = None
-             ) -> tuple[Path, dict[str, Any], int, dict[str, Any], bool]:
+             ) -> tuple[Path, dict[str, Any], int, dict[str, Any], bool, dict[str, str]]:
     path = Path(path)
     try:
         members = _members(path)
@@ -321,6 +346,7 @@ def _inspect(path: str | Path, k: Kind, require: Sequence[str] | None = None
         version, attrs, has = _header(path, members, k)
         members.pop(HEADER, None)
     shapes = dict(members)
+    stored = _migrate(k, version, shapes)
     if k.name == "graspnet_rows" and int(np.prod(shapes[""][0])) == 0:
         shapes[""] = ((0, 17), shapes[""][1])  # an empty dump of any shape: no grasps
     if not has:  # legacy / hand-written: 0-d entries named as attributes are attributes, unknowns are ignored
@@ -331,7 +357,7 @@ def _inspect(path: str | Path, k: Kind, require: Sequence[str] | None = None
     problems = _problems(k, shapes, strict=has, require=require)
     if problems:
         raise InputError(f"{path}: not a valid {k.name} file: {'; '.join(problems)}; {_hint(k)}")
-    return path, shapes, version, attrs, has
+    return path, shapes, version, attrs, has, stored
 
 
 def check_artefact(path: str | Path, kind: str) -> int:
@@ -344,7 +370,7 @@ def check_artefact(path: str | Path, kind: str) -> int:
         InputError: one line naming the file, the problem and the command that writes the kind.
     """
     k = _kind(kind)
-    _, shapes, _, _, _ = _inspect(path, k)
+    _, shapes, _, _, _, _ = _inspect(path, k)
     first = next(f for f in k.fields if f.required)
     return int(shapes[first.name][0][0]) if first.name in shapes else 0
 
@@ -364,14 +390,14 @@ def read_artefact(path: str | Path, kind: str, fields: Sequence[str] | None = No
         InputError: one line naming the file, the problem and the command that writes the kind.
     """
     k = _kind(kind)
-    path, shapes, version, attrs, has = _inspect(path, k, require)
+    path, shapes, version, attrs, has, stored = _inspect(path, k, require)
     names = [n for n in (shapes if fields is None else fields) if n in shapes]
     try:
         if k.suffix == ".npy":
             arrays = {"": np.load(path, allow_pickle=False).reshape(shapes[""][0])}
         else:
             with np.load(path, allow_pickle=False) as z:
-                arrays = {n: z[n] for n in names}
+                arrays = {n: z[stored.get(n, n)] for n in names}
                 if not has:
                     attrs = {a: z[a].item() for a in k.attrs if a in z.files and z[a].ndim == 0}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as e:
@@ -439,7 +465,10 @@ def spec_as_markdown() -> str:
     """The kinds as Markdown tables (docs/schema.md, after the stores' tables)."""
     lines = ["## Files besides the stores", "",
              "Generated from `grasplab_core.artefacts` (`make docs`): every `.npz` carries the 0-d JSON entry "
-             f"`{HEADER}` (`kind`, `version`, `attrs`); `graspnet_rows` is GraspNet-1Billion's own `.npy`.", ""]
+             f"`{HEADER}` (`kind`, `version`, `attrs`); `graspnet_rows` is GraspNet-1Billion's own `.npy`. A file of an "
+             "older version (or without the header: version 1) is read through its migration: a field renamed since "
+             "(its meaning says its name 'before version N') is read under its current name, values and meaning "
+             "unchanged; a newer version is refused (upgrade).", ""]
     for k in KINDS.values():
         lines += [f"### `{k.name}` (version {k.version}, `{k.suffix}`)", "", f"{k.doc}; written by `{k.made_by}`.", "",
                   "| entry | dtype | shape | required | meaning |", "|---|---|---|---|---|"]

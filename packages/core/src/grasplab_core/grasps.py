@@ -93,7 +93,7 @@ def contact_from_pose(pose: np.ndarray, width: np.ndarray | float, depth: float 
     return c, a, b
 
 
-def pose_to_graspnet(pose: np.ndarray, width: np.ndarray | float, score: np.ndarray | float = 1.0,
+def pose_to_graspnet(pose: np.ndarray, opening: np.ndarray | float, score: np.ndarray | float = 1.0,
                      object_id: np.ndarray | float = -1, depth: float = GRASPNET_DEPTH,
                      height: float = GRASPNET_HEIGHT) -> np.ndarray:
     """Panda hand-base poses -> GraspNet-1Billion grasp rows.
@@ -103,7 +103,7 @@ def pose_to_graspnet(pose: np.ndarray, width: np.ndarray | float, score: np.ndar
 
     Args:
         pose: (n, 4, 4) poses (any frame; the rows come out in the same frame).
-        width: (n,) or scalar opening, m.
+        opening: (n,) or scalar gripper opening, m (the rows' width column).
         score: (n,) or scalar confidence.
         object_id: (n,) or scalar object id.
         depth: GraspNet depth, m.
@@ -119,7 +119,7 @@ def pose_to_graspnet(pose: np.ndarray, width: np.ndarray | float, score: np.ndar
     t = pose[:, :3, 3] + (TIP_DEPTH - depth) * a
     out = np.zeros((n, GRASPNET_ROW))
     out[:, 0] = score
-    out[:, 1] = width
+    out[:, 1] = opening
     out[:, 2] = height
     out[:, 3] = depth
     out[:, 4:13] = rot.reshape(n, 9)
@@ -135,7 +135,7 @@ def graspnet_to_pose(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
         rows: (n, 17) rows.
 
     Returns:
-        poses (n, 4, 4), widths (n,), scores (n,).
+        poses (n, 4, 4), openings (n,) m (the rows' width column), scores (n,).
 
     Raises:
         ValueError: on a wrong shape.

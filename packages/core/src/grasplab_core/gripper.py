@@ -55,16 +55,16 @@ CONTROL_POINTS_SYMMETRIC = CONTROL_POINTS[[0, 2, 1, 4, 3]]
 """(5, 3) the same points with the fingers swapped (the grasp rotated 180 degrees about z)."""
 
 
-def finger_pad_centres(width: float | np.ndarray = MAX_OPENING) -> np.ndarray:
-    """Finger-pad centres of a gripper opened to ``width``.
+def finger_pad_centres(opening: float | np.ndarray = MAX_OPENING) -> np.ndarray:
+    """Finger-pad centres of a gripper opened to ``opening``.
 
     Args:
-        width: scalar or (n,) opening in m.
+        opening: scalar or (n,) gripper opening in m.
 
     Returns:
         (2, 3) or (n, 2, 3) points in the hand frame: left (+x) then right (-x), at ``z = PAD_DEPTH``.
     """
-    w = np.asarray(width, dtype=np.float64)
+    w = np.asarray(opening, dtype=np.float64)
     out = np.zeros((*w.shape, 2, 3))
     out[..., 0, 0] = w / 2
     out[..., 1, 0] = -w / 2

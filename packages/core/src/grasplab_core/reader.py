@@ -20,7 +20,7 @@ from grasplab_core.store import Store, open_store, store_location
 
 POINT_ARRAYS = ("points", "point_instance", "point_grasp")
 IMAGE_ARRAYS = ("depth", "segmentation")
-GRASP_ARRAYS = ("cam_from_grasp", "contacts", "width", "col_label", "visible", "scene_grasp")
+GRASP_ARRAYS = ("cam_from_grasp", "contacts", "contact_width", "col_label", "visible", "scene_grasp")
 
 
 class ViewReader:
@@ -34,7 +34,7 @@ class ViewReader:
     Each item is a dict: ``points`` (N, 3) f4 camera frame, ``point_instance`` (N,) i2,
     ``point_grasp`` (N,) i4 (row in this item's grasps, -1 negative), ``intrinsics`` (3, 3),
     ``world_from_cam`` (4, 4), ``scene_index``, ``view_index`` and ``grasps``: a dict of the view's
-    grasps (``cam_from_grasp`` (G, 4, 4), ``contacts`` (G, 2, 3), ``width``, ``col_label``,
+    grasps (``cam_from_grasp`` (G, 4, 4), ``contacts`` (G, 2, 3), ``contact_width`` (G,) m, ``col_label``,
     ``visible``, ``scene_grasp``).
     """
 

@@ -31,6 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from grasplab_core.version import parse_version
+
 KINDS: dict[str, tuple[str, ...]] = {
     "library": ("objects", "stable_poses"),
     "grasps": ("grasp_objects", "object_grasps"),
@@ -52,7 +54,9 @@ class ArraySpec:
         frame: coordinate frame of geometric quantities ("" when not geometric).
         doc: meaning, including label provenance.
         required: whether every store of the group's kind must hold it.
-        since: schema version that introduced it.
+        since: schema version that introduced it (under this name).
+        formerly: its name in stores of a schema older than ``since`` (a rename: such a store is
+            read under ``name`` from the array ``formerly``, see :func:`stored_name`); "" when new.
         chunk_rows: rows per chunk when it differs from the group's (big per-row arrays such as
             depth images are chunked one row each, so that parallel writers never share a chunk).
     """
@@ -66,6 +70,7 @@ class ArraySpec:
     required: bool = True
     since: str = "1.0"
     chunk_rows: int | None = None
+    formerly: str = ""
 
     def trailing_shape(self, dims: dict[str, int]) -> tuple[int, ...]:
         """Resolve letter dimensions with a store's ``dims``."""
@@ -111,8 +116,23 @@ class GroupSpec:
 
 
 def _a(name: str, dtype: str, shape: tuple[int | str, ...], unit: str, frame: str, doc: str,
-       required: bool = True, chunk_rows: int | None = None, since: str = "1.0") -> ArraySpec:
-    return ArraySpec(name, dtype, shape, unit, frame, doc, required, since=since, chunk_rows=chunk_rows)
+       required: bool = True, chunk_rows: int | None = None, since: str = "1.0", formerly: str = "") -> ArraySpec:
+    return ArraySpec(name, dtype, shape, unit, frame, doc, required, since=since, chunk_rows=chunk_rows,
+                     formerly=formerly)
+
+
+def stored_name(spec: ArraySpec, schema_version: str) -> str:
+    """The name ``spec``'s array has in a store of ``schema_version``: ``spec.formerly`` in a store
+    older than the rename (``spec.since``), else ``spec.name``. The migration of older majors: the
+    values and their meaning are the same, only the name changed."""
+    if spec.formerly and parse_version(str(schema_version)) < parse_version(spec.since):
+        return spec.formerly
+    return spec.name
+
+
+def stored_names(group: str, schema_version: str) -> dict[str, str]:
+    """``{name: name in the store}`` of ``group``'s arrays in a store of ``schema_version``."""
+    return {a.name: stored_name(a, schema_version) for a in GROUPS[group].arrays}
 
 
 def chunk_rows(group: str, array: str) -> int:
@@ -200,7 +220,7 @@ GROUPS: dict[str, GroupSpec] = {
             (
                 _a("world_from_grasp", "f4", T44, "m", "world<-grasp", "hand-base pose"),
                 _a("contacts", "f4", (2, 3), "m", "world", "finger contacts of the simplified fork (left, right): first hits of rays from the pad centres along the closing axis; perturbed grasps carry their source's contacts moved with the hand"),
-                _a("width", "f4", (), "m", "", "contact width: the distance between the two finger contacts (not the gripper opening, which is the Panda's 0.08 m when a grasp is checked)"),
+                _a("contact_width", "f4", (), "m", "", "the distance between the two finger contacts (not the gripper opening, which is the Panda's 0.08 m when a grasp is checked); 'width' before 2.0", since="2.0", formerly="width"),
                 _a("scene_object", "i4", (), "index", "", "row of the grasped object within its scene's scene_objects"),
                 _a("object_grasp", "i8", (), "index", "", "row of the grasp in the object's grasp file; -1 for perturbed grasps"),
                 _a("physics_success", "bool", (), "label", "", "object grasp succeeded in isolation (pybullet shake test, or FleX for ACRONYM files); false for perturbed grasps, which were never simulated"),
@@ -232,7 +252,7 @@ GROUPS: dict[str, GroupSpec] = {
             (
                 _a("cam_from_grasp", "f4", T44, "m", "cam<-grasp", "hand-base pose in the camera frame"),
                 _a("contacts", "f4", (2, 3), "m", "cam", "finger contacts"),
-                _a("width", "f4", (), "m", "", "contact width: the distance between the two finger contacts (as grasps.width)"),
+                _a("contact_width", "f4", (), "m", "", "the distance between the two finger contacts (as grasps.contact_width); 'width' before 2.0", since="2.0", formerly="width"),
                 _a("col_label", "i1", (), "label", "", "copied from grasps.col_label"),
                 _a("visible", "bool", (), "label", "", "a contact maps to a sampled point within the contact radius"),
                 _a("scene_grasp", "i8", (), "index", "", "row in the scenes store's grasps group"),

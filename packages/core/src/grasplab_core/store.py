@@ -37,7 +37,7 @@ import zarr
 from grasplab_core import integrity, lock
 from grasplab_core.errors import SchemaVersionError, StoreError
 from grasplab_core.integrity import MANIFEST_ATTR, CheckedArray, with_checksum
-from grasplab_core.spec import GROUPS, KINDS, RAGGED, ArraySpec, chunk_rows
+from grasplab_core.spec import GROUPS, KINDS, RAGGED, ArraySpec, chunk_rows, stored_name, stored_names
 from grasplab_core.version import SCHEMA_VERSION, check_compatible
 
 ATTR = "grasplab"
@@ -359,6 +359,8 @@ class RegionWriter:
             try:
                 root = zarr.open_group(str(self.tmp), mode="r+")
                 old = root.attrs.get(ATTR, {}).get("layout")
+                if root.attrs.get(ATTR, {}).get("schema_version") != SCHEMA_VERSION:
+                    root, old = None, None  # begun by another grasplab (array names may differ): start over
             except Exception:  # noqa: BLE001 - a partial store whose root metadata a kill cut short
                 root, old = None, None
             if root is None:
@@ -543,9 +545,14 @@ def json_default(o: Any) -> Any:
 
 class Group(Mapping[str, CheckedArray]):
     """Read-only view of one group: a mapping array name -> lazy array whose reads are checked
-    (:class:`~grasplab_core.integrity.CheckedArray`)."""
+    (:class:`~grasplab_core.integrity.CheckedArray`).
 
-    def __init__(self, zgroup: zarr.Group, name: str, where: str = "", hint: str = "") -> None:
+    ``stored``: ``{name: name in the store}`` for a store of an older schema
+    (:func:`grasplab_core.spec.stored_names`): its renamed arrays are read under their current names.
+    """
+
+    def __init__(self, zgroup: zarr.Group, name: str, where: str = "", hint: str = "",
+                 stored: Mapping[str, str] | None = None) -> None:
         self._g = zgroup
         self.name = name
         where = where or str(zgroup.store_path)
@@ -554,8 +561,9 @@ class Group(Mapping[str, CheckedArray]):
         except Exception as e:  # noqa: BLE001 - a damaged zarr.json of one of its arrays
             raise StoreError(f"{where}/{name}: its array metadata cannot be read ({type(e).__name__}: {e}); the "
                              f"store is damaged: {hint or 'rebuild it'}") from None
+        current = {old: new for new, old in (stored or {}).items() if old != new and old in arrays}
         self._arrays: dict[str, CheckedArray] = {
-            k: CheckedArray(v, f"{where}/{name}/{k}", hint or "rebuild it") for k, v in arrays.items()}
+            current.get(k, k): CheckedArray(v, f"{where}/{name}/{k}", hint or "rebuild it") for k, v in arrays.items()}
         self._names = sorted(self._arrays)
 
     def __getitem__(self, key: str) -> CheckedArray:
@@ -603,8 +611,9 @@ class Store:
         if group not in self._groups:
             if group not in self.root:
                 raise KeyError(f"group {group!r} is not in {self.path} (kind {self.kind!r})")
+            stored = stored_names(group, str(self.header["schema_version"])) if group in GROUPS else None
             self._groups[group] = Group(self.root[group], group, str(self.path),  # type: ignore[arg-type]
-                                        integrity.rebuild_hint(self.header))
+                                        integrity.rebuild_hint(self.header), stored)
         return self._groups[group]
 
     def __contains__(self, group: str) -> bool:
@@ -837,11 +846,12 @@ def validate_store(path: str | Path, allow_incomplete: bool = False,
         gspec = GROUPS[gname]
         glen = None
         for spec in gspec.arrays:
-            if spec.name not in present:
+            key = stored_name(spec, str(header["schema_version"]))  # its name in a store of an older schema
+            if key not in present:
                 if spec.required:
-                    problems.append(f"{gname}/{spec.name}: required array missing")
+                    problems.append(f"{gname}/{key}: required array missing")
                 continue
-            arr = present[spec.name]
+            arr = present[key]
             if spec.dtype == "str":
                 if arr.dtype.kind not in "TUO":
                     problems.append(f"{gname}/{spec.name}: dtype {arr.dtype}, expected str")
@@ -860,7 +870,7 @@ def validate_store(path: str | Path, allow_incomplete: bool = False,
             wanted = read_data is True or (read_data and (gname in read_data or f"{gname}/{spec.name}" in read_data))
             if wanted and arr.shape[0] > 0:
                 problems.extend(_check_data(gname, spec, arr))
-        extra = set(present) - set(gspec.by_name)
+        extra = set(present) - set(stored_names(gname, str(header["schema_version"])).values())
         if extra:
             problems.append(f"{gname}: arrays not in the schema: {sorted(extra)}")
         lengths[gname] = int(glen or 0)

@@ -53,7 +53,7 @@ def make_tiny_store(path: str | Path, kind: str, seed: int = 0, n: int = 3,
         wd = rng.uniform(0.01, 0.08, ng)
         lab = rng.integers(0, 2, ng)
         w.append("grasps", world_from_grasp=pose_from_contact(c, a, b, wd),
-                 contacts=np.stack([c, c + wd[:, None] * b], 1), width=wd,
+                 contacts=np.stack([c, c + wd[:, None] * b], 1), contact_width=wd,
                  scene_object=np.zeros(ng, int), object_grasp=np.arange(ng),
                  physics_success=np.ones(ng, bool), collision_free=lab == 0, col_label=lab,
                  col_kind=lab, source_grasp=np.full(ng, -1))
@@ -69,7 +69,7 @@ def make_tiny_store(path: str | Path, kind: str, seed: int = 0, n: int = 3,
                  point_instance=rng.integers(-1, 3, (n, d["N"])),
                  point_grasp=np.stack([rng.integers(-1, gi, d["N"]) for gi in g]), grasp_ends=np.cumsum(g))
         w.append("view_grasps", cam_from_grasp=_poses(ng, rng), contacts=rng.normal(size=(ng, 2, 3)),
-                 width=rng.uniform(0.01, 0.08, ng), col_label=rng.integers(0, 2, ng),
+                 contact_width=rng.uniform(0.01, 0.08, ng), col_label=rng.integers(0, 2, ng),
                  visible=np.ones(ng, bool), scene_grasp=np.arange(ng))
     else:
         raise ValueError(f"unknown kind {kind!r}")

@@ -17,6 +17,12 @@ History:
   from). Minor: a 1.1 reader reads 1.2 stores as before (zarr checks the checksums). This reader
   reads 1.1 stores with a warning that damage to them cannot be detected, and ``validate``
   reports them unverifiable (rebuild them to get checksums).
+* 2.0: names say what a thing is: ``grasps/width`` and ``view_grasps/width`` (the distance between
+  the two finger contacts, never the gripper opening) are ``contact_width``. Major: a 1.x reader
+  would not find the array it reads, and a ``width`` could be taken for the opening. This reader
+  reads 1.x stores through a migration (:data:`MIGRATED_MAJORS`, :func:`grasplab_core.spec.stored_name`):
+  an array renamed since the store's version is read under its new name from its old one, the
+  values and their meaning unchanged; a 1.x reader refuses 2.0 stores (a newer major).
 """
 
 from __future__ import annotations
@@ -25,8 +31,11 @@ import warnings
 
 from grasplab_core.errors import SchemaVersionError
 
-SCHEMA_VERSION = "1.2"
+SCHEMA_VERSION = "2.0"
 """Version of the on-disk layout written by this package (separate from package versions)."""
+
+MIGRATED_MAJORS: tuple[int, ...] = (1,)
+"""Older majors this reader still reads, through the renames the spec records (``ArraySpec.formerly``)."""
 
 
 def parse_version(version: str) -> tuple[int, int]:
@@ -53,12 +62,15 @@ def check_compatible(found: str, where: str, supported: str = SCHEMA_VERSION) ->
         where: the store path, named in the message.
         supported: the reader's version (defaults to this package's).
 
+    An older major this reader migrates (:data:`MIGRATED_MAJORS`) is compatible: its renamed
+    arrays are read under their new names (:func:`grasplab_core.spec.stored_name`).
+
     Raises:
         SchemaVersionError: on a major mismatch, with the command that fixes it.
     """
     f_major, f_minor = parse_version(found)
     s_major, s_minor = parse_version(supported)
-    if f_major < s_major:
+    if f_major < s_major and not (supported == SCHEMA_VERSION and f_major in MIGRATED_MAJORS):
         raise SchemaVersionError(
             f"{where} was written with grasplab schema {found}; this grasplab-core reads "
             f"{s_major}.x. Regenerate it with the current `datagen` (the command that made it is "
@@ -70,7 +82,7 @@ def check_compatible(found: str, where: str, supported: str = SCHEMA_VERSION) ->
             f"{where} was written with grasplab schema {found}, newer than this grasplab-core "
             f"({supported}). Upgrade: `pip install -U 'grasplab-core>={f_major}.0,<{f_major + 1}'`."
         )
-    if f_minor > s_minor:
+    if f_major == s_major and f_minor > s_minor:
         warnings.warn(
             f"{where} uses schema {found}, newer than this reader's {supported}: arrays added "
             "since are ignored",

@@ -24,7 +24,8 @@ predicted row, with no NMS and no cut:
 
 Output ``.npz``: per row ``frame`` (the frame key), ``row`` (row number in the prediction file;
 rows dropped for NaN or a bad rotation are absent), ``scene`` (scene id, for per-scene
-bootstrap), ``score``, ``width``, ``label`` (= colliding as 0/1) and the fields above; 0-d
+bootstrap), ``score``, ``opening`` (the gripper opening, m: the rows' width), ``label`` (= colliding
+as 0/1) and the fields above; 0-d
 ``source`` (JSON identity of the source and predictions), ``settings`` (JSON).
 """
 
@@ -44,7 +45,7 @@ from grasplab_evaluation.protocol import Protocol
 GRASPNET_TABLE = (np.array([1.0, 1.0, 0.05]), 0.05)
 """GraspNet-1Billion's table as a box: extents (m) and thickness below the top (the protocol's grid)."""
 
-FIELDS = ("frame", "row", "scene", "score", "width", "label", "colliding", "grasping", "success", "object",
+FIELDS = ("frame", "row", "scene", "score", "opening", "label", "colliding", "grasping", "success", "object",
           "protocol_collision", "empty", "min_mu")
 
 
@@ -104,7 +105,7 @@ def label_frame(source: Any, predictions: str, key: str, proto: Protocol = Proto
     n = len(rows)
     out: dict[str, Any] = {"frame": np.full(n, key), "row": np.asarray(row_ids, np.int64),
                            "scene": np.full(n, int(source.group_of(key).split("_")[-1]), np.int64),
-                           "score": rows[:, 0].astype(np.float64), "width": rows[:, 1].astype(np.float64),
+                           "score": rows[:, 0].astype(np.float64), "opening": rows[:, 1].astype(np.float64),
                            "warnings": warn}
     if n:
         frame = source.frame(key, proto)

@@ -6,8 +6,9 @@ from, its object library). Predictions live in a folder with one file per view, 
 
 * ``%06d.npy``: (n, 17) GraspNet-1Billion rows (score, width, height, depth, R row-major with
   columns approach / width / height, translation, object id); or
-* ``%06d.npz``: ours, ``cam_from_grasp`` (n, 4, 4) Panda hand poses (ACRONYM frame), ``width`` (n,)
-  and ``score`` (n,), converted with :func:`grasplab_core.grasps.pose_to_graspnet`.
+* ``%06d.npz``: ours, ``cam_from_grasp`` (n, 4, 4) Panda hand poses (ACRONYM frame), ``opening`` (n,)
+  the gripper opening, m (the rows' width) and ``score`` (n,), converted with
+  :func:`grasplab_core.grasps.pose_to_graspnet` (a file of version 1 names the opening ``width``).
 
 **GraspNet-1Billion** (``--graspnet-root ROOT --camera realsense|kinect``): the published layout
 (``scenes/scene_%04d/<camera>/annotations/%04d.xml``, ``camera_poses.npy``, ``cam0_wrt_table.npy``,
@@ -53,8 +54,8 @@ def load_rows(path: Path) -> tuple[np.ndarray, np.ndarray, list[str]]:
         return *none, [f"{path}: missing, the frame scores 0"]
     try:
         if path.suffix == ".npz":
-            z = read_artefact(path, "grasps", ("cam_from_grasp", "width", "score"))
-            rows = pose_to_graspnet(z["cam_from_grasp"], z["width"], z["score"])
+            z = read_artefact(path, "grasps", ("cam_from_grasp", "opening", "score"))
+            rows = pose_to_graspnet(z["cam_from_grasp"], z["opening"], z["score"])
         else:
             rows = read_artefact(path, "graspnet_rows")[""]
     except InputError as e:  # any unreadable or malformed file: the frame scores zero
@@ -311,7 +312,7 @@ _TABLES: dict[float, _Table] = {}
 def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = MAX_OPENING) -> int:
     """Predictions from a views store's own ground truth (valid grasps) in our ``.npz`` format.
 
-    Every view gets its valid (``col_label <= 0``) grasps with the Panda opening as width and a
+    Every view gets its valid (``col_label <= 0``) grasps with the Panda opening as ``opening`` and a
     seeded random score; returns the number of files written. The AP of this oracle is the
     ceiling a perfect predictor of the dataset's labels reaches under the GraspNet protocol.
     """
@@ -328,7 +329,7 @@ def write_oracle(views: str, out: str | Path, seed: int = 0, opening: float = MA
         g = r[i]["grasps"]
         ok = g["col_label"] <= 0
         write_artefact(out / f"{i:06d}.npz", "grasps", {
-            "cam_from_grasp": g["cam_from_grasp"][ok].astype(np.float64), "width": np.full(int(ok.sum()), opening),
+            "cam_from_grasp": g["cam_from_grasp"][ok].astype(np.float64), "opening": np.full(int(ok.sum()), opening),
             "score": rng.random(int(ok.sum()))})
     from grasplab_core.predictions import write_manifest
 

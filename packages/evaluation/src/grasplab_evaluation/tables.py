@@ -444,9 +444,9 @@ def _ap_info(report: dict[str, Any]) -> dict[str, Any]:
     pred = _json(Path(str(report.get("predictions", ""))) / "predict.json") or {}
     settings = {k: pred.get(k) for k in ("model", "collision", "s_high", "s_low") if pred.get(k) is not None}
     o = pred.get("opening")
-    settings["width"] = ("not recorded" if not pred else "predicted opening, min(w + 0.005, 0.08)" if o == "predicted"
-                         else f"fixed {o} m opening" if isinstance(o, int | float) and not isinstance(o, bool)
-                         else "decoded width")
+    settings["opening"] = ("not recorded" if not pred else "predicted opening, min(w + 0.005, 0.08)" if o == "predicted"
+                           else f"fixed {o} m opening" if isinstance(o, int | float) and not isinstance(o, bool)
+                           else "predicted contact width" if o == "contact" else "decoded opening")
     if pred.get("checkpoint"):
         info = checkpoint_info(pred["checkpoint"])
         settings.update({k: info.get(k) for k in ("preset", "steps", "batch") if info.get(k) is not None})
@@ -479,7 +479,7 @@ def ap_table(reports: dict[str, str | Path], profile: str | None = None) -> tupl
     """Markdown and data of an AP table (Tables 5.1-5.3 layout) from ``evaluation ap`` reports.
 
     The table records each row's dataset (embedded views store or GraspNet-1Billion, split,
-    scenes, views), its prediction settings (width convention, collision filter, thresholds) and
+    scenes, views), its prediction settings (gripper opening convention, collision filter, thresholds) and
     training (preset, steps), and marks the thesis' columns "not comparable" with the reasons when
     they differ from the thesis' (GraspNet-1Billion test scenes, full training).
 
@@ -508,7 +508,7 @@ def ap_table(reports: dict[str, str | Path], profile: str | None = None) -> tupl
             s = info["settings"]
             data_md.append(f"| {name} | {split} | {info['dataset']}" + (f" ({info['camera']})" if info.get("camera") else "")
                            + f" | {info.get('scenes') or '?'} | {info.get('views') or '?'} | {s.get('preset', '?')} | "
-                           f"{s.get('steps', '?')} | {s['width']}; " + _settings_line(
+                           f"{s.get('steps', '?')} | {s['opening']}; " + _settings_line(
                                collision=s.get("collision"), thresholds=f"{s['s_high']}/{s['s_low']}" if "s_high" in s
                                else None) + " |")
         th = thesis.AP_TABLES.get(name, {})
@@ -530,7 +530,7 @@ def ap_table(reports: dict[str, str | Path], profile: str | None = None) -> tupl
              "| model | seen | similar | novel | thesis seen | thesis similar | thesis novel | comparable with the thesis |",
              "|---|---|---|---|---|---|---|---|", *rows_md, "",
              "### Data and settings of each row", "",
-             "| model | split | dataset | scenes | views | preset | steps | width; settings |",
+             "| model | split | dataset | scenes | views | preset | steps | opening; settings |",
              "|---|---|---|---|---|---|---|---|", *data_md]
     return "\n".join(lines) + "\n", data
 

@@ -296,13 +296,13 @@ def _depth_options(f):  # noqa: ANN001, ANN202 - shared click options for a real
 
 
 def _opening(value: str) -> float | str:
-    """--opening: a width in m, 'predicted' or 'contact'."""
+    """--opening: an opening in m, 'predicted' or 'contact'."""
     if value in ("predicted", "contact"):
         return value
     try:
         w = float(value)
     except ValueError:
-        raise click.BadParameter(f"{value!r}: a width in m, 'predicted' or 'contact'", param_hint="'--opening'") from None
+        raise click.BadParameter(f"{value!r}: an opening in m, 'predicted' or 'contact'", param_hint="'--opening'") from None
     if not 0 < w <= 0.1:
         raise click.BadParameter(f"{w}: an opening in (0, 0.1] m", param_hint="'--opening'")
     return w
@@ -332,8 +332,9 @@ def _opening(value: str) -> float | str:
 @click.option("--split", help="--data: refuse a store rendered from scenes of another split (seen | similar | novel); "
               "--graspnet-root: the split to predict (seen | similar | novel | test | train).")
 @click.option("--opening", default=str(MAX_OPENING), show_default=True,
-              help="Contact-GraspNet: the width written: an opening in m (the Panda approaches open), 'predicted' "
-                   "(the reference's min(w + 0.005, 0.08) of the predicted width) or 'contact' (the predicted width).")
+              help="Contact-GraspNet: the gripper opening written: in m (the Panda approaches open), 'predicted' "
+                   "(the reference's min(w + 0.005, 0.08) of the predicted contact width) or 'contact' (the predicted "
+                   "contact width itself; it is also written as contact_width).")
 @click.option("--points", default=20000, show_default=True, type=click.IntRange(min=1),
               help="--depth / --graspnet-root: points sampled from each depth image.")
 @click.option("--seed", default=0, show_default=True)
@@ -420,7 +421,7 @@ def _predict_depth(checkpoint: str, depth: str, K: str | None, segmap: str | Non
                             opening=opening, features=feats)
     secs = time.perf_counter() - t
     save_grasps(out, g)
-    click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, width, score, contact, "
+    click.echo(f"{len(g['score'])} grasps in {secs:.2f} s -> {out} (cam_from_grasp, opening, score, contact, "
                f"segment); picture: models show --grasps {out} --depth {depth} --K {K} --out grasps.png")
 
 
@@ -505,7 +506,7 @@ def _view(data: str, view: int, images: bool = False) -> dict:
 
 
 def _proposals(path: str) -> tuple[object, object]:
-    """(cam_from_grasp (P, 4, 4), width (P,)) from a grasps .npz or a GraspNet (P, 17) .npy."""
+    """(cam_from_grasp (P, 4, 4), opening (P,) m) from a grasps .npz or a GraspNet (P, 17) .npy (its width column)."""
     from pathlib import Path
 
     from grasplab_core.artefacts import read_artefact
@@ -516,9 +517,9 @@ def _proposals(path: str) -> tuple[object, object]:
         return pose, width
     import numpy as np
 
-    z = read_artefact(path, "grasps", ("cam_from_grasp", "width"), require=("cam_from_grasp",))  # width: MAX_OPENING
+    z = read_artefact(path, "grasps", ("cam_from_grasp", "opening"), require=("cam_from_grasp",))  # else MAX_OPENING
     pose = z["cam_from_grasp"]
-    return pose, z["width"] if "width" in z else np.full(len(pose), MAX_OPENING)
+    return pose, z["opening"] if "opening" in z else np.full(len(pose), MAX_OPENING)
 
 
 @cli.command()
@@ -548,7 +549,7 @@ def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, dep
     from grasplab_models.predict import save_grasps
 
     read_checkpoint(checkpoint, "collision-graspnet", "`models classify`")
-    pose, width = _proposals(grasps_path)
+    pose, opening = _proposals(grasps_path)
     if data is not None:
         pts = _view(data, view)["points"]
     elif depth is not None and K is not None:
@@ -561,7 +562,7 @@ def classify(checkpoint: str, grasps_path: str, data: str | None, view: int, dep
     score = run(load_checkpoint(checkpoint), pts, pose)
     secs = time.perf_counter() - t
     col = score >= threshold
-    save_grasps(out, {"cam_from_grasp": np.asarray(pose), "width": np.asarray(width), "score": score,
+    save_grasps(out, {"cam_from_grasp": np.asarray(pose), "opening": np.asarray(opening), "score": score,
                       "colliding": col})
     click.echo(f"{int(col.sum())} of {len(col)} proposals colliding at p >= {threshold} "
                f"({len(col) / max(secs, 1e-9):.0f} proposals/s) -> {out}")

@@ -16,7 +16,7 @@ import torch
 from grasplab_core.reader import ViewReader
 from torch.utils.data import Dataset
 
-GRASP_KEYS = ("cam_from_grasp", "contacts", "width", "col_label")
+GRASP_KEYS = ("cam_from_grasp", "contacts", "contact_width", "col_label")
 FRAMES = ("camera", "plane")
 """Input frames of the grasp generators: ``camera`` (the reference: camera frame, mean-centred) or
 ``plane`` (:func:`plane_frame`: z along the support plane's normal, origin on the plane)."""
@@ -223,7 +223,7 @@ def collate_views(items: list[dict[str, Any]]) -> dict[str, Any]:
             continue
         vals = [it[k] for it in items]
         out[k] = torch.stack(vals) if isinstance(vals[0], torch.Tensor) else torch.tensor(vals)
-    gmax = max(len(it["grasps"]["width"]) for it in items)
+    gmax = max(len(it["grasps"]["contact_width"]) for it in items)
     mask = torch.zeros(len(items), gmax, dtype=torch.bool)
     grasps = {}
     for k in GRASP_KEYS:

@@ -45,7 +45,7 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
         collision: optional post-filter: 'mfcm', a Collision-GraspNet run, or a function from
             :func:`grasplab_models.predict.collision_post_filter`.
         points: cloud size sampled from the depth image (the thesis' 20000).
-        opening: the ``width`` written (:func:`~grasplab_models.contact.net.apply_opening`): a
+        opening: the ``opening`` written (:func:`~grasplab_models.contact.net.apply_opening`): a
             fixed opening (the Panda approaches open, 0.08), 'predicted' or 'contact'; the
             predicted contact width is kept as ``contact_width``.
         features: (H, W, C) per-pixel feature channels aligned with the depth (the GraspNet-CRV
@@ -53,7 +53,7 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
             sampled pixels.
 
     Returns:
-        ``cam_from_grasp`` (G, 4, 4), ``width`` (G,), ``contact_width`` (G,), ``score`` (G,),
+        ``cam_from_grasp`` (G, 4, 4), ``opening`` (G,) m, ``contact_width`` (G,) m, ``score`` (G,),
         ``contact`` (G, 3), ``segment`` (G,) int64, ``rows`` (G, 17) GraspNet-1Billion rows, and
         ``points`` (N, 3) / ``point_labels`` (N,) the cloud used.
     """
@@ -96,16 +96,15 @@ def predict_observation(model: Any, obs: Observation, n_grasps: int = 2048, loca
     out["cam_from_grasp"] = out["cam_from_grasp"].reshape(-1, 4, 4)
     out["contact"] = out["contact"].reshape(-1, 3)
     out = apply_opening(out, opening)
-    out.pop("opening")
     if collision is not None:
         from grasplab_models.predict import collision_post_filter
 
         check = collision_post_filter(collision) if isinstance(collision, str) else collision
-        col = check(pts, out["cam_from_grasp"], out["width"])
+        col = check(pts, out["cam_from_grasp"], out["opening"])
         out = {k: v[~col] for k, v in out.items()}
     from grasplab_core.grasps import pose_to_graspnet
 
-    out["rows"] = pose_to_graspnet(out["cam_from_grasp"], out["width"], out["score"])  # GraspNet-1Billion (G, 17)
+    out["rows"] = pose_to_graspnet(out["cam_from_grasp"], out["opening"], out["score"])  # GraspNet-1Billion (G, 17)
     out["points"], out["point_labels"] = pts, labels
     return out
 
@@ -129,12 +128,12 @@ def read_feature_image(path: str | Path, shape: tuple[int, ...]) -> np.ndarray:
     return img
 
 
-def fork_polylines(cam_from_grasp: np.ndarray, width: np.ndarray) -> np.ndarray:
-    """(G, 6, 3) camera-frame vertices of each gripper's fork: stem, palm bar, two fingers."""
+def fork_polylines(cam_from_grasp: np.ndarray, opening: np.ndarray) -> np.ndarray:
+    """(G, 6, 3) camera-frame vertices of each gripper's fork opened to ``opening`` (G,) m: stem, palm bar, two fingers."""
     from grasplab_core import gripper as G
     from grasplab_core.grasps import transform_points
 
-    w = np.asarray(width, float)[:, None] / 2
+    w = np.asarray(opening, float)[:, None] / 2
     z0, z1 = G.FINGER_BASE_DEPTH, G.TIP_DEPTH
     zeros = np.zeros_like(w)
     # tip L, base L, stem top, base R, tip R, plus the hand origin (stem bottom)
@@ -148,7 +147,7 @@ def plot_grasps(grasps: dict[str, np.ndarray], K: np.ndarray, out: str | Path, i
     """PNG from the camera: the depth (or the cloud) in grey, grippers coloured by score.
 
     Args:
-        grasps: as written by ``predict`` (``cam_from_grasp``, ``width``, ``score``; ``points``
+        grasps: as written by ``predict`` (``cam_from_grasp``, ``opening``, ``score``; ``points``
             optional when ``depth`` is given).
         K: (3, 3) intrinsics; image_size: (H, W).
     """
@@ -168,7 +167,7 @@ def plot_grasps(grasps: dict[str, np.ndarray], K: np.ndarray, out: str | Path, i
         uv = p[:, :2] / p[:, 2:3] * [K[0, 0], K[1, 1]] + [K[0, 2], K[1, 2]]
         ax.scatter(uv[:, 0], uv[:, 1], s=0.3, c=p[:, 2], cmap="gray_r")
     order = np.argsort(-grasps["score"])[:max_grasps]
-    lines = fork_polylines(grasps["cam_from_grasp"][order], grasps["width"][order])
+    lines = fork_polylines(grasps["cam_from_grasp"][order], grasps["opening"][order])
     scores = grasps["score"][order]
     norm = matplotlib.colors.Normalize(vmin=float(scores.min()) if len(scores) else 0, vmax=1.0)
     for poly, s in zip(lines, scores, strict=True):

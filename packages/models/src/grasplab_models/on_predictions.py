@@ -106,7 +106,8 @@ def subset(labels: dict[str, np.ndarray], max_samples: int | None, seed: int,
 
 
 def read_poses(path: Path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(len(rows), 4, 4) camera-frame Panda poses and widths of rows of a prediction file (ours or GraspNet rows).
+    """(len(rows), 4, 4) camera-frame Panda poses and (len(rows),) gripper openings (m) of rows of a prediction
+    file (ours, or GraspNet rows: their width column).
 
     Raises:
         InputError: the file is unreadable or has fewer rows than the labels name.
@@ -115,14 +116,14 @@ def read_poses(path: Path, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     from grasplab_core.grasps import graspnet_to_pose
 
     if Path(path).suffix == ".npy":
-        pose, width, _ = graspnet_to_pose(read_artefact(path, "graspnet_rows")[""])
+        pose, opening, _ = graspnet_to_pose(read_artefact(path, "graspnet_rows")[""])
     else:
-        z = read_artefact(path, "grasps", ("cam_from_grasp", "width"))
-        pose, width = z["cam_from_grasp"].astype(np.float64), z["width"].astype(np.float64)
+        z = read_artefact(path, "grasps", ("cam_from_grasp", "opening"))
+        pose, opening = z["cam_from_grasp"].astype(np.float64), z["opening"].astype(np.float64)
     if len(rows) and int(rows.max()) >= len(pose):
         raise InputError(f"{path}: {len(pose)} grasps, the labels name row {int(rows.max())}; label the predictions "
                          "again (`evaluation label-predictions`) after predicting")
-    return pose[rows], np.broadcast_to(width, (len(pose),))[rows]
+    return pose[rows], np.broadcast_to(opening, (len(pose),))[rows]
 
 
 def _by_frame(frames: Any, predictions: str | Path, labels: dict[str, np.ndarray], idx: np.ndarray):  # noqa: ANN202
@@ -132,8 +133,8 @@ def _by_frame(frames: Any, predictions: str | Path, labels: dict[str, np.ndarray
             raise InputError(f"the labels name frame {key}, which these frames do not have; give the data the "
                              "predictions were made on")
         m = idx[labels["frame"][idx] == key]
-        pose, width = read_poses(frames.prediction_path(predictions, key), labels["row"][m])
-        yield key, m, frames.observation(key), pose, width
+        pose, opening = read_poses(frames.prediction_path(predictions, key), labels["row"][m])
+        yield key, m, frames.observation(key), pose, opening
 
 
 def _run_info(checkpoint: str | Path) -> dict[str, Any]:
@@ -174,13 +175,13 @@ def classify_predictions(method: str, frames: Any, predictions: str | Path, labe
     pos = {int(j): k for k, j in enumerate(idx)}
     t = time.perf_counter()
     n_frames = len(np.unique(labels["frame"][idx]))
-    for _key, m, obs, pose, width in tqdm(_by_frame(frames, predictions, labels, idx), total=n_frames,
-                                           desc=f"classify {info['preset']}", unit="frame", disable=not progress):
+    for _key, m, obs, pose, opening in tqdm(_by_frame(frames, predictions, labels, idx), total=n_frames,
+                                             desc=f"classify {info['preset']}", unit="frame", disable=not progress):
         k = np.array([pos[int(j)] for j in m])
         if model is not None:
             score[k] = classify(model, obs["points"], pose)
             continue
-        rows = pose_to_graspnet(pose, width)
+        rows = pose_to_graspnet(pose, opening)
         r = mfcm_scores(obs["points"], rows, cfg) if method == "mfcm" else \
             occlusion_scores(obs["points"], rows, obs["depth"], obs["K"], cfg)
         raw[k] = r

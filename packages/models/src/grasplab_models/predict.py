@@ -1,7 +1,7 @@
 """Predictions of either grasp generator on every view of a views store, the one loop for both.
 
 Writes ``OUT/%06d.npz`` per view (core's ``grasps`` kind, camera frame of that view: ``cam_from_grasp``
-(G, 4, 4), ``width`` (G,) m the gripper opening checked by the evaluation, ``score`` (G,), GraspNet
+(G, 4, 4), ``opening`` (G,) m the gripper opening checked by the evaluation, ``score`` (G,), GraspNet
 ``rows`` (G, 17), and Contact-GraspNet's ``contact`` / ``contact_width``) and the folder's manifest
 (:mod:`grasplab_core.predictions`), optionally after a collision post-filter (MFCM or
 Collision-GraspNet) that drops grasps called colliding.
@@ -22,7 +22,7 @@ MODELS = ("contact-graspnet", "graspnet")
 
 
 def collision_post_filter(method: str) -> Any:
-    """A function ``(points (N, 3), cam_from_grasp (P, 4, 4), width (P,)) -> (P,) bool colliding``.
+    """A function ``(points (N, 3), cam_from_grasp (P, 4, 4), opening (P,) m) -> (P,) bool colliding``.
 
     Args:
         method: 'mfcm' (graspnet-baseline's model-free detector, §4.1.1.3) or a Collision-GraspNet
@@ -68,8 +68,7 @@ def _contact_predictor(checkpoint: str | Path, data: str | Path, n_grasps: int, 
             feats = item["point_features"]
         g = predict_view(model, item["points"], n_grasps, s_high=s_high, s_low=s_low, seed=i, features=feats)
         g = apply_opening(g, opening)
-        g.pop("opening")
-        return {**g, "rows": pose_to_graspnet(g["cam_from_grasp"], g["width"], g["score"])}
+        return {**g, "rows": pose_to_graspnet(g["cam_from_grasp"], g["opening"], g["score"])}
 
     return one, {"n_grasps": n_grasps, "s_high": s_high, "s_low": s_low, "opening": opening}
 
@@ -90,7 +89,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         n_grasps, s_high, s_low, opening: Contact-GraspNet only (the GraspNet baseline decodes its own
             widths and keeps its decoded grasps). n_grasps: grasps per view (the thesis fills up to
             2048, §4.1.2.3); s_high, s_low: the inference thresholds (thesis: 0.23 / 0.19; its best run
-            0.18 / 0.15); opening: the ``width`` written (what the evaluation and the collision filter
+            0.18 / 0.15); opening: the ``opening`` written (what the evaluation and the collision filter
             check; :func:`~grasplab_models.contact.net.apply_opening`): a fixed opening (the Panda
             approaches fully open, :data:`~grasplab_core.gripper.MAX_OPENING`, and closes on the object:
             the predicted contact distance would put the fingers on the surface and count as a
@@ -126,7 +125,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
         g = one(item, i)
         if check is not None:
             tf = time.perf_counter()
-            keep = ~check(item["points"], g["cam_from_grasp"], g["width"])
+            keep = ~check(item["points"], g["cam_from_grasp"], g["opening"])
             filter_s += time.perf_counter() - tf
             dropped += int((~keep).sum())
             g = {k: v[keep] for k, v in g.items()}

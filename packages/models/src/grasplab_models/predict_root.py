@@ -165,7 +165,7 @@ def predict_graspnet_root(checkpoint: str | Path, root: str | Path, camera: str,
             pts, _ = obs.points(points, seed=fs)
             g = predict_graspnet_view(model, pts, seed=fs)
             if check is not None and len(g["score"]):
-                keep = ~check(pts, g["cam_from_grasp"], g["width"])
+                keep = ~check(pts, g["cam_from_grasp"], g["opening"])
                 g = {k: v[keep] for k, v in g.items()}
             rows = g["rows"]
         else:

@@ -71,7 +71,7 @@ def scenes_store_path(dataset: str | Path) -> Path:
     return p / "scenes.zarr" if (p / "scenes.zarr").exists() else p
 
 
-GRASP_KEYS = ("world_from_grasp", "contacts", "width", "col_label", "col_kind", "collision_free", "source_grasp")
+GRASP_KEYS = ("world_from_grasp", "contacts", "contact_width", "col_label", "col_kind", "collision_free", "source_grasp")
 
 
 def scene_geometries(scenes: Any, scene_ids: range) -> list[tuple[list[tuple[np.ndarray, np.ndarray, int]], dict[str, np.ndarray], slice]]:
@@ -161,7 +161,7 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
     row[keep] = np.arange(len(keep))
     pg = np.where(point_grasp >= 0, row[np.maximum(point_grasp, 0)], -1).astype(np.int32)
     vg = {"cam_from_grasp": (cam_from_world @ grasps["world_from_grasp"][keep].astype(np.float64)).astype(np.float32),
-          "contacts": contacts[keep].astype(np.float32), "width": grasps["width"][keep],
+          "contacts": contacts[keep].astype(np.float32), "contact_width": grasps["contact_width"][keep],
           "col_label": grasps["col_label"][keep], "visible": visible[keep],
           "scene_grasp": (grasp_start + keep).astype(np.int64)}
     return {"depth": depth, "segmentation": seg, "points": pts.astype(np.float32), "point_instance": inst,
@@ -220,7 +220,7 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
     small = {"scene_index": np.repeat(np.asarray(scene_ids, np.int64), cfg.views_per_scene),
              "intrinsics": np.stack([v["intrinsics"] for v in views]),
              "world_from_cam": np.stack([v["world_from_cam"] for v in views]),
-             "n_grasps": np.array([len(v["grasps"]["width"]) for v in views], np.int64)}
+             "n_grasps": np.array([len(v["grasps"]["contact_width"]) for v in views], np.int64)}
     for key in views[0]["grasps"]:
         small[f"grasps/{key}"] = np.concatenate([v["grasps"][key] for v in views])
     for v in views:

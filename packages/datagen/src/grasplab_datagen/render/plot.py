@@ -38,7 +38,7 @@ def plot_view(store_path: str | Path, view: int, out: str | Path) -> Path:
     ax[2].scatter(u[neg], w[neg], s=0.2, c="0.6")
     ax[2].scatter(u[~neg], w[~neg], s=0.8, c="tab:green")
     g = v["grasps"]
-    if len(g["width"]):
+    if len(g["contact_width"]):
         c = g["contacts"].reshape(-1, 3)
         cu = K[0, 0] * c[:, 0] / c[:, 2] + K[0, 2]
         cv = K[1, 1] * c[:, 1] / c[:, 2] + K[1, 2]
@@ -47,7 +47,7 @@ def plot_view(store_path: str | Path, view: int, out: str | Path) -> Path:
     ax[2].set_xlim(0, v["depth"].shape[1])
     ax[2].set_ylim(v["depth"].shape[0], 0)
     ax[2].set_aspect("equal")
-    ax[2].set_title(f"{len(pts)} points, {int((~neg).sum())} positive (green), {len(g['width'])} grasps")
+    ax[2].set_title(f"{len(pts)} points, {int((~neg).sum())} positive (green), {len(g['contact_width'])} grasps")
     if (g["col_label"] == 1).any():
         ax[2].legend(loc="lower right", fontsize=8)
     for a in ax:

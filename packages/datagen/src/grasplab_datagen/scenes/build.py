@@ -127,7 +127,7 @@ def make_part(args: tuple[dict[str, Any], list[str], str, int]) -> dict[str, Any
     p = cfg.scenes_per_part
     scenes = [make_scene(cfg, names, k) for k in range(i * p, min((i + 1) * p, cfg.scenes))]
     arrays: dict[str, np.ndarray] = {"n_objects": np.array([len(s["objects"]["object_index"]) for s in scenes]),
-                                     "n_grasps": np.array([len(s["grasps"]["width"]) for s in scenes])}
+                                     "n_grasps": np.array([len(s["grasps"]["contact_width"]) for s in scenes])}
     for group in ("objects", "grasps"):
         for key in scenes[0][group]:
             arrays[f"{group}/{key}"] = np.concatenate([s[group][key] for s in scenes])

@@ -29,7 +29,7 @@ from grasplab_core.grasps import TRUST_ANGLE, TRUST_TRANSLATION, perturbation_mo
 from grasplab_datagen.scenes.collide import SceneCollider
 from grasplab_datagen.scenes.compose import Composition
 
-GRASP_FIELDS = ("world_from_grasp", "contacts", "width", "scene_object", "object_grasp", "physics_success",
+GRASP_FIELDS = ("world_from_grasp", "contacts", "contact_width", "scene_object", "object_grasp", "physics_success",
                 "collision_free", "col_label", "col_kind", "source_grasp")
 
 
@@ -56,7 +56,7 @@ class SceneGrasps:
     stats: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
-        return len(self.arrays["width"])
+        return len(self.arrays["contact_width"])
 
 
 def perturbations(world_from_grasp: np.ndarray, rng: np.random.Generator, cfg: PerturbConfig) -> np.ndarray:
@@ -66,7 +66,7 @@ def perturbations(world_from_grasp: np.ndarray, rng: np.random.Generator, cfg: P
 
 
 def _empty() -> dict[str, np.ndarray]:
-    return {"world_from_grasp": np.zeros((0, 4, 4)), "contacts": np.zeros((0, 2, 3)), "width": np.zeros(0),
+    return {"world_from_grasp": np.zeros((0, 4, 4)), "contacts": np.zeros((0, 2, 3)), "contact_width": np.zeros(0),
             "scene_object": np.zeros(0, np.int32), "object_grasp": np.zeros(0, np.int64)}
 
 
@@ -76,7 +76,7 @@ def candidate_grasps(comp: Composition) -> dict[str, np.ndarray]:
     for k, (a, pose) in enumerate(zip(comp.assets, comp.world_from_object, strict=True)):
         c = transform_points(pose, a.contacts)
         parts.append({"world_from_grasp": pose @ a.obj_from_grasp, "contacts": c,
-                      "width": np.linalg.norm(c[:, 0] - c[:, 1], axis=1),
+                      "contact_width": np.linalg.norm(c[:, 0] - c[:, 1], axis=1),
                       "scene_object": np.full(len(c), k, np.int32), "object_grasp": a.object_grasp})
     if not parts:
         return _empty()
@@ -109,7 +109,7 @@ def label_scene(comp: Composition, support_extents: np.ndarray, world_from_suppo
                              [(a.vertices, a.bvh, p, a.box_tree)
                               for a, p in zip(comp.assets, comp.world_from_object, strict=True)],
                              support_clearance=support_clearance)
-    n = len(cand["width"])
+    n = len(cand["contact_width"])
     skip = None if check_own_object else cand["scene_object"]
     coll = collider.collides(cand["world_from_grasp"], skip_object=skip)
     free_idx, coll_idx = np.flatnonzero(~coll), np.flatnonzero(coll)
@@ -195,7 +195,7 @@ def _col_rows(cand: dict[str, np.ndarray], valid: np.ndarray, colliding: np.ndar
     pert = {
         "world_from_grasp": motion @ cand["world_from_grasp"][src],
         "contacts": transform_points(motion, cand["contacts"][src]),
-        "width": cand["width"][src],
+        "contact_width": cand["contact_width"][src],
         "scene_object": cand["scene_object"][src],
         "object_grasp": np.full(len(src), -1, np.int64),
     }

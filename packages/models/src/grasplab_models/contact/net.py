@@ -144,9 +144,9 @@ def gripper_opening(width: np.ndarray) -> np.ndarray:
 
 
 def apply_opening(grasps: dict[str, np.ndarray], opening: float | str | None) -> dict[str, np.ndarray]:
-    """Choose the ``width`` a prediction writes (what the evaluation and the collision checks see).
+    """Choose the ``opening`` a prediction writes (what the evaluation and the collision checks see).
 
-    The predicted contact width is kept as ``contact_width``. ``opening``: a number (m; the Panda
+    The predicted contact width stays ``contact_width``. ``opening``: a number (m; the Panda
     approaches fully open, 0.08, and closes on the object), ``'predicted'`` (the reference's
     opening for the prediction, ``min(w + 0.005, 0.08)``) or ``'contact'`` / None (the predicted
     contact width itself).
@@ -155,15 +155,15 @@ def apply_opening(grasps: dict[str, np.ndarray], opening: float | str | None) ->
         ValueError: another string.
     """
     out = dict(grasps)
-    out["contact_width"] = np.asarray(grasps["width"], np.float64)
+    out["contact_width"] = np.asarray(grasps["contact_width"], np.float64)
     if opening is None or opening == "contact":
-        return out
-    if opening == "predicted":
-        out["width"] = gripper_opening(out["contact_width"])
+        out["opening"] = out["contact_width"].copy()
+    elif opening == "predicted":
+        out["opening"] = gripper_opening(out["contact_width"])
     elif isinstance(opening, str):
-        raise ValueError(f"opening {opening!r}: a width in m, 'predicted' or 'contact'")
+        raise ValueError(f"opening {opening!r}: an opening in m, 'predicted' or 'contact'")
     else:
-        out["width"] = np.full(len(out["contact_width"]), float(opening))
+        out["opening"] = np.full(len(out["contact_width"]), float(opening))
     return out
 
 
@@ -311,7 +311,7 @@ def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: d
         second = (centres - c[..., 1, :]).norm(dim=-1) < (centres - c[..., 0, :]).norm(dim=-1)
         baseline = torch.where(second[..., None], -baseline, baseline)
     return {"positive": valid, "approach": g[..., :3, 2], "baseline": baseline,
-            "width": grasps["width"][bidx, j].float()}
+            "width": grasps["contact_width"][bidx, j].float()}
 
 
 @torch.no_grad()
@@ -327,8 +327,8 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 204
         features: (N, C) per-point feature channels for a model trained with them (CRV).
 
     Returns:
-        ``cam_from_grasp`` (G, 4, 4), ``width`` (G,) the predicted contact width (its bin value,
-        m), ``opening`` (G,) the reference's gripper opening for it (``min(w + 0.005, 0.08)``),
+        ``cam_from_grasp`` (G, 4, 4), ``contact_width`` (G,) the predicted contact width (its bin
+        value, m), ``opening`` (G,) the reference's gripper opening for it (``min(w + 0.005, 0.08)``),
         ``score`` (G,), ``contact`` (G, 3).
     """
     from grasplab_core.grasps import pose_from_contact
@@ -366,5 +366,5 @@ def predict_view(model: ContactGraspNet, points: np.ndarray, n_grasps: int = 204
         cam_from_in = np.linalg.inv(in_from_cam)
         pose = cam_from_in @ pose
         c = c @ cam_from_in[:3, :3].T + cam_from_in[:3, 3]
-    return {"cam_from_grasp": pose, "width": w[pick], "opening": gripper_opening(w[pick]), "score": s[pick],
+    return {"cam_from_grasp": pose, "contact_width": w[pick], "opening": gripper_opening(w[pick]), "score": s[pick],
             "contact": c[pick]}

@@ -1,7 +1,7 @@
 """Train Contact-GraspNet on views shards and write its predictions for the evaluation package.
 
 Labels come from the shards' contact mapping (r = 0.005): a centre is positive when its point
-inherits a collision-free grasp, whose approach, baseline and width are the targets. Scenes are
+inherits a collision-free grasp, whose approach, baseline and contact width are the targets. Scenes are
 split as for Collision-GraspNet (the last 10 % held out). Run folder: ``config.json``,
 ``checkpoint.pt`` (model, optimiser, step, config, schema version; atomic), ``log.jsonl``,
 ``curves.png``, ``metrics.json``.

@@ -251,7 +251,7 @@ def graspnet_labels(cfg: GraspNetConfig, seeds: torch.Tensor, seed_instance: tor
 
     Returns:
         objectness (B, M) long; labelled (B, M) bool; view_target (B, M, V); view, angle, depth
-        (B, M) long; width (B, M); tolerance (B, M); rot (B, M, 3, 3) the matched template
+        (B, M) long; width (B, M) the grasp's contact width (the store's contact_width); tolerance (B, M); rot (B, M, 3, 3) the matched template
         rotation at angle 0 (what stage 2 crops with in training).
     """
     from grasplab_core.gripper import TIP_DEPTH
@@ -308,7 +308,7 @@ def graspnet_labels(cfg: GraspNetConfig, seeds: torch.Tensor, seed_instance: tor
         gsel = lg[jj]
         out["labelled"][i, sel] = True
         out["view"][i, sel], out["angle"][i, sel], out["depth"][i, sel] = lv[jj], la[jj], ld[jj]
-        out["width"][i, sel] = grasps["width"][i][keep][gsel].float()
+        out["width"][i, sel] = grasps["contact_width"][i][keep][gsel].float()
         out["tolerance"][i, sel] = torch.from_numpy(tol).float()
         ang = torch.arccos(cosv[gsel].clamp(-1, 1))
         out["view_target"][i, sel] = torch.exp(-ang ** 2 / (2 * sig ** 2)).float()

@@ -183,7 +183,8 @@ def load_graspnet(path: str | Path) -> GraspNet:
 
 @torch.no_grad()
 def predict_graspnet_view(model: GraspNet, points: np.ndarray, seed: int = 0) -> dict[str, np.ndarray]:
-    """Decoded grasps of one view's points (N, 3), camera frame, as Panda poses + GraspNet rows."""
+    """Decoded grasps of one view's points (N, 3), camera frame, as Panda poses + GraspNet rows: ``cam_from_grasp``
+    (G, 4, 4), ``opening`` (G,) m (the rows' width column), ``score`` (G,), ``rows`` (G, 17)."""
     from grasplab_core.grasps import graspnet_to_pose
 
     from grasplab_models.data import view_input
@@ -200,6 +201,6 @@ def predict_graspnet_view(model: GraspNet, points: np.ndarray, seed: int = 0) ->
         rows = rows.copy()
         rows[:, 4:13] = (cam_from_in[:3, :3] @ rows[:, 4:13].reshape(-1, 3, 3)).reshape(-1, 9)
         rows[:, 13:16] = rows[:, 13:16] @ cam_from_in[:3, :3].T + cam_from_in[:3, 3]
-    pose, width, score = graspnet_to_pose(rows) if len(rows) else (np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0))
-    return {"cam_from_grasp": pose, "width": width, "score": score, "rows": rows}
+    pose, opening, score = graspnet_to_pose(rows) if len(rows) else (np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0))
+    return {"cam_from_grasp": pose, "opening": opening, "score": score, "rows": rows}
 
