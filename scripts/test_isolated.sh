@@ -14,7 +14,7 @@ PACKAGES=("$@")
 # core's own tests run beside evaluation, which installs core with its meshes extra (models does not)
 CORE_TESTS=(tests/core/test_gripper.py tests/core/test_store.py tests/core/test_docs.py tests/core/test_artefacts.py
             tests/core/test_graspnet_layout.py tests/core/test_scene_reader.py tests/core/test_config.py
-            tests/core/test_cameras.py tests/core/test_parallel.py)
+            tests/core/test_cameras.py tests/core/test_parallel.py tests/core/test_migration.py)
 
 rm -rf "$ISO"
 mkdir -p "$ISO"
