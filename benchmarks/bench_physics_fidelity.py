@@ -47,19 +47,24 @@ ABLATIONS = {  # one constant set back at a time, on the calibration subset
     "finger friction 0.3": {"finger_friction": 0.3},
     "closing force 20 N": {"close_force": 20.0},
     "no friction anchors": {"friction_anchor": False},
+    "friction pyramid (no cone)": {"cone_friction": False},
     "Bullet margin 0.2 mm": {"margin": 0.0002},
+    "contact breaking threshold 1 cm": {"contact_threshold": 0.01},
     "shake 1 s (two periods)": {"shake_seconds": 1.0},
-    "solver 10 iterations": {"solver_iterations": 10},
+    "solver 8 iterations": {"solver_iterations": 8},
 }
 
 NEIGHBOURS = {  # the calibrated point's neighbours, on every mug grasp: how flat the optimum is
-    "shake tilt 0.30 rad": {"shake_tilt": 0.30},
-    "shake tilt 0.40 rad": {"shake_tilt": 0.40},
-    "closing force 6 N": {"close_force": 6.0},
-    "closing force 6 N, shake tilt 0.40 rad": {"close_force": 6.0, "shake_tilt": 0.40},
-    "the previous protocol (close 0.1 m/s, hold 0.1 s, settle 0.1 s, tilt 0.3)":
-        {"close_speed": 0.1, "close_hold_seconds": 0.1, "settle_seconds": 0.1, "shake_tilt": 0.3},
-    "a converged solver (50 iterations)": {"solver_iterations": 50},
+    "shake rotation 0.6 rad, tilt 0.45 rad": {"shake_rotation": 0.6, "shake_tilt": 0.45},
+    "shake rotation 0.8 rad, tilt 0.6 rad, finger friction 0.19":
+        {"shake_rotation": 0.8, "shake_tilt": 0.6, "finger_friction": 0.19},
+    "finger friction 0.17": {"finger_friction": 0.17},
+    "finger friction 0.19": {"finger_friction": 0.19},
+    "12 solver iterations": {"solver_iterations": 12},
+    "one solver step per 1/240 s in the shake (no sub-steps)": {"shake_substeps": 1},
+    "the previous default (no sub-steps, 20 iterations, shake rotation 0.4, tilt 0.35, friction 0.16)":
+        {"shake_substeps": 1, "solver_iterations": 20, "shake_rotation": 0.4, "shake_tilt": 0.35,
+         "finger_friction": 0.16},
 }
 
 

@@ -40,7 +40,7 @@ def test_heavier_and_slipperier_lowers_success():
         light = sim.label(s.obj_from_grasp).success.mean()
     with ShakeSimulator([BOX.vertices], 2.0, np.zeros(3), 0.2) as sim:
         heavy = sim.label(s.obj_from_grasp).success.mean()
-    assert light > 0.3  # sampled grasps on a light cube: many hold at the calibrated friction (0.16 effective)
+    assert light > 0.3  # sampled grasps on a light cube: many hold at the calibrated friction (0.18 effective)
     assert heavy < 0.5 * light, (light, heavy)
 
 

@@ -45,8 +45,8 @@ def test_fingers_stay_coupled_when_gravity_pulls_along_the_closing_axis():
     chord = np.array([[0.0, 0.0, -0.015], [0.0, 0.0, 0.015]]), np.array([[0.0, 0.0, 0.015], [0.0, 0.0, -0.015]])
     poses = poses_from_chords(chord[0], chord[1], np.array([0.0, 1.0]), G.PAD_DEPTH)
     heavy = trimesh.creation.box([0.04, 0.04, 0.03])
-    # friction 0.5: the shake tilts the closing axis, and at the calibrated 0.16 the 300 g box may slip out
-    # sideways (2 mu F = 2.6 N against 2.9 N of weight); what is tested here is the coupling
+    # friction 0.5: the shake tilts the closing axis, and at the calibrated 0.18 the 300 g box may slip out
+    # sideways (2 mu F = 2.9 N against 2.9 N of weight); what is tested here is the coupling
     with ShakeSimulator([heavy.vertices], 0.3, np.zeros(3), 1.0, replace(QUICK, finger_friction=0.5)) as sim:
         r = sim.label(poses)
     assert r.success.tolist() == [1, 1]
@@ -54,20 +54,25 @@ def test_fingers_stay_coupled_when_gravity_pulls_along_the_closing_axis():
     assert np.all(np.abs(r.fingers[:, 0] - r.fingers[:, 1]) < 3e-3), r.fingers  # uncoupled: about 2 cm
 
 
-def test_a_squarely_held_light_cube_stays_held_at_every_roll_with_a_converged_solver():
-    # 10 g cube, pads across two faces through its centre, 8 N at effective friction 0.16: 2.6 N of
-    # friction against 0.09 N of weight, so every roll about the closing axis must hold through the
-    # full default shake. At the default 20 solver iterations Bullet does not always converge here
-    # (roll 2.0 falls out, docs/physics.md); with 50 it must, or the contact model itself is wrong.
+def test_a_squarely_held_light_cube_stays_held_at_every_roll_at_the_default_settings():
+    # 10 g cube, pads across two faces through its centre, 8 N at effective friction 0.18: 2.9 N of
+    # friction against 0.09 N of weight (and < 0.1 N for the shake's accelerations), so every roll
+    # about the closing axis must hold through the full default shake. At one solver step per
+    # 1/240 s in the shake, Bullet lets the cube spin out at 11 of these 12 rolls (at the previous
+    # default, a gentler shake, at 3; docs/physics.md).
     cube = trimesh.creation.box([0.04, 0.04, 0.04])
-    rolls = np.array([0.0, 1.0, 2.0, 3.0])
-    poses = poses_from_chords(np.tile([[-0.02, 0.0, 0.0]], (4, 1)), np.tile([[0.02, 0.0, 0.0]], (4, 1)), rolls,
-                              np.full(4, G.PAD_DEPTH))
-    with ShakeSimulator([cube.vertices], 150 * 0.04 ** 3, np.zeros(3), 1.0,
-                        replace(PhysicsConfig(), solver_iterations=50)) as sim:
+    rolls = np.linspace(0.0, np.pi, 13)[:-1]
+    n = len(rolls)
+    poses = poses_from_chords(np.tile([[-0.02, 0.0, 0.0]], (n, 1)), np.tile([[0.02, 0.0, 0.0]], (n, 1)), rolls,
+                              np.full(n, G.PAD_DEPTH))
+    with ShakeSimulator([cube.vertices], 150 * 0.04 ** 3, np.zeros(3), 1.0, PhysicsConfig()) as sim:
         r = sim.label(poses)
-    assert r.success.tolist() == [1, 1, 1, 1]
-    assert np.all(r.shaking_angular < 0.05), r.shaking_angular  # held firmly, not caught again after a spin
+    assert r.success.tolist() == [1] * n
+    # held firmly, not caught again after a spin: the cube turns by 0.01-0.05 rad in the hand and moves
+    # under 1 mm (at 12 solver iterations one roll creeps 1.3 cm and 0.2 rad); one that spun out
+    # turns by 1.5-3 rad
+    assert np.all(r.shaking_angular < 0.1), r.shaking_angular
+    assert np.all(r.shaking_linear < 0.003), r.shaking_linear
 
 
 def test_box_held_by_friction_only_up_to_its_limit():

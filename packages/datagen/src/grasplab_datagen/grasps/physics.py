@@ -16,6 +16,8 @@ The protocol (every constant in :class:`PhysicsConfig`, saved with the labels):
    ``close_hold_seconds`` after full force, or after ``close_seconds``;
 2. **settle** with gravity on, then **shake**: the hand, held by a constraint of bounded force,
    follows a sinusoid along and about its approach axis and about its y axis, returns, settles;
+   these phases run at ``shake_substeps`` solver steps per 1/240 s (at one, Bullet lets a squarely
+   held light cube spin out of the fingers as the hand turns);
 3. **success** (ACRONYM's ``object_in_gripper``): both fingers still touch the object. An object
    that touches no part of the hand and has moved 5 cm from where it was grasped is lost, and the
    simulation of that grasp stops there.
@@ -60,7 +62,10 @@ class PhysicsConfig:
 
     Attributes:
         timestep: simulation step, s.
-        substeps: solver substeps per step.
+        substeps: solver substeps per step while closing.
+        shake_substeps: solver substeps per step once gravity is on (settle, shake, settle): the shake
+            turns the hand by up to 0.05 rad per 1/240 s step, and at that step Bullet lets a
+            squarely held 10 g cube spin out of an 8 N grip (docs/physics.md); half the step holds it.
         solver_iterations: sequential-impulse iterations per substep (always all of them).
         margin: Bullet collision margin of the object's hulls, m (the hulls are shrunk by it first;
             the hand's URDF shapes have pybullet's fixed 1 mm, :data:`URDF_MARGIN`, likewise).
@@ -79,7 +84,7 @@ class PhysicsConfig:
         shake_tilt: amplitude of the rotation about the hand's y axis, rad (GraspGen's shake axis).
         finger_friction: Coulomb friction of the finger surfaces; Bullet multiplies it with the
             object's (ACRONYM's 1.0), so this is the effective coefficient. Calibrated: FleX's
-            labels behave like 0.16 (docs/physics.md), not like the files' nominal 1.0.
+            labels behave like 0.18 (docs/physics.md), not like the files' nominal 1.0.
         spinning_friction: torsional friction of a contact, m (torque = this x normal force x the
             object's spinning friction of 1); a point contact has none, a pad of radius r about 2/3 r.
         friction_anchor: Bullet's friction anchors on the finger contacts (static friction holds a
@@ -88,6 +93,11 @@ class PhysicsConfig:
         contact_stiffness: stiffness of a finger contact, N/m; 0 = rigid (Bullet's penetration
             recovery); a rubber pad is compliant (pybullet's Panda uses 30000).
         contact_damping: damping of a compliant finger contact, N s/m.
+        contact_threshold: Bullet's contact breaking threshold, m: shapes closer than this get contact
+            points (speculative ones while apart), and every AABB is grown by it; pybullet's default
+            is 0.02.
+        cone_friction: Bullet's friction cone (exact Coulomb) rather than its pyramid of two
+            directions.
         finger_mass: kg per finger.
         hand_mass: kg.
         hold_force: maximum force of the constraint that moves the hand, N.
@@ -97,6 +107,7 @@ class PhysicsConfig:
 
     timestep: float = 1.0 / 240.0
     substeps: int = 1
+    shake_substeps: int = 2
     solver_iterations: int = 20
     margin: float = 0.001
     close_force: float = 8.0
@@ -108,13 +119,15 @@ class PhysicsConfig:
     shake_seconds: float = 0.5
     shake_hz: float = 2.0
     shake_translation: float = 0.03
-    shake_rotation: float = 0.4
-    shake_tilt: float = 0.35
-    finger_friction: float = 0.16
+    shake_rotation: float = 0.7
+    shake_tilt: float = 0.5
+    finger_friction: float = 0.18
     spinning_friction: float = 0.0
     friction_anchor: bool = True
     contact_stiffness: float = 0.0
     contact_damping: float = 0.0
+    contact_threshold: float = 0.02
+    cone_friction: bool = True
     finger_mass: float = 0.015
     hand_mass: float = 0.73
     hold_force: float = 2000.0
@@ -317,13 +330,21 @@ class ShakeSimulator:
         success = np.zeros(n, dtype=np.int64)
         failure = np.full(n, "", dtype=object)
         fingers = np.zeros((n, 2))
-        for i in range(n):
-            r = self._one(poses[i])
-            success[i] = r.pop("success")
-            failure[i] = r.pop("failure")
-            fingers[i] = r.pop("fingers")
-            for key, v in r.items():
-                out[key][i] = v
+        import gc
+
+        collecting = gc.isenabled()
+        gc.disable()  # the step loop allocates only short-lived tuples: no cycles to collect
+        try:
+            for i in range(n):
+                r = self._one(poses[i])
+                success[i] = r.pop("success")
+                failure[i] = r.pop("failure")
+                fingers[i] = r.pop("fingers")
+                for key, v in r.items():
+                    out[key][i] = v
+        finally:
+            if collecting:
+                gc.enable()
         return PhysicsResult(success, out["closing_linear"], out["closing_angular"], out["shaking_linear"],
                              out["shaking_angular"], failure.astype(str), fingers)
 
@@ -333,10 +354,14 @@ class ShakeSimulator:
         if self._shape is None:
             pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSubSteps=cfg.substeps,
                                          numSolverIterations=cfg.solver_iterations, solverResidualThreshold=0.0,
-                                         deterministicOverlappingPairs=1, physicsClientId=c)
+                                         deterministicOverlappingPairs=1,
+                                         contactBreakingThreshold=cfg.contact_threshold,
+                                         enableConeFriction=int(cfg.cone_friction), physicsClientId=c)
             self._shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self._hull_file), physicsClientId=c)
         shape = self._shape
         pb.setGravity(0, 0, 0, physicsClientId=c)
+        if cfg.shake_substeps != cfg.substeps:
+            pb.setPhysicsEngineParameter(numSubSteps=cfg.substeps, physicsClientId=c)
         quat = _quats(pose[:3, :3]).tolist()
         pos = pose[:3, 3].tolist()
         if self._object is None:  # the object body stays in the world; every grasp starts it at rest
@@ -438,6 +463,8 @@ class ShakeSimulator:
         if not gear:  # closed on nothing (or on one side only): press anyway
             squeeze_from_now()
         pb.setGravity(0, 0, -cfg.gravity, physicsClientId=c)
+        if cfg.shake_substeps != cfg.substeps:
+            pb.setPhysicsEngineParameter(numSubSteps=cfg.shake_substeps, physicsClientId=c)
         run(cfg.settle_seconds)
         run(0, targets=pose[None] @ self._shake)
         pb.changeConstraint(cid, pos, quat, maxForce=cfg.hold_force, physicsClientId=c)
