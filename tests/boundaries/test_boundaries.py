@@ -26,14 +26,14 @@ def _lint_imports():
 
 def test_import_contracts_hold():
     """import-linter: models/evaluation never import datagen nor each other; core imports none of the heavy
-    stack; models by model (the PointNet++ ops import no model, Contact-GraspNet neither of the others); no
+    stack, and dask / fcl only in the modules of its two extras, which no other core module imports; models by model (the PointNet++ ops import no model, Contact-GraspNet neither of the others); no
     import cycle in any package."""
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[2]
     r = subprocess.run([_lint_imports(), "--no-cache"], cwd=root, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "6 kept, 0 broken" in r.stdout
+    assert "8 kept, 0 broken" in r.stdout
 
 
 def test_the_no_cycles_contract_breaks_on_a_cycle_between_modules_of_a_subpackage(tmp_path):
@@ -59,6 +59,42 @@ def test_the_no_cycles_contract_breaks_on_a_cycle_between_modules_of_a_subpackag
                        text=True, env={"PYTHONPATH": str(tmp_path), "PATH": ""})
     assert r.returncode == 1, r.stdout + r.stderr
     assert "0 kept, 1 broken" in r.stdout and "No cycles are allowed in cyc.grasps" in r.stdout, r.stdout
+
+
+def test_the_extras_contracts_break_when_a_core_module_imports_an_extra_module_or_its_dependency(tmp_path):
+    """The slim-core and the two extras contracts of the root pyproject.toml, applied to a stand-in of the four
+    packages whose core store imports grasplab_core.parallel inside a function and whose collision module imports
+    dask: the parallel extra's contract is broken, naming both imports (the former ignored imports let the first
+    pass); datagen importing grasplab_core.parallel is allowed."""
+    import json
+    import tomllib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["importlinter"]
+    contracts = [c for c in config["contracts"] if c["type"] == "protected" or c["name"] == "the core contract stays slim"]
+    assert len(contracts) == 3 and not any("ignored_imports" in c for c in contracts)
+    section = "[tool.importlinter]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in config.items() if k != "contracts")
+    for c in contracts:
+        section += "\n[[tool.importlinter.contracts]]\n" + "".join(f"{k} = {json.dumps(v)}\n" for k, v in c.items())
+    for pkg in ("grasplab_core", "grasplab_datagen", "grasplab_models", "grasplab_evaluation"):
+        (tmp_path / pkg).mkdir()
+        (tmp_path / pkg / "__init__.py").write_text("")
+    core = tmp_path / "grasplab_core"
+    (core / "parallel.py").write_text("def run():\n    import threadpoolctl\n    import tqdm\n"
+                                      "    from dask.distributed import Client\n    return Client, tqdm, threadpoolctl\n")
+    (core / "collision.py").write_text("def bvh():\n    import fcl\n    import dask\n    return fcl, dask\n")
+    (core / "store.py").write_text("def f():\n    from grasplab_core import parallel\n    return parallel\n")
+    (tmp_path / "grasplab_datagen" / "build.py").write_text("from grasplab_core.parallel import run\n")
+    (tmp_path / "pyproject.toml").write_text(section)
+    r = subprocess.run([_lint_imports(), "--no-cache", "pyproject.toml"], cwd=tmp_path, capture_output=True,
+                       text=True, env={"PYTHONPATH": str(tmp_path), "PATH": ""})
+    assert r.returncode == 1, r.stdout + r.stderr
+    assert "2 kept, 1 broken" in r.stdout, r.stdout
+    assert "core's parallel extra" in r.stdout and "BROKEN" in r.stdout
+    assert "grasplab_core.store -> grasplab_core.parallel" in r.stdout, r.stdout
+    assert "grasplab_core.collision -> dask" in r.stdout, r.stdout
+    assert "grasplab_datagen" not in r.stdout.split("Broken contracts")[-1], r.stdout
 
 
 def test_models_and_evaluation_info_open_stores_through_the_schema_and_refuse_another_version(tmp_path):

@@ -25,3 +25,20 @@ class InputError(GrasplabError):
 
 class OptionError(InputError):
     """A command-line option is unusable (out of range, unknown value): a usage error, exit status 2."""
+
+
+class MissingExtraError(GrasplabError):
+    """An optional extra of grasplab-core is not installed: the message names the ``pip install`` that adds it."""
+
+
+def missing_extra(extra: str, module: str, cause: ImportError) -> MissingExtraError:
+    """The one-line error of a core module whose extra is missing (raise it ``from None``).
+
+    Args:
+        extra: the extra of ``grasplab-core`` the module needs (``parallel``, ``collision``).
+        module: the module that needs it (``grasplab_core.parallel``).
+        cause: the ImportError of the missing import; its module name goes into the message.
+    """
+    what = getattr(cause, "name", None) or str(cause)
+    return MissingExtraError(f"{module} needs {what}, which is not installed: "
+                             f"pip install 'grasplab-core[{extra}]'")

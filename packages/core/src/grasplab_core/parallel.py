@@ -12,8 +12,11 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
+from grasplab_core.errors import missing_extra
+
 T = TypeVar("T")
 R = TypeVar("R")
+EXTRA = "parallel"  # this module is core's [parallel] extra (tests/boundaries/test_dependencies.py)
 
 
 def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, scheduler: str | None = None,
@@ -29,13 +32,22 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
         scheduler: address of an existing Dask scheduler (``tcp://host:8786``); overrides ``workers``.
         desc: progress-bar label.
         progress: show a progress bar.
+
+    Raises:
+        MissingExtraError: dask.distributed, tqdm or threadpoolctl is not installed (``grasplab-core[parallel]``).
     """
-    from tqdm import tqdm
+    try:
+        from tqdm import tqdm
+    except ImportError as e:
+        raise missing_extra(EXTRA, __name__, e) from None
 
     bar = tqdm(total=len(items), desc=desc, disable=not progress, unit="it", dynamic_ncols=True)
     try:
         if scheduler is None and workers <= 1:
-            from threadpoolctl import threadpool_limits
+            try:
+                from threadpoolctl import threadpool_limits
+            except ImportError as e:
+                raise missing_extra(EXTRA, __name__, e) from None
 
             for it in items:
                 with threadpool_limits(1):
@@ -43,7 +55,10 @@ def run_tasks(fn: Callable[[T], R], items: Sequence[T], workers: int = 1, schedu
                 yield r
                 bar.update()
             return
-        from dask.distributed import Client, LocalCluster, as_completed
+        try:
+            from dask.distributed import Client, LocalCluster, as_completed
+        except ImportError as e:
+            raise missing_extra(EXTRA, __name__, e) from None
 
         cluster: Any = None
         if scheduler is None:
