@@ -12,10 +12,15 @@ SCENES ?= 32
 help: ## list the targets
 	@grep -hE '^[a-zA-Z0-9_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-18s %s\n", $$1, $$2}'
 
-setup: $(STAMP) ## create .venv, install the four packages (editable), torch 2.13.0 CPU and Debian deps
+setup: $(STAMP) ## create .venv, install the four packages (editable), torch 2.13.0 CPU and Debian deps, at the versions of requirements.lock
 
-$(STAMP): scripts/setup.sh requirements-dev.txt packages/*/pyproject.toml
+$(STAMP): scripts/setup.sh scripts/lock.py requirements.lock requirements-dev.txt packages/*/pyproject.toml
 	bash scripts/setup.sh
+	touch $(STAMP)
+
+lock: ## re-resolve the set-up in .venv without the lock (installed versions kept where allowed; UPGRADE=1: the newest) and pin it in requirements.lock
+	GRASPLAB_LOCK= UPGRADE="$(UPGRADE)" bash scripts/setup.sh
+	$(PY) scripts/lock.py --write requirements.lock
 	touch $(STAMP)
 
 test: setup ## set up, then lint (ruff, whole tree), the imports contract and the test suite (slow tests: make test-slow)
@@ -98,5 +103,5 @@ docs: setup ## regenerate docs/schema.md from the schema definition and the arte
 clean: ## remove the venv and generated data
 	rm -rf .venv .venv-isolated $(DATA) .pytest_cache
 
-.PHONY: help setup test demo dataset-fork01 dataset-col dataset-crv library bench docs clean reproduce-collision \
+.PHONY: help setup lock test demo dataset-fork01 dataset-col dataset-crv library bench docs clean reproduce-collision \
 	reproduce-baseline reproduce-curvature lint-docker docker-test test-slow test-isolated readme-figures experiment-collision

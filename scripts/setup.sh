@@ -21,10 +21,16 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 PIP=(.venv/bin/python -m pip --disable-pip-version-check -q)
-# torch first, pinned, so nothing else pulls a CUDA build.
-.venv/bin/python -c "import torch" 2>/dev/null || { "${PIP[@]}" install "torch==2.13.0" 2>&1 | grep -v "^WARNING: Location" || true; }
-"${PIP[@]}" install -e packages/core -e packages/datagen -e packages/models -e packages/evaluation \
-  -r requirements-dev.txt 2>&1 | grep -v "^WARNING: Location" || true
+# The roots (torch 2.13.0, the four packages editable, the development tools: scripts/lock.py --roots), in one
+# resolution constrained by requirements.lock, so every machine gets the same versions and torch the CPU wheel.
+# `make lock` runs this with GRASPLAB_LOCK= (no lock: pip keeps what is installed where it satisfies, UPGRADE=1
+# takes the newest allowed) and then pins the result.
+LOCK=${GRASPLAB_LOCK-requirements.lock}
+mapfile -t ROOTS < <("$PYTHON" scripts/lock.py --roots)
+args=()
+[ -n "$LOCK" ] && args+=(-c "$LOCK")
+[ -n "${UPGRADE:-}" ] && args+=(--upgrade --upgrade-strategy eager)
+"${PIP[@]}" install "${args[@]}" "${ROOTS[@]}" 2>&1 | grep -v "^WARNING: Location" || true
 .venv/bin/python -c "import grasplab_core, grasplab_datagen, grasplab_models, grasplab_evaluation, open3d, pybullet, coacd, fcl, torch" \
   || { echo "setup: the installed packages do not import; see the pip output above" >&2; exit 1; }
 echo "setup: ok ($(.venv/bin/python -c 'import torch; print("torch", torch.__version__)'))"

@@ -4,7 +4,8 @@
 #
 # The data only datagen writes is built first with the full venv (tests/datagen_fixtures.py) and read
 # through GRASPLAB_TEST_FIXTURES, so no test imports datagen; tests marked needs("<other package>") are
-# skipped with that reason and listed. Torch is pinned to the CPU wheel on disk (torch==2.13.0).
+# skipped with that reason and listed. Every third-party version comes from requirements.lock (pip -c), as in
+# `make setup`: torch is its 2.13.0, the CPU wheel on disk.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ISO=$(realpath -m "${ISO:-.venv-isolated}")
@@ -14,13 +15,13 @@ PACKAGES=("$@")
 # core's own tests run beside evaluation, which installs core with its meshes extra (models does not)
 CORE_TESTS=(tests/core/test_gripper.py tests/core/test_store.py tests/core/test_docs.py tests/core/test_artefacts.py
             tests/core/test_graspnet_layout.py tests/core/test_scene_reader.py tests/core/test_config.py
-            tests/core/test_cameras.py tests/core/test_parallel.py tests/core/test_migration.py)
+            tests/core/test_cameras.py tests/core/test_parallel.py tests/core/test_migration.py
+            tests/core/test_extras.py)
 
 rm -rf "$ISO"
 mkdir -p "$ISO"
 echo "test-isolated: datagen-built test data -> $ISO/fixtures"
 .venv/bin/python tests/datagen_fixtures.py "$ISO/fixtures" >/dev/null
-echo "torch==2.13.0" >"$ISO/constraints.txt"
 
 # copy a package's tracked and untracked-but-not-ignored files (a wheel build writes build/ beside them)
 copy() {
@@ -36,8 +37,7 @@ for pkg in "${PACKAGES[@]}"; do
   copy core
   copy "$pkg"
   "$PYTHON" -m venv "$venv"
-  torch=(); [ "$pkg" = models ] && torch=("torch==2.13.0")
-  "$venv/bin/python" -m pip --disable-pip-version-check -q install -c "$ISO/constraints.txt" "${torch[@]}" \
+  "$venv/bin/python" -m pip --disable-pip-version-check -q install -c requirements.lock \
     "$ISO/src/packages/core" "$ISO/src/packages/$pkg" pytest 2>&1 | grep -v "^WARNING: Location" || true
   # the venv holds core and this package only, installed from their wheels
   "$venv/bin/python" - "$pkg" <<'EOF'

@@ -32,3 +32,15 @@ def test_sources_come_after_the_dependencies_and_a_test_stage_runs_the_suite(ima
                                           for p in ("core", "datagen", "models", "evaluation"))
     assert "COPY . ." in text[text.index("AS app"):text.index("AS test")]
     assert text.rstrip().endswith("RUN make test")
+
+
+@pytest.mark.parametrize("image", ["Dockerfile.cpu", "Dockerfile.cuda"])
+def test_the_images_install_at_the_versions_of_the_lock(image):
+    from lock import TORCH
+
+    text = (ROOT / "docker" / image).read_text()
+    deps = text[text.index("AS deps"):text.index("AS app")]
+    assert re.search(r"^COPY .*requirements\.lock.* /tmp/deps/$", deps, re.M)
+    installs = re.findall(r"pip install [^\n]*", text)
+    assert len(installs) == 3 and all("-c " in i and "requirements.lock" in i for i in installs[1:]), installs
+    assert f'"{TORCH}"' in installs[0] and ("-c /tmp/deps/requirements.lock" in installs[0] or "--no-deps" in installs[0])
