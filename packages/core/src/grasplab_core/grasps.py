@@ -3,7 +3,7 @@
 * **Pose**: (4, 4) ``obj_from_grasp`` of the Panda hand base, ACRONYM frame (see
   :mod:`grasplab_core.gripper`): x = baseline ``b`` (closing), z = approach ``a``.
 * **Contact** (Contact-GraspNet, thesis eq. 4.7): contact ``c`` on one finger pad, approach ``a``,
-  baseline ``b`` pointing from ``c`` to the other pad, width ``w``, and ``d`` = hand base to
+  baseline ``b`` pointing from ``c`` to the other pad, contact width ``w`` (from ``c`` to the other pad's contact), ``d`` = hand base to
   baseline distance (:data:`~grasplab_core.gripper.PAD_DEPTH`)::
 
       R = [b, a x b, a],    t = c + w/2 * b - d * a
@@ -50,21 +50,22 @@ def gram_schmidt(approach: np.ndarray, baseline: np.ndarray) -> tuple[np.ndarray
 
 
 def pose_from_contact(contact: np.ndarray, approach: np.ndarray, baseline: np.ndarray,
-                      width: np.ndarray | float, depth: float = PAD_DEPTH) -> np.ndarray:
+                      contact_width: np.ndarray | float, depth: float = PAD_DEPTH) -> np.ndarray:
     """Hand-base poses from contact representations (eq. 4.7).
 
     Args:
         contact: (..., 3) contact point on one pad.
         approach: (..., 3) unit approach ``a``.
         baseline: (..., 3) unit baseline ``b`` from ``contact`` towards the other pad, ``b . a = 0``.
-        width: (...) opening, m.
+        contact_width: (...) distance from ``contact`` to the other pad's contact along ``b``, m
+            (the hand's centre lies halfway; not the gripper opening it is checked with).
         depth: base to baseline distance, m.
 
     Returns:
         (..., 4, 4) poses in the frame of the inputs.
     """
     c, a, b = (np.asarray(x, dtype=np.float64) for x in (contact, approach, baseline))
-    w = np.asarray(width, dtype=np.float64)[..., None]
+    w = np.asarray(contact_width, dtype=np.float64)[..., None]
     out = np.zeros((*c.shape[:-1], 4, 4))
     out[..., :3, 0] = b
     out[..., :3, 1] = np.cross(a, b)
@@ -74,19 +75,19 @@ def pose_from_contact(contact: np.ndarray, approach: np.ndarray, baseline: np.nd
     return out
 
 
-def contact_from_pose(pose: np.ndarray, width: np.ndarray | float, depth: float = PAD_DEPTH
+def contact_from_pose(pose: np.ndarray, contact_width: np.ndarray | float, depth: float = PAD_DEPTH
                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Inverse of :func:`pose_from_contact` with the contact on the -x pad.
 
     Args:
         pose: (..., 4, 4) hand-base poses.
-        width: (...) opening, m.
+        contact_width: (...) distance between the two contacts, m.
 
     Returns:
         contact (..., 3), approach (..., 3), baseline (..., 3).
     """
     pose = np.asarray(pose, dtype=np.float64)
-    w = np.asarray(width, dtype=np.float64)[..., None]
+    w = np.asarray(contact_width, dtype=np.float64)[..., None]
     b = pose[..., :3, 0]
     a = pose[..., :3, 2]
     c = pose[..., :3, 3] + depth * a - w / 2 * b
