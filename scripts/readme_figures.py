@@ -218,7 +218,9 @@ def fig_scale_data(_: str) -> str:
     o, p = s["ours_whole_scene"], s["projection_10000_scenes_cpu_hours"]
     e, n = r["end_to_end"], r["end_to_end_depth_noise"]
     pf = _load("physics_fidelity")["objects"]  # the labelling speed of the calibrated physics, one world per grasp
-    samp, phys = g["sampling"]["per_cpu_second"], sum(v["labels_per_cpu_second_per_core"] for v in pf.values()) / len(pf)
+    # over all objects: labels per CPU-second of all their labelling (not the mean of the rates)
+    samp = g["sampling"]["per_cpu_second"]
+    phys = sum(v["n"] for v in pf.values()) / sum(v["n"] / v["labels_per_cpu_second_per_core"] for v in pf.values())
     hours = {"sampling": 1000 * 2000 / samp / 3600, "physics": 1000 * 2000 / phys / 3600, "fork01": p["fork01"],
              "col": p["col"], "crv": c["projection_10000_scenes_cpu_hours"],
              "render": 40000 / e["views_per_cpu_second"] / 3600, "noise": 40000 / n["views_per_cpu_second"] / 3600}
@@ -274,7 +276,7 @@ def fig_scale_proposals(_: str) -> str:
 def fig_physics(_: str) -> str:
     r = _load("physics_fidelity")
     m, t, inv = r["objects"]["Mug"], r["objects"]["Table"], r["placement_invariance"]
-    rate = (m["labels_per_cpu_second_per_core"] + t["labels_per_cpu_second_per_core"]) / 2
+    rate = (m["n"] + t["n"]) / (m["n"] / m["labels_per_cpu_second_per_core"] + t["n"] / t["labels_per_cpu_second_per_core"])
 
     def one(o: dict) -> str:
         lo, hi = o["kappa_95ci"]
@@ -286,7 +288,7 @@ def fig_physics(_: str) -> str:
             f"{one(t)}. The same poses in another order or other chunks get "
             f"{100 * min(inv['identical_reverse_order'], inv['identical_chunks_of_7']):.1f} % identical labels; "
             f"{m['labels_per_cpu_second_per_core']:.0f} / {t['labels_per_cpu_second_per_core']:.0f} labels per "
-            f"CPU-second per core (mug / table, mean {rate:.0f}).")
+            f"CPU-second per core (mug / table; {rate:.0f} over both).")
 
 
 def fig_embedded_grasps(_: str) -> str:

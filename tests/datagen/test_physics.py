@@ -241,3 +241,24 @@ def _lib_object(lib):
     _, rows = library_rows(lib)
     r = rows[0]
     return read_hull_obj(lib / r["hull_path"]), r["mass"], np.asarray(r["com"]), r["friction"], np.asarray(r["inertia"])
+
+
+def test_a_labelling_folder_refuses_a_resume_with_other_physics_constants_or_from_before_they_were_recorded(tmp_path):
+    from grasplab_core.errors import InputError
+    from grasplab_datagen.grasps.physics import record_physics
+
+    out = tmp_path / "labels"
+    out.mkdir()
+    record_physics(out, PhysicsConfig())
+    record_physics(out, PhysicsConfig())  # the same constants: a resume goes on
+    assert json.loads((out / "physics.json").read_text())["finger_friction"] == PhysicsConfig().finger_friction
+    with pytest.raises(InputError, match=r"finger_friction was 0\.18, now 0\.3; 1 differ"):
+        record_physics(out, replace(PhysicsConfig(), finger_friction=0.3))
+    old = tmp_path / "old"  # a run of a version that did not record them: its defaults are unknown
+    old.mkdir()
+    (old / "config.json").write_text("{}")
+    with pytest.raises(InputError, match="from before their physics constants were recorded"):
+        record_physics(old, PhysicsConfig())
+    (out / "physics.json").write_text("[1, 2]")
+    with pytest.raises(InputError, match="not a physics record"):
+        record_physics(out, PhysicsConfig())

@@ -3,6 +3,7 @@
 Output folder ``GRASPS_DIR``::
 
     GRASPS_DIR/config.json        GraspsConfig (sampler + physics constants, seed, library)
+    GRASPS_DIR/physics.json       the effective PhysicsConfig (a rerun with other constants is refused)
     GRASPS_DIR/<object>.h5        ACRONYM layout, labels under grasps/qualities/pybullet/
     GRASPS_DIR/failures.json      objects skipped and why (rewritten at the end of each run)
 
@@ -133,6 +134,9 @@ def label_library(cfg: GraspsConfig, out: str | Path, workers: int = 1, schedule
         if old.replace(limit=None, split=None).digest() != \
                 cfg.replace(limit=None, split=None).digest():
             raise InputError(f"{out} holds grasps made with another configuration ({cfg_path}); use another --out")
+    from grasplab_datagen.grasps.physics import PhysicsConfig, record_physics
+
+    record_physics(out, PhysicsConfig(), "grasps")
     cfg.save(cfg_path)
     t0 = time.perf_counter()
     results = list(run_tasks(label_object, [(r, cfg.to_dict(), str(out)) for r in rows], workers=workers,

@@ -96,8 +96,8 @@ class PhysicsConfig:
         contact_threshold: Bullet's contact breaking threshold, m: shapes closer than this get contact
             points (speculative ones while apart), and every AABB is grown by it; pybullet's default
             is 0.02.
-        cone_friction: Bullet's friction cone (exact Coulomb) rather than its pyramid of two
-            directions.
+        cone_friction: Bullet's implicit friction cone (one direction along the slip) rather than
+            its pyramid of two fixed directions.
         finger_mass: kg per finger.
         hand_mass: kg.
         hold_force: maximum force of the constraint that moves the hand, N.
@@ -200,6 +200,43 @@ def gripper_urdf(cfg: PhysicsConfig | None = None, hand_mesh: str | Path | None 
         finger.format(name='right', rot=repr(np.pi / 2), ax=-1, cx=-0.012, **common)}
 </robot>
 """
+
+
+def record_physics(out: Path, cfg: PhysicsConfig, what: str = "labels") -> None:
+    """Record the effective physics constants of a labelling run in ``out/physics.json``; refuse a resume
+    whose constants differ (a default that changed between the runs included), so that a folder never
+    mixes labels of two physics.
+
+    Raises:
+        InputError: ``out`` holds ``what`` made with other constants, or from before they were
+            recorded (a ``config.json`` without ``physics.json``).
+    """
+    import json
+    from dataclasses import asdict
+
+    from grasplab_core.errors import InputError
+    from grasplab_core.files import atomic_write_text
+
+    out = Path(out)
+    now = asdict(cfg)
+    rec = out / "physics.json"
+    if rec.exists():
+        try:
+            old = json.loads(rec.read_text())
+        except ValueError:
+            old = None
+        if not isinstance(old, dict):
+            raise InputError(f"{rec}: not a physics record (damaged?); use another --out")
+        diff = sorted(k for k in set(old) | set(now) if old.get(k) != now.get(k))
+        if diff:
+            k = diff[0]
+            raise InputError(f"--out {out} holds {what} made with other physics constants ({k} was "
+                             f"{old.get(k)!r}, now {now.get(k)!r}; {len(diff)} differ); delete it to start over, "
+                             "or use another --out")
+    elif (out / "config.json").exists():
+        raise InputError(f"--out {out} holds {what} from before their physics constants were recorded "
+                         f"(no {rec.name}); delete it to start over, or use another --out")
+    atomic_write_text(rec, json.dumps(now, indent=2, sort_keys=True) + "\n")
 
 
 def _quats(r: np.ndarray) -> np.ndarray:
@@ -360,8 +397,10 @@ class ShakeSimulator:
             self._shape = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self._hull_file), physicsClientId=c)
         shape = self._shape
         pb.setGravity(0, 0, 0, physicsClientId=c)
-        if cfg.shake_substeps != cfg.substeps:
-            pb.setPhysicsEngineParameter(numSubSteps=cfg.substeps, physicsClientId=c)
+        # every grasp: numSubSteps changes for the shake, and Bullet's contact breaking threshold is
+        # one global of the process (another simulator in it may have set its own)
+        pb.setPhysicsEngineParameter(numSubSteps=cfg.substeps, contactBreakingThreshold=cfg.contact_threshold,
+                                     physicsClientId=c)
         quat = _quats(pose[:3, :3]).tolist()
         pos = pose[:3, 3].tolist()
         if self._object is None:  # the object body stays in the world; every grasp starts it at rest

@@ -5,6 +5,7 @@ or a ``datagen grasps`` folder). Each file's object is found in the library by n
 stem, which is the library name of an ACRONYM object) or by the file it came from. Output folder::
 
     OUT/config.json        LabelConfig (library, input, physics constants)
+    OUT/physics.json       the effective PhysicsConfig (a rerun with other constants is refused)
     OUT/<name>.h5          a copy of the input file with grasps/qualities/pybullet/* written
                            (every other simulator's labels, e.g. FleX's, untouched) and the
                            physics constants in its ``grasplab`` attribute
@@ -163,6 +164,9 @@ def relabel(cfg: LabelConfig, out: str | Path, workers: int = 1, scheduler: str 
         if old != cfg.digest():
             raise InputError(f"--out {out} holds labels made with another configuration ({cfg_path}); "
                              "use another --out")
+    from grasplab_datagen.grasps.physics import record_physics
+
+    record_physics(out, phys)
     cfg.save(cfg_path)
     poses: dict[Path, np.ndarray] = {}
     for f in files:
