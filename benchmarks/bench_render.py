@@ -158,26 +158,17 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
         "views_per_second_per_core": float(np.median([t["views_per_second_per_core"] for t in tm])),
         "stage_ms_per_view": {k.replace("_seconds_per_view", ""): 1e3 * float(np.median([t[k] for t in tm]))
                               for k in tm[0] if k.endswith("_seconds_per_view") and tm[0][k] is not None}}
-    with _previous.previous_raycaster():
-        prev_runs = [render(Path(f"data/bench/col-views-prev{i}.zarr")) for i in range(3)]
-    prev_rates = [n / c for c, _ in prev_runs]
-    rep["end_to_end"].update(previous_views_per_cpu_second=float(np.median(prev_rates)),
-                             previous_views_per_cpu_second_runs=prev_rates,
-                             speedup_vs_previous=float(np.median(warm)) / float(np.median(prev_rates)),
-                             same_as_previous=_compare_stores(Path(f"data/bench/col-views-run{repeats - 1}.zarr"),
-                                                              Path("data/bench/col-views-prev2.zarr")))
-    for i in range(3):
-        shutil.rmtree(f"data/bench/col-views-prev{i}.zarr", ignore_errors=True)
-    with _previous.box_windows():
-        box_runs = [render(Path(f"data/bench/col-views-boxwin{i}.zarr")) for i in range(3)]
-    box_rates = [n / c for c, _ in box_runs]
-    rep["end_to_end"].update(box_windows_views_per_cpu_second=float(np.median(box_rates)),
-                             box_windows_views_per_cpu_second_runs=box_rates,
-                             speedup_vs_box_windows=float(np.median(warm)) / float(np.median(box_rates)),
-                             same_as_box_windows=_compare_stores(Path(f"data/bench/col-views-run{repeats - 1}.zarr"),
-                                                                 Path("data/bench/col-views-boxwin2.zarr")))
-    for i in range(3):
-        shutil.rmtree(f"data/bench/col-views-boxwin{i}.zarr", ignore_errors=True)
+    ours = Path(f"data/bench/col-views-run{repeats - 1}.zarr")
+    for key, tag, variant in (("previous", "prev", _previous.previous_raycaster),
+                              ("box_windows", "boxwin", _previous.box_windows)):
+        with variant():  # the same run, one earlier renderer in place of ours
+            other = [n / c for c, _ in (render(Path(f"data/bench/col-views-{tag}{i}.zarr")) for i in range(3))]
+        rep["end_to_end"].update({f"{key}_views_per_cpu_second": float(np.median(other)),
+                                  f"{key}_views_per_cpu_second_runs": other,
+                                  f"speedup_vs_{key}": float(np.median(warm)) / float(np.median(other)),
+                                  f"same_as_{key}": _compare_stores(ours, Path(f"data/bench/col-views-{tag}2.zarr"))})
+        for i in range(3):
+            shutil.rmtree(f"data/bench/col-views-{tag}{i}.zarr", ignore_errors=True)
     noisy = [render(Path(f"data/bench/col-views-noise{i}.zarr"), depth_noise=True) for i in range(3)]
     rep["end_to_end_depth_noise"] = {"views_per_cpu_second": float(np.median([n / c for c, _ in noisy])),
                                      "views_per_cpu_second_runs": [n / c for c, _ in noisy],
