@@ -51,6 +51,8 @@ TOUCH_STEPS = 6
 on the object) before the squeeze force takes over."""
 URDF_MARGIN = 0.001
 """Collision margin pybullet gives every shape of a URDF, m (fixed at load time)."""
+TARGET_CHUNK = 256
+"""Grasps whose shake targets are turned into quaternions in one batch (bounds the memory to ~8 MB)."""
 HAND_HULL_VERTICES = 32
 """The hand's hull (102 vertices) reduced to this many by farthest point sampling: the collision
 cost grows with the vertex count; the hull of the kept vertices lies within the original."""
@@ -373,7 +375,12 @@ class ShakeSimulator:
         gc.disable()  # the step loop allocates only short-lived tuples: no cycles to collect
         try:
             for i in range(n):
-                r = self._one(poses[i])
+                if i % TARGET_CHUNK == 0:  # the shake's hand targets of the next grasps, in one batch
+                    chunk = poses[i:i + TARGET_CHUNK, None] @ self._shake[None]  # (k, steps, 4, 4)
+                    tpos, tquat = chunk[..., :3, 3], _quats(chunk[..., :3, :3])
+                    pquat = _quats(poses[i:i + TARGET_CHUNK, :3, :3])
+                j = i % TARGET_CHUNK
+                r = self._one(poses[i], pquat[j].tolist(), tpos[j].tolist(), tquat[j].tolist())
                 success[i] = r.pop("success")
                 failure[i] = r.pop("failure")
                 fingers[i] = r.pop("fingers")
@@ -385,8 +392,15 @@ class ShakeSimulator:
         return PhysicsResult(success, out["closing_linear"], out["closing_angular"], out["shaking_linear"],
                              out["shaking_angular"], failure.astype(str), fingers)
 
-    def _one(self, pose: np.ndarray) -> dict:
-        """One grasp in a world of its own: the object at the origin, the hand at ``pose``."""
+    def _one(self, pose: np.ndarray, quat: list, tpos: list, tquat: list) -> dict:
+        """One grasp in a world of its own: the object at the origin, the hand at ``pose``.
+
+        Args:
+            pose: (4, 4) obj_from_grasp.
+            quat: its rotation as a quaternion (x, y, z, w).
+            tpos, tquat: (steps, 3) and (steps, 4) the hand's shake targets, object frame
+                (``pose @ shake_trajectory(cfg)``).
+        """
         pb, c, cfg = self.pb, self.client, self.cfg
         if self._shape is None:
             pb.setPhysicsEngineParameter(fixedTimeStep=cfg.timestep, numSubSteps=cfg.substeps,
@@ -401,7 +415,6 @@ class ShakeSimulator:
         # one global of the process (another simulator in it may have set its own)
         pb.setPhysicsEngineParameter(numSubSteps=cfg.substeps, contactBreakingThreshold=cfg.contact_threshold,
                                      physicsClientId=c)
-        quat = _quats(pose[:3, :3]).tolist()
         pos = pose[:3, 3].tolist()
         if self._object is None:  # the object body stays in the world; every grasp starts it at rest
             o = pb.createMultiBody(baseMass=self.mass, baseCollisionShapeIndex=shape, basePosition=[0, 0, 0],
@@ -435,8 +448,8 @@ class ShakeSimulator:
         inertial_from_obj = np.linalg.inv(self.obj_from_inertial)
 
         def grasp_from_obj() -> np.ndarray:
-            m = _matrices(np.array([pb.getBasePositionAndOrientation(b, physicsClientId=c)[0] for b in (o, g)]),
-                          np.array([pb.getBasePositionAndOrientation(b, physicsClientId=c)[1] for b in (o, g)]))
+            (po, qo), (pg, qg) = (pb.getBasePositionAndOrientation(b, physicsClientId=c) for b in (o, g))
+            m = _matrices(np.array([po, pg]), np.array([qo, qg]))
             return np.linalg.inv(m[1]) @ m[0] @ inertial_from_obj
 
         gear: list[int] = []
@@ -458,14 +471,12 @@ class ShakeSimulator:
 
         lost = [False]
 
-        def run(seconds: float, targets: np.ndarray | None = None, closing: bool = False) -> None:
-            """Step ``seconds`` (or along the hand ``targets``); stop early once the object is lost.
+        def run(seconds: float, targets: bool = False, closing: bool = False) -> None:
+            """Step ``seconds`` (or along the hand's shake targets); stop early once the object is lost.
 
             While ``closing``, also stop once the squeeze has been at full force for close_hold_seconds.
             """
-            steps = int(round(seconds / cfg.timestep)) if targets is None else len(targets)
-            if targets is not None:
-                tpos, tquat = targets[:, :3, 3].tolist(), _quats(targets[:, :3, :3]).tolist()
+            steps = len(tpos) if targets else int(round(seconds / cfg.timestep))
             for t in range(steps):
                 if lost[0] or (closing and ramp[0] * cfg.timestep >= cfg.squeeze_ramp_seconds + cfg.close_hold_seconds):
                     return
@@ -479,7 +490,7 @@ class ShakeSimulator:
                     ramp[0] += 1
                     f = -cfg.close_force * min(1.0, ramp[0] * cfg.timestep / cfg.squeeze_ramp_seconds)
                     pb.setJointMotorControlArray(g, [0, 1], pb.TORQUE_CONTROL, forces=[f, f], physicsClientId=c)
-                if targets is not None:
+                if targets:
                     pb.changeConstraint(cid, tpos[t], tquat[t], maxForce=cfg.hold_force, physicsClientId=c)
                 pb.stepSimulation(physicsClientId=c)
                 if not gear:
@@ -505,7 +516,7 @@ class ShakeSimulator:
         if cfg.shake_substeps != cfg.substeps:
             pb.setPhysicsEngineParameter(numSubSteps=cfg.shake_substeps, physicsClientId=c)
         run(cfg.settle_seconds)
-        run(0, targets=pose[None] @ self._shake)
+        run(0, targets=True)
         pb.changeConstraint(cid, pos, quat, maxForce=cfg.hold_force, physicsClientId=c)
         run(cfg.settle_seconds)  # back at rest, a last settle before the check
         end = grasp_from_obj()
