@@ -11,7 +11,9 @@ with ``datagen label``'s code at the default :class:`PhysicsConfig`. Reported pe
   the same per band of width between the pads and per approach direction;
 * placement invariance: the same poses labelled again in reverse order and in chunks of 7
   (each grasp is simulated in a world of its own, so the labels must be identical);
-* labels per CPU-second per core (CPU time of the labelling processes, not wall time);
+* labels per CPU-second per core (CPU time of the labelling processes, not wall time), over both
+  objects; and the first 500 poses of each labelled three times more in one process, with the least
+  and the median CPU time (CPU time per unit of work on this shared machine moves by up to 40 %);
 * the sampler: our antipodal sampler on the same mesh against ACRONYM's grasps (widths between
   the pads, approach directions);
 * the calibrated point's neighbours on every mug grasp (how flat the optimum is: rigid-body
@@ -85,6 +87,8 @@ def main() -> None:
     ap.add_argument("--ablation-grasps", type=int, default=400, help="mug grasps per ablation (0: none)")
     ap.add_argument("--no-neighbours", dest="neighbours", action="store_false",
                     help="skip the calibrated point's neighbours on every mug grasp")
+    ap.add_argument("--speed-grasps", type=int, default=500, help="poses per object in the speed repeats")
+    ap.add_argument("--speed-repeats", type=int, default=3)
     ap.add_argument("--cache", default=str(REPO / "data" / "bench" / "physics-fidelity"))
     a = ap.parse_args()
     root = Path(a.root)
@@ -144,6 +148,10 @@ def main() -> None:
     invariance = {"poses": int(len(sub)), "identical_reverse_order": float((rev == ref).mean()),
                   "identical_chunks_of_7": float((chunks == ref).mean()),
                   "design": "each grasp is simulated in a world of its own, the object at the origin"}
+    # speed at the calibrated settings, both objects, in this one process: the machine's CPU time per unit
+    # of work moves by up to 40 % between minutes (other tenants), so the same labels are timed
+    # `repeats` times and the least and the median CPU time reported (the other benches' convention)
+    speed = _speed(files, matched, out_dir, lib, a.speed_grasps, a.speed_repeats)
     # ablations: one constant set back at a time
     ablations = {}
     if a.ablation_grasps:
@@ -209,6 +217,13 @@ def main() -> None:
         "held_out_friction_sensitivity": {"note": "diagnostic on the held-out object, not used to set the defaults",
                                           "grasps": a.ablation_grasps, "results": sensitivity},
         "labelling_wall_seconds": wall, "workers": a.workers, "figure": png.name,
+        "labels_per_cpu_second_over_both_objects": {
+            "what": "the labelling run above (datagen label's code, --workers as given): all labels over the CPU "
+                    "seconds of its labelling processes",
+            "labels": int(sum(s["grasps"] for s in summaries)),
+            "cpu_seconds": float(sum(s["cpu_seconds"] for s in summaries)),
+            "labels_per_cpu_second": float(sum(s["grasps"] for s in summaries) / sum(s["cpu_seconds"] for s in summaries))},
+        "speed_repeats": speed,
     })
     for kind, r in objects.items():
         ci = r["kappa_95ci"]
@@ -216,12 +231,42 @@ def main() -> None:
               f"agreement {r['agreement']:.3f} kappa {r['kappa']:.3f} [{ci[0]:.3f}, {ci[1]:.3f}] "
               f"{r['labels_per_cpu_second_per_core']:.1f} labels/CPU-s")
     print(f"invariance: {invariance['identical_reverse_order']:.4f} / {invariance['identical_chunks_of_7']:.4f}")
+    print(f"speed over both objects: {speed['labels_per_cpu_second_least_time']:.1f} labels/CPU-s (least of "
+          f"{speed['repeats']}), median {speed['labels_per_cpu_second_median_time']:.1f}")
     for k, v in ablations.items():
         print(f"  {k:50s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
     for k, v in neighbours.items():
         print(f"  neighbour {k:42s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
     for k, v in sensitivity.items():
         print(f"  held out, {k:39s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
+
+
+def _speed(files: list, matched: dict, out_dir: Path, lib: Path, grasps: int, repeats: int) -> dict:
+    """Labels per CPU-second at the default physics on the first ``grasps`` poses of every object, timed
+    ``repeats`` times in this process (one core): the least and the median CPU time of the whole set."""
+    import h5py
+    from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
+    from grasplab_datagen.objects.hulls import read_hull_obj
+
+    work = []
+    for f in files:
+        row = matched[f]
+        with h5py.File(out_dir / f.name, "r") as h:
+            work.append((row, np.asarray(h["grasps/transforms"][:grasps])))
+    n = sum(len(p) for _, p in work)
+    times = []
+    for _ in range(repeats):
+        t = time.process_time()
+        for row, poses in work:
+            with ShakeSimulator(read_hull_obj(lib / row["hull_path"]), row["mass"], np.asarray(row["com"]),
+                                row["friction"], PhysicsConfig(), inertia=np.asarray(row["inertia"])) as sim:
+                sim.label(poses)
+        times.append(time.process_time() - t)
+    return {"what": f"the first {grasps} poses of each object labelled {repeats} times at the default physics, "
+                    "one process, one core (simulator set-up included)",
+            "labels": n, "repeats": repeats, "cpu_seconds": times,
+            "labels_per_cpu_second_least_time": n / min(times),
+            "labels_per_cpu_second_median_time": n / float(np.median(times))}
 
 
 def _histograms(widths: np.ndarray, approach_z: np.ndarray) -> dict:
