@@ -288,7 +288,17 @@ def fig_physics(_: str) -> str:
             f"{one(t)}. The same poses in another order or other chunks get "
             f"{100 * min(inv['identical_reverse_order'], inv['identical_chunks_of_7']):.1f} % identical labels; "
             f"{m['labels_per_cpu_second_per_core']:.0f} / {t['labels_per_cpu_second_per_core']:.0f} labels per "
-            f"CPU-second per core (mug / table; {rate:.0f} over both).")
+            f"CPU-second per core (mug / table; {rate:.0f} over both)" + _physics_repeats(r) + ".")
+
+
+def _physics_repeats(r: dict) -> str:
+    """The speed repeats of the physics report, when it has them."""
+    sp = r.get("speed_repeats")
+    if not sp:
+        return ""
+    return (f"; {sp['labels_per_cpu_second_least_time']:.0f} (least CPU time) and "
+            f"{sp['labels_per_cpu_second_median_time']:.0f} (median) over both when the first "
+            f"{sp['labels'] // len(r['objects'])} poses of each are labelled {sp['repeats']} more times in one process")
 
 
 def fig_embedded_grasps(_: str) -> str:
