@@ -161,7 +161,21 @@ def fig_collision_quality(_: str) -> str:
             + ", ".join(parts) + ". Refinement, re-checked on the full meshes, makes " + "; ".join(ref)
             + f". None of this is comparable with the thesis: other objects, short trainings, and its "
             f"Table 5.9 (51.5 %) used {s9['search']} search accepting below {s9['accept']}, on Contact-GraspNet "
-            f"proposals for GraspNet-1Billion scenes, as a share of the successful refinements.")
+            f"proposals for GraspNet-1Billion scenes, as a share of the successful refinements." + _fast_steps())
+
+
+def _fast_steps() -> str:
+    """The fast model's accuracy against training steps (reports/collision_fast_steps.json), when present."""
+    if not (ROOT / "reports" / "collision_fast_steps.json").exists():
+        return ""
+    parts = []
+    for st in _load("collision_fast_steps")["stores"]:
+        c = st["curve"]
+        pts = ", ".join(f"{v['steps']}: {v['accuracy']:.3f}" for v in c)
+        lo, hi = c[-1]["accuracy_ci95"]
+        parts.append(f"{st['views']} views, held-out accuracy by steps {pts} (95 % CI {lo:.3f}-{hi:.3f} at the last)")
+    return (" Trained longer (`reports/collision_fast_steps.json`, `benchmarks/collision_steps_report.py`), the fast "
+            "model reaches: " + "; ".join(parts) + ".")
 
 
 def fig_eval(body: str) -> str:
