@@ -114,7 +114,7 @@ def main() -> None:
     _, rows = library_rows(lib)
     files = grasp_files(root / "grasps")
     matched = match_objects(files, rows)
-    objects, plots = {}, {}
+    objects, plots, labelled = {}, {}, {}
     for f in files:
         kind = f.name.split("_")[0]
         row = matched[f]
@@ -123,6 +123,7 @@ def main() -> None:
             poses = np.asarray(h["grasps/transforms"][:])
             flex = np.asarray(h["grasps/qualities/flex/object_in_gripper"][:])
             ours = np.asarray(h["grasps/qualities/pybullet/object_in_gripper"][:])
+        labelled[f] = poses
         widths = pad_line_widths(mesh.vertices, mesh.faces, poses)
         summary = next(s for s in summaries if s["name"] == f.stem)
         res = compare(flex, ours, widths, poses[:, 2, 2])
@@ -151,7 +152,7 @@ def main() -> None:
     # speed at the calibrated settings, both objects, in this one process: the machine's CPU time per unit
     # of work moves by up to 40 % between minutes (other tenants), so the same labels are timed
     # `repeats` times and the least and the median CPU time reported (the other benches' convention)
-    speed = _speed(files, matched, out_dir, lib, a.speed_grasps, a.speed_repeats)
+    speed = _speed([(matched[f], labelled[f][: a.speed_grasps]) for f in files], lib, a.speed_repeats)
     # ablations: one constant set back at a time
     ablations = {}
     if a.ablation_grasps:
@@ -204,6 +205,8 @@ def main() -> None:
             sensitivity[f"finger friction {mu:g}"] = {"kappa": r["kappa"], "agreement": r["agreement"],
                                                      "our_success": r["our_success"],
                                                      "reference_success": r["reference_success"]}
+    n_labels = int(sum(s["grasps"] for s in summaries))
+    cpu_labels = float(sum(s["cpu_seconds"] for s in summaries))
     png = Path(a.out).with_suffix(".png")
     _plot(plots, png)
     write_report(a.out, {
@@ -220,9 +223,7 @@ def main() -> None:
         "labels_per_cpu_second_over_both_objects": {
             "what": "the labelling run above (datagen label's code, --workers as given): all labels over the CPU "
                     "seconds of its labelling processes",
-            "labels": int(sum(s["grasps"] for s in summaries)),
-            "cpu_seconds": float(sum(s["cpu_seconds"] for s in summaries)),
-            "labels_per_cpu_second": float(sum(s["grasps"] for s in summaries) / sum(s["cpu_seconds"] for s in summaries))},
+            "labels": n_labels, "cpu_seconds": cpu_labels, "labels_per_cpu_second": n_labels / cpu_labels},
         "speed_repeats": speed,
     })
     for kind, r in objects.items():
@@ -241,18 +242,12 @@ def main() -> None:
         print(f"  held out, {k:39s} kappa {v['kappa']:.3f} success {v['our_success']:.3f}")
 
 
-def _speed(files: list, matched: dict, out_dir: Path, lib: Path, grasps: int, repeats: int) -> dict:
-    """Labels per CPU-second at the default physics on the first ``grasps`` poses of every object, timed
-    ``repeats`` times in this process (one core): the least and the median CPU time of the whole set."""
-    import h5py
+def _speed(work: list[tuple[dict, np.ndarray]], lib: Path, repeats: int) -> dict:
+    """Labels per CPU-second at the default physics on ``work`` ((library row, (n, 4, 4) poses) per object),
+    timed ``repeats`` times in this process (one core): the least and the median CPU time of the whole set."""
     from grasplab_datagen.grasps.physics import PhysicsConfig, ShakeSimulator
     from grasplab_datagen.objects.hulls import read_hull_obj
 
-    work = []
-    for f in files:
-        row = matched[f]
-        with h5py.File(out_dir / f.name, "r") as h:
-            work.append((row, np.asarray(h["grasps/transforms"][:grasps])))
     n = sum(len(p) for _, p in work)
     times = []
     for _ in range(repeats):
@@ -262,7 +257,8 @@ def _speed(files: list, matched: dict, out_dir: Path, lib: Path, grasps: int, re
                                 row["friction"], PhysicsConfig(), inertia=np.asarray(row["inertia"])) as sim:
                 sim.label(poses)
         times.append(time.process_time() - t)
-    return {"what": f"the first {grasps} poses of each object labelled {repeats} times at the default physics, "
+    per = max(len(p) for _, p in work)
+    return {"what": f"the first {per} poses of each object labelled {repeats} times at the default physics, "
                     "one process, one core (simulator set-up included)",
             "labels": n, "repeats": repeats, "cpu_seconds": times,
             "labels_per_cpu_second_least_time": n / min(times),

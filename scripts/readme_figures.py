@@ -231,10 +231,8 @@ def fig_scale_data(_: str) -> str:
     g, s, c, r = _load("bench_grasps"), _load("bench_scenes"), _load("bench_curvature"), _load("bench_render")
     o, p = s["ours_whole_scene"], s["projection_10000_scenes_cpu_hours"]
     e, n = r["end_to_end"], r["end_to_end_depth_noise"]
-    pf = _load("physics_fidelity")["objects"]  # the labelling speed of the calibrated physics, one world per grasp
-    # over all objects: labels per CPU-second of all their labelling (not the mean of the rates)
     samp = g["sampling"]["per_cpu_second"]
-    phys = sum(v["n"] for v in pf.values()) / sum(v["n"] / v["labels_per_cpu_second_per_core"] for v in pf.values())
+    phys = _physics_rate(_load("physics_fidelity"))  # the calibrated physics, one world per grasp
     hours = {"sampling": 1000 * 2000 / samp / 3600, "physics": 1000 * 2000 / phys / 3600, "fork01": p["fork01"],
              "col": p["col"], "crv": c["projection_10000_scenes_cpu_hours"],
              "render": 40000 / e["views_per_cpu_second"] / 3600, "noise": 40000 / n["views_per_cpu_second"] / 3600}
@@ -290,7 +288,7 @@ def fig_scale_proposals(_: str) -> str:
 def fig_physics(_: str) -> str:
     r = _load("physics_fidelity")
     m, t, inv = r["objects"]["Mug"], r["objects"]["Table"], r["placement_invariance"]
-    rate = (m["n"] + t["n"]) / (m["n"] / m["labels_per_cpu_second_per_core"] + t["n"] / t["labels_per_cpu_second_per_core"])
+    rate = _physics_rate(r)
 
     def one(o: dict) -> str:
         lo, hi = o["kappa_95ci"]
@@ -303,6 +301,12 @@ def fig_physics(_: str) -> str:
             f"{100 * min(inv['identical_reverse_order'], inv['identical_chunks_of_7']):.1f} % identical labels; "
             f"{m['labels_per_cpu_second_per_core']:.0f} / {t['labels_per_cpu_second_per_core']:.0f} labels per "
             f"CPU-second per core (mug / table; {rate:.0f} over both)" + _physics_repeats(r) + ".")
+
+
+def _physics_rate(r: dict) -> float:
+    """Labels per CPU-second of the physics report's labelling run over all objects (all labels over all
+    their CPU seconds, not the mean of the per-object rates)."""
+    return r["labels_per_cpu_second_over_both_objects"]["labels_per_cpu_second"]
 
 
 def _physics_repeats(r: dict) -> str:
