@@ -350,15 +350,163 @@ def previous_raycaster():  # noqa: ANN201
         raycast.SceneRaycaster.__init__ = init
 
 
-@contextmanager
-def box_windows():  # noqa: ANN201
-    """Within the block, the renderer casts every pixel of each object's box window (commit 1bdd361), not only
-    those inside the projections of its boxes."""
-    from grasplab_datagen.render import raycast
+# --- the renderer's object mask before the 16-sided silhouettes: projections of each object's two boxes ---
 
-    saved = raycast._silhouette_lines
-    raycast._silhouette_lines = lambda *a, **k: None  # noqa: ARG005
+SILHOUETTE_MARGIN = 1.5
+
+
+def _oriented_box(vertices: np.ndarray) -> np.ndarray:
+    """(8, 3) corners of a box holding every vertex (V, 3), on the vertices' principal axes (float64,
+    grown by 1 um against rounding)."""
+    v = np.asarray(vertices, np.float64)
+    c = v.mean(0)
+    _, axes = np.linalg.eigh(np.cov((v - c).T) if len(v) > 1 else np.eye(3))
+    p = (v - c) @ axes
+    lo, hi = p.min(0) - 1e-6, p.max(0) + 1e-6
+    s = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], np.float64)
+    return c + (lo + s * (hi - lo)) @ axes.T
+
+
+def _silhouette_lines(K: Any, world_from_cam: np.ndarray, boxes: tuple[np.ndarray, ...]) -> np.ndarray | None:
+    """(L, 3) half-planes ``a u + b v + c >= 0`` in pixel coordinates whose intersection holds the
+    projection of everything inside each of ``boxes`` ((8, 3) world-frame corners each; each box's
+    projection is the convex hull of its projected corners), each grown by :data:`SILHOUETTE_MARGIN`;
+    None when a corner is not in front of the camera."""
+    R, t = world_from_cam[:3, :3], world_from_cam[:3, 3]
+    out = []
+    for corners in boxes:
+        c = (np.asarray(corners, np.float64) - t) @ R  # camera frame
+        if (c[:, 2] <= 1e-6).any():
+            return None
+        uv = np.stack([K.fx * c[:, 0] / c[:, 2] + K.cx, K.fy * c[:, 1] / c[:, 2] + K.cy], 1)
+        hull = _convex_hull_2d(uv)
+        if len(hull) < 3:
+            return None
+        a, b = hull, np.roll(hull, -1, 0)  # counter-clockwise edges a -> b: inside on the left
+        e = b - a
+        n = np.stack([-e[:, 1], e[:, 0]], 1)
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        out.append(np.concatenate([n, (SILHOUETTE_MARGIN - (n * a).sum(1))[:, None]], 1))
+    return np.concatenate(out)
+
+
+def _convex_hull_2d(p: np.ndarray) -> np.ndarray:
+    """(H, 2) the convex hull of 2-D points ``p`` (n, 2), counter-clockwise (monotone chain)."""
+    pts = sorted(map(tuple, np.asarray(p, np.float64).tolist()))
+
+    def half(seq: list) -> list:
+        h: list = []
+        for q in seq:
+            while len(h) >= 2 and ((h[-1][0] - h[-2][0]) * (q[1] - h[-2][1])
+                                   - (h[-1][1] - h[-2][1]) * (q[0] - h[-2][0])) <= 0:
+                h.pop()
+            h.append(q)
+        return h
+
+    lower, upper = half(pts), half(pts[::-1])
+    return np.array(lower[:-1] + upper[:-1], np.float64).reshape(-1, 2)
+
+
+
+_MARK_INSIDE: list = []
+
+
+def _mark_inside_kernel():  # noqa: ANN202
+    """The compiled half-plane fill of the previous mask (compiled once per process)."""
+    if _MARK_INSIDE:
+        return _MARK_INSIDE[0]
+    import numba
+
+    @numba.njit(cache=True, nogil=True)
+    def mark_inside(cast, r0, r1, c0, c1, lines):  # noqa: ANN001, ANN202
+        n = lines.shape[0]
+        for i in range(r0, r1):
+            for j in range(c0, c1):
+                inside = True
+                for k in range(n):
+                    if lines[k, 0] * j + lines[k, 1] * i + lines[k, 2] < 0.0:
+                        inside = False
+                        break
+                if inside:
+                    cast[i, j] = True
+
+    _MARK_INSIDE.append(mark_inside)
+    return mark_inside
+
+
+def box_object_pixels(self: Any, K: Any, world_from_cam: np.ndarray, out: np.ndarray, windows_only: bool = False) -> np.ndarray:
+    """``SceneRaycaster.object_pixels`` of commit fa82e0e: per object, the pixels of its box window inside
+    the projections of its world-axis box and its principal-axes box (grown by 1.5 px); with
+    ``windows_only`` the whole box window (commit 1bdd361)."""
+    mark_inside = _mark_inside_kernel()
+    for c, v in zip(self._obj_corners.reshape(-1, 8, 3), [v for v in self._verts[1:] if len(v)], strict=True):
+        rows, cols = self.image_window(K, world_from_cam, c)
+        lines = None if windows_only else _silhouette_lines(K, world_from_cam, (c, _oriented_box(v)))
+        if lines is None:
+            out[rows, cols] = True
+        else:
+            mark_inside(out, rows.start, rows.stop, cols.start, cols.stop, lines)
+    return out
+
+
+@contextmanager
+def previous_and_box_projections(tasks: int = 6):  # noqa: ANN201
+    """:func:`previous_raycaster` (no analytic support) with the contact mapping and the store writes of
+    commit fa82e0e (two KD-trees; :func:`store_writes_of_fa82e0e` of ``tasks`` render tasks)."""
+    with previous_raycaster(), two_tree_mapping(), store_writes_of_fa82e0e(tasks):
+        yield
+
+
+@contextmanager
+def store_writes_of_fa82e0e(tasks: int):  # noqa: ANN201
+    """Within the block, the views store is written as at commit fa82e0e: zarr's default codec batch of
+    one chunk in ``RegionWriter.write``, and the view grasps appended once per render task (emulated:
+    the one append split into ``tasks`` equal appends), not once."""
+    from grasplab_core import store
+
+    saved_batch, saved_append = store.CODEC_BATCH_ROWS, store.RegionWriter.append
+
+    def per_task(self, group, **arrays):  # noqa: ANN001, ANN003, ANN202
+        n = len(next(iter(arrays.values())))
+        for rows in np.array_split(np.arange(n), tasks):
+            saved_append(self, group, **{k: a[rows[0]:rows[-1] + 1] if len(rows) else a[:0] for k, a in arrays.items()})
+
+    store.CODEC_BATCH_ROWS, store.RegionWriter.append = 1, per_task
     try:
         yield
     finally:
-        raycast._silhouette_lines = saved
+        store.CODEC_BATCH_ROWS, store.RegionWriter.append = saved_batch, saved_append
+
+
+@contextmanager
+def two_tree_mapping():  # noqa: ANN201
+    """Within the block, rendering maps contacts with two KD-trees (commit fa82e0e), not through the image."""
+    from grasplab_datagen.render import points
+
+    saved = points.map_contacts
+
+    def trees(pts, contacts, radius=0.005, positive=None, pixels=None, K=None):  # noqa: ANN001, ANN202, ARG001
+        return saved(pts, contacts, radius, positive)
+
+    points.map_contacts = trees
+    try:
+        yield
+    finally:
+        points.map_contacts = saved
+
+
+@contextmanager
+def box_projections(windows_only: bool = False, tasks: int = 6):  # noqa: ANN201
+    """Within the block, the renderer of commit fa82e0e: it casts the pixels inside the projections of
+    each object's boxes (with ``windows_only`` every pixel of each object's box window, commit 1bdd361)
+    instead of those inside its 16-sided silhouette polygon, maps contacts with two KD-trees, and writes
+    the store as it did (:func:`store_writes_of_fa82e0e`, ``tasks`` render tasks)."""
+    from grasplab_datagen.render import raycast
+
+    saved = raycast.SceneRaycaster.object_pixels
+    raycast.SceneRaycaster.object_pixels = lambda self, K, wfc, out: box_object_pixels(self, K, wfc, out, windows_only)
+    try:
+        with two_tree_mapping(), store_writes_of_fa82e0e(tasks):
+            yield
+    finally:
+        raycast.SceneRaycaster.object_pixels = saved

@@ -330,3 +330,37 @@ def test_curvature_rides_with_the_points(col_dataset, camera_file, tmp_path):
         col = parts[k - 1][2]
         sel = v["point_instance"] == k
         assert (f[sel].max(0) <= col.max(0) + 1e-6).all()
+
+
+def test_mapping_through_the_image_equals_the_kd_tree_mapping_on_rendered_views(rng):
+    """map_contacts with the view's pixels (the compiled image-window kernel) gives the KD-tree
+    path's labels and visibility exactly: contacts on and near the surfaces, far from them, at
+    the camera (within r of its plane: every point is measured), shared by two grasps (the
+    lower grasp wins a tie), with and without repeated pixels (more points than valid pixels)."""
+    rc = SceneRaycaster(_two_meshes())
+    poses = sample_camera_poses(3, rng, (0.6, 1.0), (30.0, 90.0), (0.0, 360.0))
+    checked = 0
+    for pose in poses:
+        depth, _ = rc.render(K, pose)
+        for n in (800, 2 * int((depth > 0).sum())):  # without, then with repeats
+            pix = sample_pixels(depth, n, rng)
+            pts = backproject(depth, K, pix)
+            on = pts[rng.choice(len(pts), 150)] + rng.normal(0, 0.004, (150, 3))
+            far = rng.uniform(-0.3, 0.3, (40, 3)) + [0, 0, 0.8]
+            at_camera = np.array([[0.001, 0.0, 0.002], [0.0, 0.001, 0.004]])
+            flat = np.concatenate([on, far, at_camera])
+            if len(flat) % 2:
+                flat = flat[:-1]
+            contacts = flat.reshape(-1, 2, 3)
+            contacts = np.concatenate([contacts, contacts[:5]])  # grasps sharing both contacts: ties
+            positive = rng.random(len(contacts)) < 0.7
+            positive[-5:] = True
+            positive[:5] = True
+            a = map_contacts(pts, contacts, 0.005, positive)
+            b = map_contacts(pts, contacts, 0.005, positive, pixels=pix, K=K)
+            np.testing.assert_array_equal(a[0], b[0])
+            np.testing.assert_array_equal(a[1], b[1])
+            assert 0 < (a[0] >= 0).sum() < len(pts) and a[1].any() and not a[1].all()
+            assert not np.isin(a[0], np.arange(len(contacts) - 5, len(contacts))).any()  # ties: the lower grasp
+            checked += 1
+    assert checked == 6

@@ -62,12 +62,18 @@ def test_analytic_support_renders_what_the_triangle_cast_renders(rng):
     assert edge_views >= 3  # the support's edge is in view: the close calls are exercised
 
 
-def test_object_pixels_hold_every_pixel_that_sees_an_object_and_fewer_than_the_box_windows(rng):
+def test_object_pixels_hold_every_pixel_that_sees_an_object_and_at_most_a_quarter_more(rng):
+    """The mask holds every pixel where the full cast sees an object, lies inside the objects' box
+    windows, and (the objects being convex, spheres and boxes, so their silhouettes are convex)
+    holds at most 1.25x the pixels that see an object over 8 views: the 1.5 px margin and the
+    16-sided polygon's excess over the silhouette (1.15x here; the projections of each object's
+    two boxes, the renderer's mask before, hold 1.32x)."""
     meshes = _scene(rng)
     fast, full = SceneRaycaster(meshes), SceneRaycaster(meshes)
     full._box = None
     full.image_window = lambda K, pose, corners=None: (slice(0, K.height), slice(0, K.width))
     poses = sample_camera_poses(8, rng, (0.5, 1.3), (10.0, 90.0), (0.0, 360.0))
+    masked = seen = 0
     for pose in poses:
         _, s_ref = full.render(K, pose)
         mask = fast.object_pixels(K, pose, np.zeros((K.height, K.width), bool))
@@ -77,4 +83,25 @@ def test_object_pixels_hold_every_pixel_that_sees_an_object_and_fewer_than_the_b
             rows, cols = fast.image_window(K, pose, c)
             windows[rows, cols] = True
         assert not (mask & ~windows).any()
-        assert mask.sum() < windows.sum()
+        masked, seen = masked + int(mask.sum()), seen + int((s_ref > 0).sum())
+    assert seen > 0 and masked <= 1.25 * seen
+
+
+def test_object_pixels_fall_back_to_the_window_for_a_mesh_behind_the_camera():
+    """A mesh with a vertex behind the camera cannot be projected: its whole box window is cast."""
+    slab = trimesh.creation.box([2.0, 2.0, 0.04])
+    slab.apply_translation([0, 0, -0.02])
+    pole = trimesh.creation.box([0.02, 0.02, 3.0])  # from the support up past the camera
+    pole.apply_translation([0.0, 0.3, 1.5])
+    rc = SceneRaycaster([(slab.vertices, slab.faces, 0), (pole.vertices, pole.faces, 1)])
+    from grasplab_datagen.render.cameras import look_at
+
+    pose = look_at(np.array([[0.0, 0.0, 1.0]]), np.zeros(3))[0]
+    mask = rc.object_pixels(K, pose, np.zeros((K.height, K.width), bool))
+    assert mask.all()  # a box corner behind the camera: its window is the whole image
+    d, s = rc.render(K, pose)
+    rc_ref = SceneRaycaster([(slab.vertices, slab.faces, 0), (pole.vertices, pole.faces, 1)])
+    rc_ref._box = None
+    d_ref, s_ref = rc_ref.render(K, pose)
+    np.testing.assert_array_equal(s, s_ref)
+    assert (s == 1).any()

@@ -289,6 +289,7 @@ _FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated (image-sized) arrays
 _FAST_CODECS = {("views", "depth"): zarr.codecs.BloscCodec(cname="lz4", clevel=5, shuffle="shuffle", typesize=4)}
 # Preallocated rows are always written whole, so the scan for chunks that equal the fill value is
 # only a cost: RegionWriter.write skips it (write_empty_chunks).
+CODEC_BATCH_ROWS: int | None = None  # chunks per codec batch in RegionWriter.write (None: all of one call)
 
 
 class RegionWriter:
@@ -446,7 +447,11 @@ class RegionWriter:
             chunk = _shard(self.layout, group, name) or chunk_rows(group, name)
             if start % chunk or (stop % chunk and stop != total):
                 raise StoreError(f"{group}/{name}: rows {start}:{stop} are not aligned to its chunks (shards) of {chunk} rows")
-        with zarr.config.set({"array.write_empty_chunks": True}):  # runtime config: taken when an array is opened
+        # runtime config, taken when an array is opened: every written chunk goes through the codecs
+        # in one batch (zarr's default of one chunk per batch costs an asyncio round per chunk,
+        # more than the codecs themselves on a 16-view shard)
+        batch = max(1, n if CODEC_BATCH_ROWS is None else CODEC_BATCH_ROWS)
+        with zarr.config.set({"array.write_empty_chunks": True, "codec_pipeline.batch_size": batch}):
             zg = self.root[group]
             for name, arr in coerced.items():
                 if name not in zg:
@@ -472,7 +477,7 @@ class RegionWriter:
                 del zg[name]
             if name not in zg:
                 zg.create_array(name, shape=(0, *arr.shape[1:]), dtype=spec.np_dtype,
-                                chunks=(chunk_rows(group, name), *arr.shape[1:]), compressors=with_checksum(),
+                                chunks=(chunk_rows(group, name), *arr.shape[1:]), compressors=with_checksum(_FAST_ZSTD),
                                 attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
             zg[name].append(arr, axis=0)  # type: ignore[union-attr]
 

@@ -25,6 +25,8 @@ def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # no
         hit: (H, W) bool out.  cast: (H, W) bool in/out, the pixels left to the triangle cast.
     """
     h, w = depth.shape
+    lo_b, hi_b = -half - o, half - o  # the slabs' planes relative to the camera, per axis
+    lo_g, hi_g = -half - margin - o, half + margin - o  # the same of the box grown by margin
     for i in range(h):
         y = (i - cy) / fy
         for j in range(w):
@@ -34,22 +36,18 @@ def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # no
             d0 = m[0, 0] * x + m[0, 1] * y + m[0, 2]
             d1 = m[1, 0] * x + m[1, 1] * y + m[1, 2]
             d2 = m[2, 0] * x + m[2, 1] * y + m[2, 2]
-            tmin, tmax, gmin, gmax = -np.inf, np.inf, -np.inf, np.inf  # the box, and the box grown by margin
+            tmin, tmax = -np.inf, np.inf
             for a in range(3):
                 d = d0 if a == 0 else (d1 if a == 1 else d2)
                 if d == 0.0:
                     if abs(o[a]) > half[a]:
                         tmax = -np.inf
-                    if abs(o[a]) > half[a] + margin:
-                        gmax = -np.inf
                     continue
                 inv = 1.0 / d
-                lo, hi = (-half[a] - o[a]) * inv, (half[a] - o[a]) * inv
-                glo, ghi = (-half[a] - margin - o[a]) * inv, (half[a] + margin - o[a]) * inv
+                lo, hi = lo_b[a] * inv, hi_b[a] * inv
                 if lo > hi:
-                    lo, hi, glo, ghi = hi, lo, ghi, glo
+                    lo, hi = hi, lo
                 tmin, tmax = max(tmin, lo), min(tmax, hi)
-                gmin, gmax = max(gmin, glo), min(gmax, ghi)
             if tmax >= tmin and tmin > 0.0:
                 p0, p1, p2 = o[0] + tmin * d0, o[1] + tmin * d1, o[2] + tmin * d2
                 e0, e1, e2 = abs(p0) - half[0], abs(p1) - half[1], abs(p2) - half[2]
@@ -66,21 +64,78 @@ def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # no
                 else:
                     depth[i, j] = tmin
                     hit[i, j] = True
-            elif gmax >= gmin and gmin > 0.0:  # a near miss
+                continue
+            gmin, gmax = -np.inf, np.inf  # a miss: is it a near miss (a hit of the box grown by margin)?
+            for a in range(3):
+                d = d0 if a == 0 else (d1 if a == 1 else d2)
+                if d == 0.0:
+                    if abs(o[a]) > half[a] + margin:
+                        gmax = -np.inf
+                    continue
+                inv = 1.0 / d
+                glo, ghi = lo_g[a] * inv, hi_g[a] * inv
+                if glo > ghi:
+                    glo, ghi = ghi, glo
+                gmin, gmax = max(gmin, glo), min(gmax, ghi)
+            if gmax >= gmin and gmin > 0.0:
                 cast[i, j] = True
 
 
+DOP_DIRECTIONS = 16  # a mesh's silhouette is bounded by its support lines in 16 directions (22.5 degrees apart)
+
+
 @numba.njit(cache=True, nogil=True)
-def mark_inside(cast, r0, r1, c0, c1, lines):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
-    """Mark ``cast`` at the pixels of rows ``r0:r1``, columns ``c0:c1`` whose centre ``(u, v) = (column,
-    row)`` satisfies every ``a u + b v + c >= 0`` of ``lines`` (L, 3) (a convex polygon, its margin in ``c``)."""
-    n = lines.shape[0]
-    for i in range(r0, r1):
-        for j in range(c0, c1):
-            inside = True
-            for k in range(n):
-                if lines[k, 0] * j + lines[k, 1] * i + lines[k, 2] < 0.0:
-                    inside = False
-                    break
-            if inside:
+def mark_silhouettes(cast, uv, ends, skip, margin):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
+    """Mark ``cast`` (H, W) at the pixels whose centre ``(u, v) = (column, row)`` lies inside a
+    mesh's projected-vertex polygon grown by ``margin`` px.
+
+    The polygon is the 16-sided discrete-orientation polytope of the projected vertices: in each
+    of 16 directions ``n`` the half-plane ``n . p <= max_vertices n . p``. It holds their convex
+    hull, hence the projection of every triangle (within 1.3 % of the hull's area for a round
+    silhouette), and needs no sort.
+
+    Args:
+        cast: (H, W) bool in/out.
+        uv: (V, 2) f8 projected vertices of every mesh, pixel coordinates, mesh after mesh.
+        ends: (M,) end offsets of each mesh's vertices in ``uv``.
+        skip: (M,) bool, meshes to leave out (the caller marks them otherwise).
+        margin: px added to every support distance.
+    """
+    h, w = cast.shape
+    nd = DOP_DIRECTIONS
+    nu = np.cos(np.arange(nd) * (2.0 * np.pi / nd))
+    nv = np.sin(np.arange(nd) * (2.0 * np.pi / nd))
+    nu[np.abs(nu) < 1e-12] = 0.0  # the vertical and horizontal directions exactly
+    nv[np.abs(nv) < 1e-12] = 0.0
+    support = np.empty(nd)
+    start = 0
+    for k in range(len(ends)):
+        stop = ends[k]
+        if stop == start or skip[k]:
+            start = stop
+            continue
+        support[:] = -np.inf
+        for q in range(start, stop):
+            for d in range(nd):
+                x = nu[d] * uv[q, 0] + nv[d] * uv[q, 1]
+                if x > support[d]:
+                    support[d] = x
+        start = stop
+        for d in range(nd):
+            support[d] += margin
+        # rows: n = (0, +-1) bound v; columns within a row: each direction bounds u
+        r0 = max(0, int(np.ceil(-support[3 * nd // 4])))  # n = (0, -1): -v <= s
+        r1 = min(h - 1, int(np.floor(support[nd // 4])))  # n = (0, 1): v <= s
+        for i in range(r0, r1 + 1):
+            lo, hi = -np.inf, np.inf
+            for d in range(nd):
+                rest = support[d] - nv[d] * i  # nu u <= rest
+                if nu[d] > 0.0:
+                    hi = min(hi, rest / nu[d])
+                elif nu[d] < 0.0:
+                    lo = max(lo, rest / nu[d])
+                elif rest < 0.0:
+                    hi = -np.inf
+            c0, c1 = max(0, int(np.ceil(lo))), min(w - 1, int(np.floor(hi)))
+            for j in range(c0, c1 + 1):
                 cast[i, j] = True

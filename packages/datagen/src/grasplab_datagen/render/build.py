@@ -27,6 +27,7 @@ from __future__ import annotations
 import json
 import shutil
 import time
+import uuid
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -151,7 +152,8 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
     cam_from_world = invert_transform(world_from_cam)
     contacts = transform_points(cam_from_world, grasps["contacts"].astype(np.float64))
     t2 = time.perf_counter()
-    point_grasp, visible = map_contacts(pts, contacts, cfg.contact_radius, positive=grasps["collision_free"])
+    point_grasp, visible = map_contacts(pts, contacts, cfg.contact_radius, positive=grasps["collision_free"],
+                                         pixels=pix, K=K)
     pert = np.flatnonzero(grasps["col_kind"] == 2)
     if len(pert):
         visible[pert] = visible[grasps["source_grasp"][pert] - grasp_start]
@@ -173,18 +175,30 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
 
 
 _WARM = False  # whether this process has finished a render task (the first one pays the imports)
+_READER: dict[str, Any] = {}  # this process' scenes reader of the current run: {run token: SceneReader}
 
 
 def task_path(out: Path, t: int) -> Path:
     return out.with_name(out.name + TASKS_SUFFIX) / f"task-{t:07d}.npz"
 
 
-def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, Any]:
-    """Render the views of scenes ``scene_ids`` (task ``t``), write their rows and the task file."""
-    global _WARM
-    cfg_dict, out, t, scene_ids = args
-    cold = not _WARM
+def _scenes_of_run(dataset: str, run: str) -> Any:
+    """The scenes reader of ``dataset`` for render run ``run``: opened (and checked) by the run's first
+    task in this process, then kept for its other tasks (a new run opens it again)."""
     from grasplab_core.scenes import SceneReader
+
+    if run not in _READER:
+        _READER.clear()
+        _READER[run] = SceneReader(scenes_store_path(dataset))
+    return _READER[run]
+
+
+def render_task(args: tuple[dict[str, Any], str, int, list[int], str]) -> dict[str, Any]:
+    """Render the views of scenes ``scene_ids`` (task ``t`` of render run ``run``), write their rows and
+    the task file."""
+    global _WARM
+    cfg_dict, out, t, scene_ids, run = args
+    cold = not _WARM
     from grasplab_core.store import RegionWriter
 
     from grasplab_datagen.render.raycast import SceneRaycaster
@@ -192,7 +206,7 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int]]) -> dict[str, A
     cfg = RenderConfig(**cfg_dict)
     out_p = Path(out)
     t0, c0 = time.perf_counter(), time.process_time()
-    scenes = SceneReader(scenes_store_path(cfg.dataset))
+    scenes = _scenes_of_run(cfg.dataset, run)
     geoms = scene_geometries(scenes, range(scene_ids[0], scene_ids[-1] + 1))
     load = (time.perf_counter() - t0) / len(scene_ids)  # store open and reads, shared by the scenes
     views = []
@@ -331,18 +345,24 @@ def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path,
     n_tasks = -(-n_scenes // p)
     todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
     t0 = time.perf_counter()
-    args = [(cfg.to_dict(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes)))) for t in todo]
+    run = uuid.uuid4().hex  # the workers open the scenes store once per run (their first task), not per task
+    args = [(cfg.to_dict(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes))), run) for t in todo]
     done = list(run_tasks(render_task, args, workers=workers, scheduler=scheduler, desc="render tasks",
                           progress=progress))
     wall = time.perf_counter() - t0
     small: dict[str, list[np.ndarray]] = {"scene_index": [], "intrinsics": [], "world_from_cam": [], "n_grasps": []}
+    view_grasps: dict[str, list[np.ndarray]] = {}
     stats: list[dict[str, Any]] = []
     for t in range(n_tasks):
         with np.load(task_path(out, t), allow_pickle=False) as z:
             for key in small:
                 small[key].append(z[key])
-            w.append("view_grasps", **{k[7:]: z[k] for k in z.files if k.startswith("grasps/")})
+            for k in z.files:
+                if k.startswith("grasps/"):
+                    view_grasps.setdefault(k[7:], []).append(z[k])
             stats.extend(json.loads(str(z["stats"])))
+    # one append of every task's grasps (an append per task rewrites the group's last chunks each time)
+    w.append("view_grasps", **{k: np.concatenate(v) for k, v in view_grasps.items()})
     cat = {k: np.concatenate(v) for k, v in small.items()}
     w.write("views", 0, scene_index=cat["scene_index"], intrinsics=cat["intrinsics"],
             world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))

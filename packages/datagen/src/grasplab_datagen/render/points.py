@@ -81,25 +81,27 @@ def sample_pixels(depth: np.ndarray, n: int, rng: np.random.Generator) -> np.nda
 
 
 def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005,
-                 positive: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 positive: np.ndarray | None = None, pixels: np.ndarray | None = None,
+                 K: Intrinsics | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Contact mapping (eq. 4.10-4.12): which points are positive, and which grasps are visible.
 
     A point is positive when the nearest contact of a *positive* grasp lies within ``radius``;
-    it inherits that grasp. A grasp is visible when one of its two contacts has a point within
-    ``radius``.
+    it inherits that grasp (the lowest contact among equally near ones). A grasp is visible when
+    one of its two contacts has a point within ``radius``.
 
     Args:
         points: (N, 3) sampled points.
         contacts: (G, 2, 3) grasp contacts, same frame.
         radius: contact mapping radius, m.
         positive: (G,) bool, grasps that may label points (all when None).
+        pixels, K: when the points are the camera-frame back-projections of the sorted flat
+            pixel indices ``pixels`` (N,) of an image with intrinsics ``K`` (a rendered view),
+            the image is the spatial index (a compiled kernel, no trees): the same result.
 
     Returns:
         point_grasp (N,) i4: the grasp (row of ``contacts``) a point inherits, -1 for negatives;
         visible (G,) bool.
     """
-    from scipy.spatial import cKDTree
-
     n, g = len(points), len(contacts)
     point_grasp = np.full(n, -1, np.int32)
     if g == 0 or n == 0:
@@ -107,6 +109,16 @@ def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005
     flat = contacts.reshape(-1, 3)
     owner = np.repeat(np.arange(g), 2)
     pos = np.ones(g, bool) if positive is None else np.asarray(positive, bool)
+    if pixels is not None and K is not None:
+        from grasplab_datagen.render._mapping_kernels import map_by_pixels
+
+        seen = np.zeros(len(flat), bool)
+        map_by_pixels(np.ascontiguousarray(points, np.float64), np.asarray(pixels, np.int64), K.height, K.width,
+                      float(K.fx), float(K.fy), float(K.cx), float(K.cy), np.ascontiguousarray(flat, np.float64),
+                      pos[owner], float(radius), point_grasp, seen)
+        return point_grasp, seen.reshape(g, 2).any(axis=1)
+    from scipy.spatial import cKDTree
+
     # every (contact, point) pair within the radius, from two trees at once
     ctree = cKDTree(flat, balanced_tree=False, compact_nodes=False)
     ptree = cKDTree(points, balanced_tree=False, compact_nodes=False)
@@ -118,7 +130,7 @@ def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005
     ok = pos[owner[ci]]
     ci, pj, d = ci[ok], pj[ok], d[ok]
     if len(ci):
-        order = np.lexsort((d, pj))  # by point, nearest contact first
+        order = np.lexsort((ci, d, pj))  # by point, nearest contact first (the lowest among equally near)
         first = order[np.concatenate([[True], np.diff(pj[order]) != 0])]
         point_grasp[pj[first]] = owner[ci[first]]
     return point_grasp, visible

@@ -57,7 +57,10 @@ class SceneRaycaster:
             obj = [(v.min(0), v.max(0)) for v in self._verts[1:] if len(v)]
             self._obj_corners = (np.concatenate([lo + corners * (hi - lo) for lo, hi in obj]) if obj
                                  else np.zeros((0, 3)))
-            self._obj_boxes = [_oriented_box(v) for v in self._verts[1:] if len(v)]  # (8, 3) each
+            obj_verts = [v for v in self._verts[1:] if len(v)]  # the BVH's own (f4) vertices, in f8
+            self._obj_verts = np.concatenate(obj_verts).astype(np.float64) if obj_verts else np.zeros((0, 3))
+            self._obj_sizes = np.array([len(v) for v in obj_verts], np.int64)
+            self._obj_ends = np.cumsum(self._obj_sizes)
         self.threads = threads
 
     def _build(self, which: range) -> object:
@@ -164,18 +167,24 @@ class SceneRaycaster:
 
     def object_pixels(self, K: Intrinsics, world_from_cam: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Mark in ``out`` (H, W) bool the pixels whose ray can reach a mesh other than the first (the
-        box): per mesh, the pixels of its box window that lie inside the projections of both its
-        world-axis box and its principal-axes box (grown by :data:`SILHOUETTE_MARGIN` px; the whole
-        window when a corner is behind the camera). Returns ``out``."""
-        from grasplab_datagen.render._raycast_kernels import mark_inside
+        box): per mesh, the pixels inside the 16-sided polygon that bounds its projected vertices
+        (so the projection of every triangle of it), grown by :data:`SILHOUETTE_MARGIN` px
+        (``mark_silhouettes``); its whole box window when a vertex is not in front of the camera.
+        Returns ``out``."""
+        from grasplab_datagen.render._raycast_kernels import mark_silhouettes
 
-        for c, ob in zip(self._obj_corners.reshape(-1, 8, 3), self._obj_boxes, strict=True):
-            rows, cols = self.image_window(K, world_from_cam, c)
-            lines = _silhouette_lines(K, world_from_cam, (c, ob))
-            if lines is None:
-                out[rows, cols] = True
-            else:
-                mark_inside(out, rows.start, rows.stop, cols.start, cols.stop, lines)
+        if not len(self._obj_ends):
+            return out
+        R, t = np.asarray(world_from_cam[:3, :3], np.float64), np.asarray(world_from_cam[:3, 3], np.float64)
+        c = (self._obj_verts - t) @ R  # (V, 3) camera frame
+        z = c[:, 2]
+        behind = np.minimum.reduceat(z, self._obj_ends - self._obj_sizes) <= 1e-6  # (M,)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            uv = np.stack([K.fx * c[:, 0] / z + K.cx, K.fy * c[:, 1] / z + K.cy], 1)
+        mark_silhouettes(out, uv, self._obj_ends, behind, SILHOUETTE_MARGIN)
+        for k in np.flatnonzero(behind):
+            rows, cols = self.image_window(K, world_from_cam, self._obj_corners.reshape(-1, 8, 3)[k])
+            out[rows, cols] = True
         return out
 
     def _render_with_box(self, K: Intrinsics, world_from_cam: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -214,59 +223,7 @@ class SceneRaycaster:
         return depth, seg
 
 
-SILHOUETTE_MARGIN = 1.5  # px: a pixel whose centre is this close to a box's projection is cast
-
-
-def _oriented_box(vertices: np.ndarray) -> np.ndarray:
-    """(8, 3) corners of a box holding every vertex (V, 3), on the vertices' principal axes (float64,
-    grown by 1 um against rounding)."""
-    v = np.asarray(vertices, np.float64)
-    c = v.mean(0)
-    _, axes = np.linalg.eigh(np.cov((v - c).T) if len(v) > 1 else np.eye(3))
-    p = (v - c) @ axes
-    lo, hi = p.min(0) - 1e-6, p.max(0) + 1e-6
-    s = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)], np.float64)
-    return c + (lo + s * (hi - lo)) @ axes.T
-
-
-def _silhouette_lines(K: Intrinsics, world_from_cam: np.ndarray, boxes: tuple[np.ndarray, ...]) -> np.ndarray | None:
-    """(L, 3) half-planes ``a u + b v + c >= 0`` in pixel coordinates whose intersection holds the
-    projection of everything inside each of ``boxes`` ((8, 3) world-frame corners each; each box's
-    projection is the convex hull of its projected corners), each grown by :data:`SILHOUETTE_MARGIN`;
-    None when a corner is not in front of the camera."""
-    R, t = world_from_cam[:3, :3], world_from_cam[:3, 3]
-    out = []
-    for corners in boxes:
-        c = (np.asarray(corners, np.float64) - t) @ R  # camera frame
-        if (c[:, 2] <= 1e-6).any():
-            return None
-        uv = np.stack([K.fx * c[:, 0] / c[:, 2] + K.cx, K.fy * c[:, 1] / c[:, 2] + K.cy], 1)
-        hull = _convex_hull_2d(uv)
-        if len(hull) < 3:
-            return None
-        a, b = hull, np.roll(hull, -1, 0)  # counter-clockwise edges a -> b: inside on the left
-        e = b - a
-        n = np.stack([-e[:, 1], e[:, 0]], 1)
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
-        out.append(np.concatenate([n, (SILHOUETTE_MARGIN - (n * a).sum(1))[:, None]], 1))
-    return np.concatenate(out)
-
-
-def _convex_hull_2d(p: np.ndarray) -> np.ndarray:
-    """(H, 2) the convex hull of 2-D points ``p`` (n, 2), counter-clockwise (monotone chain)."""
-    pts = sorted(map(tuple, np.asarray(p, np.float64).tolist()))
-
-    def half(seq: list) -> list:
-        h: list = []
-        for q in seq:
-            while len(h) >= 2 and ((h[-1][0] - h[-2][0]) * (q[1] - h[-2][1])
-                                   - (h[-1][1] - h[-2][1]) * (q[0] - h[-2][0])) <= 0:
-                h.pop()
-            h.append(q)
-        return h
-
-    lower, upper = half(pts), half(pts[::-1])
-    return np.array(lower[:-1] + upper[:-1], np.float64).reshape(-1, 2)
+SILHOUETTE_MARGIN = 1.5  # px: a pixel whose centre is this close to a mesh's silhouette polygon is cast
 
 
 def _as_box(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
