@@ -270,6 +270,38 @@ def test_same_seed_same_shards_and_a_killed_run_resumes_to_the_same_bytes(shards
         render_dataset(_rcfg(col_dataset, camera_file, points=1000), out, progress=False)
 
 
+def test_a_task_file_of_another_schema_in_an_interrupted_render_is_done_again(shards, col_dataset, camera_file,
+                                                                              tmp_path, monkeypatch):
+    """An interrupted render whose finished task file carries no schema stamp (written by an older
+    grasplab) redoes that task: the resumed store has the uninterrupted run's bytes."""
+    real = render_build.render_task
+    calls = []
+
+    def dies_on_the_second_task(args):
+        calls.append(args[2])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(args)
+
+    monkeypatch.setattr(render_build, "render_task", dies_on_the_second_task)
+    out = tmp_path / "v.zarr"
+    with pytest.raises(KeyboardInterrupt):
+        render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    (task,) = (tmp_path / "v.zarr.tasks").glob("task-*.npz")
+    with np.load(task, allow_pickle=False) as z:
+        old = {k: z[k] for k in z.files if k != "schema_version"}
+    old["grasps/width"] = old.pop("grasps/contact_width")  # its name before schema 2.0
+    with open(task, "wb") as f:
+        np.savez(f, **old)
+    redone = []
+    monkeypatch.setattr(render_build, "render_task", lambda args: redone.append(args[2]) or real(args))
+    render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    assert int(task.stem.split("-")[1]) in redone
+    a = {p.relative_to(shards): p.read_bytes() for p in Path(shards).rglob("*") if p.is_file() and p.name != "zarr.json"}
+    b = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "zarr.json"}
+    assert a.keys() == b.keys() and all(a[k] == b[k] for k in a)
+
+
 def test_a_corrupted_chunk_is_reported(shards, tmp_path):
     import shutil
 

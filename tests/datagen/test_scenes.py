@@ -258,6 +258,27 @@ def test_resume_after_a_lost_part_and_more_scenes(lib_and_grasps, col_store, tmp
         build_scenes(cfg.replace(min_objects=5), out, progress=False)
 
 
+def test_a_part_left_by_a_grasplab_of_another_schema_is_made_again(lib_and_grasps, col_store, tmp_path):
+    """A part file from before schema 2.0 (``grasps/width``, no stamp) in a resumed folder is remade,
+    not assembled (which failed with a traceback on the unknown array): the store equals a fresh one."""
+    lib, grasps = lib_and_grasps
+    cfg = _cfg(lib, grasps, variant="col", scenes=4)  # col_store's scenes
+    out = tmp_path / "ds"
+    build_scenes(cfg, out, progress=False)
+    part = out / "parts" / "part-0000000.npz"
+    with np.load(part, allow_pickle=False) as z:
+        old = {("grasps/width" if k == "grasps/contact_width" else k): z[k] for k in z.files if k != "schema_version"}
+    with open(part, "wb") as f:
+        np.savez(f, **old)
+    path = build_scenes(cfg, out, progress=False)
+    assert validate_store(path) == []
+    with np.load(part, allow_pickle=False) as z:
+        assert "grasps/contact_width" in z.files and str(z["schema_version"]) == "2.0"
+    a, b = open_store(col_store), open_store(path)
+    for key in a["grasps"]:
+        np.testing.assert_array_equal(a["grasps"][key][:], b["grasps"][key][:], err_msg=key)
+
+
 def test_bad_input_is_refused_before_any_work(lib_and_grasps, tmp_path):
     lib, grasps = lib_and_grasps
     empty = tmp_path / "nograsps"

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 from grasplab_core.errors import InputError
 from grasplab_core.files import atomic_path
+from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_datagen.config import Config, ConfigError, option
 
@@ -240,6 +241,7 @@ def render_task(args: tuple[dict[str, Any], str, int, list[int], str]) -> dict[s
     for v in views:
         v["stats"]["write_seconds"] = (time.perf_counter() - t1) / len(views)
     small["stats"] = np.array(json.dumps([v["stats"] for v in views]))
+    small["schema_version"] = np.array(SCHEMA_VERSION)  # a resumed run redoes tasks of another layout
     path = task_path(out_p, t)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         np.savez(f, **small)
@@ -335,6 +337,19 @@ def _saved_digest(path: Path) -> str | None:
         return None
 
 
+def _task_is_current(path: Path) -> bool:
+    """Whether a render task file is there and was written with this schema (else the task is redone)."""
+    from grasplab_datagen.scenes.build import part_is_current
+
+    if not path.exists():
+        return False
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return part_is_current(z)
+    except (OSError, ValueError):  # cut short by a kill (task files are written atomically, so only by hand)
+        return False
+
+
 def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path, n_scenes: int, workers: int,
                        scheduler: str | None, progress: bool) -> None:
     """Render the tasks not done yet, then write the small arrays and the view grasps and commit."""
@@ -343,7 +358,7 @@ def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path,
 
     p = cfg.scenes_per_task
     n_tasks = -(-n_scenes // p)
-    todo = [t for t in range(n_tasks) if not task_path(out, t).exists()]
+    todo = [t for t in range(n_tasks) if not _task_is_current(task_path(out, t))]
     t0 = time.perf_counter()
     run = uuid.uuid4().hex  # the workers open the scenes store once per run (their first task), not per task
     args = [(cfg.to_dict(), str(out), t, list(range(t * p, min((t + 1) * p, n_scenes))), run) for t in todo]

@@ -24,6 +24,7 @@ import numpy as np
 from grasplab_core.errors import InputError
 from grasplab_core.files import atomic_path
 from grasplab_core.grasps import TRUST_ANGLE, TRUST_TRANSLATION
+from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_datagen.config import Config, ConfigError, option
 
@@ -133,10 +134,17 @@ def make_part(args: tuple[dict[str, Any], list[str], str, int]) -> dict[str, Any
             arrays[f"{group}/{key}"] = np.concatenate([s[group][key] for s in scenes])
     stats = [s["stats"] for s in scenes]
     arrays["stats"] = np.array(json.dumps(stats))
+    arrays["schema_version"] = np.array(SCHEMA_VERSION)  # a resumed run redoes parts of another layout
     path = part_path(Path(out), i)
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         np.savez(f, **arrays)
     return {"part": i, "scenes": len(scenes), "seconds": time.perf_counter() - t0}
+
+
+def part_is_current(z: Any) -> bool:
+    """Whether an open part (or render task) file was written with this schema (older ones name arrays
+    differently, e.g. ``grasps/width`` before 2.0, and carry no stamp)."""
+    return "schema_version" in z.files and str(z["schema_version"]) == SCHEMA_VERSION
 
 
 def read_part(path: Path) -> dict[str, Any]:
@@ -231,9 +239,9 @@ def _build_scenes(cfg: ScenesConfig, out: Path, workers: int, scheduler: str | N
         path = part_path(out, i)
         if path.exists():
             with np.load(path, allow_pickle=False) as z:
-                if len(z["n_objects"]) == want:
+                if len(z["n_objects"]) == want and part_is_current(z):
                     continue
-        todo.append(i)
+        todo.append(i)  # missing, cut short, or written by a grasplab of another schema: (re)made
     t0 = time.perf_counter()
     args = [(cfg.to_dict(), names, str(out), i) for i in todo]
     for _ in run_tasks(make_part, args, workers=workers, scheduler=scheduler, desc="scene parts",
