@@ -95,28 +95,33 @@ def fig_render(_: str) -> str:
         sp = e["same_as_previous"]
         same = all(sp[k] for k in ("segmentation_identical", "point_instance_identical", "point_grasp_identical",
                                    "grasps_identical"))
-        prev = (f" The previous renderer (every pixel of the meshes' window cast, the support included) made "
+        prev = (f" The renderer before the analytic support (every pixel of the meshes' window cast against every "
+                f"mesh, with the contact mapping and store writes of commit fa82e0e) made "
                 f"{e['previous_views_per_cpu_second']:.1f} views/s in the same run "
                 f"({'the same segmentation, points and labels' if same else 'different images'}, depth within "
                 f"{sp['max_depth_difference_m'] * 1e6:.0f} um); Open3D's cast alone costs "
                 f"{r['floor']['open3d_cpu_ns_per_ray']:.0f} ns per ray, {r['floor']['cast_cpu_ms_per_view']:.1f} ms "
-                f"per view for the {100 * r['floor']['share_of_pixels_cast']:.0f} % of pixels still cast.")
-    if "box_windows_views_per_cpu_second" in e:
-        sb = e["same_as_box_windows"]
+                f"per view for the {100 * r['floor']['share_of_pixels_cast']:.1f} % of pixels still cast.")
+    if "box_projections_views_per_cpu_second" in e:
+        sb = e["same_as_box_projections"]
         same = all(sb[k] for k in ("segmentation_identical", "point_instance_identical", "point_grasp_identical",
                                    "grasps_identical"))
-        prev += (f" Casting each object's whole box window ({100 * r['floor']['share_of_pixels_in_box_windows']:.0f} % "
-                 f"of the pixels) instead of the projections of its boxes made {e['box_windows_views_per_cpu_second']:.1f} "
-                 f"views/s in the same run ({'the same segmentation, points and labels' if same else 'different images'}).")
+        prev += (f" The renderer of commit fa82e0e (each object's pixels inside the projections of its two boxes, "
+                 f"two KD-trees for the contact mapping, its store writes) made "
+                 f"{e['box_projections_views_per_cpu_second']:.1f} views/s in the same run "
+                 f"({'the same segmentation, points and labels' if same else 'different images'}, depth within "
+                 f"{sb['max_depth_difference_m'] * 1e6:.1f} um).")
     return (f"End to end, the whole `render_dataset` call on one core (every task, the first included, and the "
             f"final commit) makes {e['views_per_cpu_second']:.1f} views per CPU second at 640x480 "
             f"({n['views_per_cpu_second']:.1f} with depth noise), {e['bytes_per_view'] / 1000:.0f} kB per view; "
             f"the store's own per-task figure (each process' first task and the commit left out, the larger of "
             f"wall and CPU time, so waiting on a shared core counts) is {s['views_per_second_per_core']:.1f}/s. "
             f"Ray casting is {ray['speedup_vs_baseline']:.0f}x trimesh's own ray engine (no embree) on the same rays "
-            f"({100 * ray['same_hit_or_miss']:.1f} % the same hit or miss), contact mapping "
+            f"({100 * ray['same_hit_or_miss']:.1f} % the same hit or miss), contact mapping through the image "
             f"{cm['speedup_vs_baseline']:.1f}x plain scipy KD-tree queries with "
-            f"{_same(cm['point_labels_agreeing_with_baseline'])} (`reports/bench_render.json`)." + prev)
+            f"{_same(cm['point_labels_agreeing_with_baseline'])} "
+            f"({cm['speedup_vs_previous_two_trees']:.1f}x the two KD-trees it replaced, "
+            f"{_same(cm['point_labels_agreeing_with_previous'])}; `reports/bench_render.json`)." + prev)
 
 
 def fig_collision_speed(_: str) -> str:
@@ -189,6 +194,11 @@ def fig_eval(body: str) -> str:
     return bench_eval.readme_figure(_load("bench_eval"))
 
 
+def _load_at_start(r: dict) -> float:
+    """The 1-minute load average when a report's run began."""
+    return float(r["provenance"]["load_average_at_start"][0])
+
+
 def fig_contact(_: str) -> str:
     r = _load("bench_contact")
     f, b, t = r["fps"], r["ball_query"], r["three_nn"]
@@ -208,7 +218,10 @@ def fig_contact(_: str) -> str:
         th, fl = r["inference"]["thesis"], r["floor_sa_matmuls"]
         text += (f", one thread ({th['previous_cpu_s_1_thread']:.2f} s for the previous version in the same run, "
                  f"the same grasps, poses within {th['max_abs_difference']['cam_from_grasp']:.0e}); the "
-                 f"set-abstraction matmuls alone take {fl['cpu_s']:.2f} s ({fl['gflop_per_s']:.0f} GFLOP/s)")
+                 f"set-abstraction matmuls alone take {fl['cpu_s']:.2f} s ({fl['gflop_per_s']:.0f} GFLOP/s); on two "
+                 f"threads a view takes {th['current_wall_s_2_threads']:.2f} s of wall time "
+                 f"({th['current_cpu_s_2_threads']:.2f} CPU-s; wall time is the figure here: a latency on 2 cores, "
+                 f"measured at load {_load_at_start(r):.1f})")
     return text + " (`reports/bench_contact.json`)."
 
 
