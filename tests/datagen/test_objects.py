@@ -136,6 +136,24 @@ def test_rerun_resumes_and_config_mismatch_refused(tmp_path, mesh_folder):
         build_library(LibraryConfig(source=str(mesh_folder), hulls=False, density=500.0), out, progress=False)
 
 
+def test_a_record_left_by_a_grasplab_of_another_schema_is_made_again(tmp_path, mesh_folder):
+    """A resumed library folder whose record lacks this schema's stamp (and a field it needs) redoes
+    that object instead of failing at assembly; the store equals a fresh build's."""
+    cfg = LibraryConfig(source=str(mesh_folder), hulls=False)
+    out = tmp_path / "lib"
+    build_library(cfg, out, progress=False)
+    rec = out / "records" / "box.json"
+    old = json.loads(rec.read_text())
+    del old["schema_version"], old["extents"]  # as an older grasplab wrote it
+    rec.write_text(json.dumps(old))
+    build_library(cfg, out, progress=False)
+    assert json.loads(rec.read_text())["schema_version"] == "2.0"
+    fresh = build_library(cfg, tmp_path / "fresh", progress=False)
+    a, b = open_store(out / "library.zarr")["objects"], open_store(fresh)["objects"]
+    for key in ("extents", "mass", "volume", "com"):
+        np.testing.assert_array_equal(a[key][:], b[key][:], err_msg=key)
+
+
 def test_bad_inputs_give_one_clear_error(tmp_path):
     empty = tmp_path / "empty"
     empty.mkdir()

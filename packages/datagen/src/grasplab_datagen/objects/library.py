@@ -26,6 +26,7 @@ from grasplab_core import gripper as G
 from grasplab_core.errors import InputError, StoreError
 from grasplab_core.files import atomic_path, atomic_write_text
 from grasplab_core.store import StoreWriter, open_store
+from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_datagen.config import LibraryConfig
 from grasplab_datagen.objects.sources import (
@@ -146,9 +147,11 @@ def process_object(args: tuple[SourceObject, dict[str, Any], str]) -> dict[str, 
     rec_path = out_dir / "records" / f"{src.name}.json"
     if rec_path.exists():
         try:
-            return json.loads(rec_path.read_text())
+            old = json.loads(rec_path.read_text())
+            if isinstance(old, dict) and old.get("schema_version") == SCHEMA_VERSION:
+                return old
         except json.JSONDecodeError:
-            pass  # a damaged record is redone
+            pass  # a damaged record is redone, and so is one of a grasplab of another schema (its fields differ)
     t0 = time.perf_counter()
     rec: dict[str, Any] = {"name": src.name, "source": src.source, "split": src.split, "path": str(src.path)}
     try:
@@ -159,6 +162,7 @@ def process_object(args: tuple[SourceObject, dict[str, Any], str]) -> dict[str, 
         kind = "repair" if isinstance(e, RepairError) else type(e).__name__
         rec["dropped"] = f"{kind}: {e}"
     rec["seconds"] = time.perf_counter() - t0
+    rec["schema_version"] = SCHEMA_VERSION
     atomic_write_text(rec_path, json.dumps(rec))
     return rec
 
