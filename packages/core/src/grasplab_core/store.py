@@ -466,20 +466,24 @@ class RegionWriter:
         """
         if group in self.rows:
             raise StoreError(f"group {group!r} is preallocated; use write()")
-        coerced, _ = _prepare_rows(group, arrays, self.dims)
+        coerced, n = _prepare_rows(group, arrays, self.dims)
         gspec = GROUPS[group]
         zg = self.root[group]
         fresh = group not in self._appended
         self._appended.add(group)
-        for name, arr in coerced.items():
-            spec = gspec.by_name[name]
-            if fresh and name in zg:
-                del zg[name]
-            if name not in zg:
-                zg.create_array(name, shape=(0, *arr.shape[1:]), dtype=spec.np_dtype,
-                                chunks=(chunk_rows(group, name), *arr.shape[1:]), compressors=with_checksum(_FAST_ZSTD),
-                                attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
-            zg[name].append(arr, axis=0)  # type: ignore[union-attr]
+        batch = max(1, -(-n // chunk_rows(group, next(iter(coerced)))) if coerced else 1)  # as in write()
+        with zarr.config.set({"array.write_empty_chunks": True,  # every appended chunk is data: no fill-value scan
+                              "codec_pipeline.batch_size": batch if CODEC_BATCH_ROWS is None else CODEC_BATCH_ROWS}):
+            for name, arr in coerced.items():
+                spec = gspec.by_name[name]
+                if fresh and name in zg:
+                    del zg[name]
+                if name not in zg:
+                    zg.create_array(name, shape=(0, *arr.shape[1:]), dtype=spec.np_dtype,
+                                    chunks=(chunk_rows(group, name), *arr.shape[1:]),
+                                    compressors=with_checksum(_FAST_ZSTD),
+                                    attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+                zg[name].append(arr, axis=0)  # type: ignore[union-attr]
 
     def commit(self, attrs: Mapping[str, Any] | None = None) -> Path:
         """Validate, mark complete and rename to the final path; returns it.
