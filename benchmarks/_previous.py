@@ -457,25 +457,49 @@ def previous_and_box_projections(tasks: int = 6):  # noqa: ANN201
         yield
 
 
+def _append_of_fa82e0e(self: Any, group: str, **arrays: Any) -> None:
+    """``RegionWriter.append`` of commit fa82e0e: zarr's default zstd (level 3), codec batch and fill-value scan."""
+    from grasplab_core import store
+    from grasplab_core.integrity import with_checksum
+    from grasplab_core.spec import GROUPS, chunk_rows
+
+    coerced, _ = store._prepare_rows(group, arrays, self.dims)
+    gspec = GROUPS[group]
+    zg = self.root[group]
+    fresh = group not in self._appended
+    self._appended.add(group)
+    for name, arr in coerced.items():
+        spec = gspec.by_name[name]
+        if fresh and name in zg:
+            del zg[name]
+        if name not in zg:
+            zg.create_array(name, shape=(0, *arr.shape[1:]), dtype=spec.np_dtype,
+                            chunks=(chunk_rows(group, name), *arr.shape[1:]), compressors=with_checksum(),
+                            attributes={"unit": spec.unit, "frame": spec.frame, "doc": spec.doc})
+        zg[name].append(arr, axis=0)
+
+
 @contextmanager
 def store_writes_of_fa82e0e(tasks: int):  # noqa: ANN201
     """Within the block, the views store is written as at commit fa82e0e: zarr's default codec batch of
-    one chunk in ``RegionWriter.write``, and the view grasps appended once per render task (emulated:
-    the one append split into ``tasks`` equal appends), not once."""
+    one chunk in ``RegionWriter.write``, and the view grasps appended with that commit's ``append``
+    once per render task (emulated: the render's appends split into ``tasks`` equal ones; its tasks
+    are of equal size but for the last)."""
     from grasplab_core import store
 
-    saved_batch, saved_append = store.CODEC_BATCH_ROWS, store.RegionWriter.append
+    saved_batch, saved_append = store.CODEC_BATCH_CHUNKS, store.RegionWriter.append
 
     def per_task(self, group, **arrays):  # noqa: ANN001, ANN003, ANN202
         n = len(next(iter(arrays.values())))
         for rows in np.array_split(np.arange(n), tasks):
-            saved_append(self, group, **{k: a[rows[0]:rows[-1] + 1] if len(rows) else a[:0] for k, a in arrays.items()})
+            _append_of_fa82e0e(self, group, **{k: a[rows[0]:rows[-1] + 1] if len(rows) else a[:0]
+                                               for k, a in arrays.items()})
 
-    store.CODEC_BATCH_ROWS, store.RegionWriter.append = 1, per_task
+    store.CODEC_BATCH_CHUNKS, store.RegionWriter.append = 1, per_task
     try:
         yield
     finally:
-        store.CODEC_BATCH_ROWS, store.RegionWriter.append = saved_batch, saved_append
+        store.CODEC_BATCH_CHUNKS, store.RegionWriter.append = saved_batch, saved_append
 
 
 @contextmanager

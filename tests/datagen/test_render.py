@@ -302,6 +302,54 @@ def test_a_task_file_of_another_schema_in_an_interrupted_render_is_done_again(sh
     assert a.keys() == b.keys() and all(a[k] == b[k] for k in a)
 
 
+def test_damaged_task_files_are_done_again_and_batched_grasp_appends_give_the_same_bytes(
+        shards, col_dataset, camera_file, tmp_path, monkeypatch):
+    """An interrupted render whose finished task files are empty or cut short redoes those tasks;
+    the commit's view grasps appended in many small batches (every 20 rows, in batches of 7-row
+    chunks) give the bytes of one run with the defaults."""
+    real = render_build.render_task
+    calls = []
+
+    def dies_on_the_third_task(args):
+        calls.append(args[2])
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(args)
+
+    monkeypatch.setattr(render_build, "render_task", dies_on_the_third_task)
+    out = tmp_path / "v.zarr"
+    with pytest.raises(KeyboardInterrupt):
+        render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    done = sorted((tmp_path / "v.zarr.tasks").glob("task-*.npz"))
+    assert len(done) == 2
+    done[0].write_bytes(b"")  # empty
+    done[1].write_bytes(done[1].read_bytes()[: len(done[1].read_bytes()) // 2])  # cut short
+    monkeypatch.setattr(render_build, "render_task", real)
+    import grasplab_core.spec
+
+    monkeypatch.setattr(render_build, "APPEND_ROWS", 20)
+    monkeypatch.setattr(grasplab_core.spec, "chunk_rows", lambda group, name: 7 if group == "view_grasps" else
+                        grasplab_core.spec.GROUPS[group].by_name[name].chunk_rows or grasplab_core.spec.GROUPS[group].chunk_rows)
+    from grasplab_core.store import RegionWriter
+
+    appends, append = [], RegionWriter.append
+    monkeypatch.setattr(RegionWriter, "append", lambda self, group, **a: appends.append(group) or append(self, group, **a))
+    render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    assert appends.count("view_grasps") >= 3
+    assert validate_store(out) == []
+    a = {p.relative_to(shards): p.read_bytes() for p in Path(shards).rglob("*") if p.is_file() and p.name != "zarr.json"}
+    b = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "zarr.json"}
+    assert a.keys() == b.keys() and all(a[k] == b[k] for k in a)
+
+
+def test_mapping_through_the_image_refuses_pixels_that_do_not_match_the_points():
+    pts = np.zeros((3, 3))
+    contacts = np.zeros((1, 2, 3))
+    for bad in ([100, 2000, 100], [1, 2], [-1, 0, 1], [0, 1, K.height * K.width]):
+        with pytest.raises(ValueError, match="sorted flat indices"):
+            map_contacts(pts, contacts, 0.005, pixels=np.array(bad), K=K)
+
+
 def test_a_corrupted_chunk_is_reported(shards, tmp_path):
     import shutil
 

@@ -289,7 +289,7 @@ _FAST_ZSTD = zarr.codecs.ZstdCodec(level=1)  # preallocated (image-sized) arrays
 _FAST_CODECS = {("views", "depth"): zarr.codecs.BloscCodec(cname="lz4", clevel=5, shuffle="shuffle", typesize=4)}
 # Preallocated rows are always written whole, so the scan for chunks that equal the fill value is
 # only a cost: RegionWriter.write skips it (write_empty_chunks).
-CODEC_BATCH_ROWS: int | None = None  # chunks per codec batch in RegionWriter.write (None: all of one call)
+CODEC_BATCH_CHUNKS: int | None = None  # chunks per codec batch in RegionWriter.write / append (None: every chunk of the call)
 
 
 class RegionWriter:
@@ -450,7 +450,7 @@ class RegionWriter:
         # runtime config, taken when an array is opened: every written chunk goes through the codecs
         # in one batch (zarr's default of one chunk per batch costs an asyncio round per chunk,
         # more than the codecs themselves on a 16-view shard)
-        batch = max(1, n if CODEC_BATCH_ROWS is None else CODEC_BATCH_ROWS)
+        batch = max(1, n if CODEC_BATCH_CHUNKS is None else CODEC_BATCH_CHUNKS)  # n rows: at least their chunks
         with zarr.config.set({"array.write_empty_chunks": True, "codec_pipeline.batch_size": batch}):
             zg = self.root[group]
             for name, arr in coerced.items():
@@ -473,7 +473,7 @@ class RegionWriter:
         self._appended.add(group)
         batch = max(1, -(-n // chunk_rows(group, next(iter(coerced)))) if coerced else 1)  # as in write()
         with zarr.config.set({"array.write_empty_chunks": True,  # every appended chunk is data: no fill-value scan
-                              "codec_pipeline.batch_size": batch if CODEC_BATCH_ROWS is None else CODEC_BATCH_ROWS}):
+                              "codec_pipeline.batch_size": batch if CODEC_BATCH_CHUNKS is None else CODEC_BATCH_CHUNKS}):
             for name, arr in coerced.items():
                 spec = gspec.by_name[name]
                 if fresh and name in zg:

@@ -24,8 +24,8 @@ def map_by_pixels(points, pix, height, width, fx, fy, cx, cy, flat, pos, radius,
         flat: (C, 3) f8 contacts, camera frame; contact ``q`` belongs to grasp ``q // 2``.
         pos: (C,) bool, the contacts that may label points.
         radius: m; a pair counts when its squared distance is at most ``radius ** 2``.
-        point_grasp: (N,) i4 out (-1 in): the grasp of the nearest labelling contact (the lowest
-            contact index among equally near ones).
+        point_grasp: (N,) i4 out (-1 in): the grasp of the nearest labelling contact by squared
+            distance (the lowest contact index among equally near ones).
         seen: (C,) bool out: a point lies within ``radius`` of the contact.
     """
     n = len(pix)

@@ -26,8 +26,10 @@ from __future__ import annotations
 
 import json
 import shutil
+import threading
 import time
 import uuid
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -176,7 +178,8 @@ def render_view(raycaster: Any, grasps: dict[str, np.ndarray], grasp_start: int,
 
 
 _WARM = False  # whether this process has finished a render task (the first one pays the imports)
-_READER: dict[str, Any] = {}  # this process' scenes reader of the current run: {run token: SceneReader}
+_READER: dict[str, Any] = {}  # this process' scenes readers of its latest runs: {run token: SceneReader}
+_READER_LOCK = threading.Lock()  # a user's Dask workers may run tasks in threads
 
 
 def task_path(out: Path, t: int) -> Path:
@@ -188,10 +191,12 @@ def _scenes_of_run(dataset: str, run: str) -> Any:
     task in this process, then kept for its other tasks (a new run opens it again)."""
     from grasplab_core.scenes import SceneReader
 
-    if run not in _READER:
-        _READER.clear()
-        _READER[run] = SceneReader(scenes_store_path(dataset))
-    return _READER[run]
+    with _READER_LOCK:
+        if run not in _READER:
+            while len(_READER) >= 2:  # the oldest run's reader goes (two runs may share a worker)
+                _READER.pop(next(iter(_READER)))
+            _READER[run] = SceneReader(scenes_store_path(dataset))
+        return _READER[run]
 
 
 def render_task(args: tuple[dict[str, Any], str, int, list[int], str]) -> dict[str, Any]:
@@ -337,6 +342,41 @@ def _saved_digest(path: Path) -> str | None:
         return None
 
 
+class _GraspAppender:
+    """The view grasps of the tasks, in order, appended in whole chunks of the group (an append that
+    ends inside a chunk makes the next one rewrite it), at most :data:`APPEND_ROWS` rows held."""
+
+    def __init__(self, writer: Any) -> None:
+        from grasplab_core.spec import chunk_rows
+
+        self.w, self.parts, self.rows, self.appended = writer, [], 0, False
+        self.chunk = chunk_rows("view_grasps", "cam_from_grasp")
+
+    def add(self, arrays: dict[str, np.ndarray]) -> None:
+        self.parts.append(arrays)
+        self.rows += len(next(iter(arrays.values())))
+        if self.rows >= APPEND_ROWS:
+            self._flush(whole_chunks=True)
+
+    def _flush(self, whole_chunks: bool) -> None:
+        if not self.parts:
+            return
+        cat = {k: np.concatenate([p[k] for p in self.parts]) for k in self.parts[0]}
+        n = self.rows - self.rows % self.chunk if whole_chunks else self.rows
+        if n or not self.appended:  # the first append clears what an interrupted commit may have left
+            self.w.append("view_grasps", **{k: v[:n] for k, v in cat.items()})
+            self.appended = True
+        self.parts = [{k: v[n:] for k, v in cat.items()}] if n < self.rows else []
+        self.rows -= n
+
+    def finish(self) -> None:
+        """Append what is left (the group's last, partial chunk)."""
+        self._flush(whole_chunks=False)
+
+
+APPEND_ROWS = 1 << 18  # view grasps held before an append (~46 MB): memory stays bounded for any store
+
+
 def _task_is_current(path: Path) -> bool:
     """Whether a render task file is there and was written with this schema (else the task is redone)."""
     from grasplab_datagen.scenes.build import part_is_current
@@ -346,7 +386,7 @@ def _task_is_current(path: Path) -> bool:
     try:
         with np.load(path, allow_pickle=False) as z:
             return part_is_current(z)
-    except (OSError, ValueError):  # cut short by a kill (task files are written atomically, so only by hand)
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):  # damaged (written atomically, so by hand)
         return False
 
 
@@ -366,18 +406,15 @@ def _render_and_commit(w: Any, cfg: RenderConfig, out: Path, st: Any, src: Path,
                           progress=progress))
     wall = time.perf_counter() - t0
     small: dict[str, list[np.ndarray]] = {"scene_index": [], "intrinsics": [], "world_from_cam": [], "n_grasps": []}
-    view_grasps: dict[str, list[np.ndarray]] = {}
+    grasps = _GraspAppender(w)
     stats: list[dict[str, Any]] = []
     for t in range(n_tasks):
         with np.load(task_path(out, t), allow_pickle=False) as z:
             for key in small:
                 small[key].append(z[key])
-            for k in z.files:
-                if k.startswith("grasps/"):
-                    view_grasps.setdefault(k[7:], []).append(z[k])
+            grasps.add({k[7:]: z[k] for k in z.files if k.startswith("grasps/")})
             stats.extend(json.loads(str(z["stats"])))
-    # one append of every task's grasps (an append per task rewrites the group's last chunks each time)
-    w.append("view_grasps", **{k: np.concatenate(v) for k, v in view_grasps.items()})
+    grasps.finish()
     cat = {k: np.concatenate(v) for k, v in small.items()}
     w.write("views", 0, scene_index=cat["scene_index"], intrinsics=cat["intrinsics"],
             world_from_cam=cat["world_from_cam"], grasp_ends=np.cumsum(cat["n_grasps"]))

@@ -96,7 +96,13 @@ def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005
         positive: (G,) bool, grasps that may label points (all when None).
         pixels, K: when the points are the camera-frame back-projections of the sorted flat
             pixel indices ``pixels`` (N,) of an image with intrinsics ``K`` (a rendered view),
-            the image is the spatial index (a compiled kernel, no trees): the same result.
+            the image is the spatial index (a compiled kernel, no trees). It finds the same pairs
+            within ``radius``; it compares squared distances of its own arithmetic, so where two
+            contacts are equally near to within float rounding (1e-16 relative) it may pick the
+            other one than the KD-tree path, which sorts on scipy's distances.
+
+    Raises:
+        ValueError: ``pixels`` not one sorted flat index of the image per point.
 
     Returns:
         point_grasp (N,) i4: the grasp (row of ``contacts``) a point inherits, -1 for negatives;
@@ -112,8 +118,13 @@ def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005
     if pixels is not None and K is not None:
         from grasplab_datagen.render._mapping_kernels import map_by_pixels
 
+        pixels = np.asarray(pixels, np.int64)
+        if pixels.shape != (n,) or (n and (pixels[0] < 0 or pixels[-1] >= K.height * K.width
+                                            or (np.diff(pixels) < 0).any())):
+            raise ValueError(f"pixels: expected {n} sorted flat indices of the {K.width}x{K.height} image, "
+                             "one per point (the pixels the points were back-projected from)")
         seen = np.zeros(len(flat), bool)
-        map_by_pixels(np.ascontiguousarray(points, np.float64), np.asarray(pixels, np.int64), K.height, K.width,
+        map_by_pixels(np.ascontiguousarray(points, np.float64), pixels, K.height, K.width,
                       float(K.fx), float(K.fy), float(K.cx), float(K.cy), np.ascontiguousarray(flat, np.float64),
                       pos[owner], float(radius), point_grasp, seen)
         return point_grasp, seen.reshape(g, 2).any(axis=1)

@@ -27,9 +27,9 @@ class SceneRaycaster:
     the cost of one BVH per mesh, and casts are faster too); a triangle's mesh and label are
     looked up from the primitive id. Only the pixels inside the image rectangle that bounds the
     projected mesh boxes are cast (the others cannot hit anything). When the first mesh is a box
-    (the support), only the pixels inside the projections of the other meshes' boxes are cast
-    (:meth:`object_pixels`), and the box is intersected analytically elsewhere (:meth:`_render_with_box`; the same images, depth within
-    float rounding).
+    (the support), only the pixels inside the other meshes' silhouette polygons are cast
+    (:meth:`object_pixels`), and the box is intersected analytically elsewhere
+    (:meth:`_render_with_box`; the same images, depth within float rounding).
 
     Args:
         meshes: ``(vertices (V, 3), faces (F, 3), label)`` in the world frame; labels are the
@@ -191,8 +191,8 @@ class SceneRaycaster:
         """:meth:`render` with the first mesh, a box (the support), intersected analytically
         wherever nothing else can be seen.
 
-        The pixels that can see another mesh (:meth:`object_pixels`: inside its box window and the
-        projections of its two boxes) are cast (Open3D) against every mesh, exactly as before. Elsewhere only the box can be hit: its depth is the slab
+        The pixels that can see another mesh (:meth:`object_pixels`: inside the 16-sided polygon
+        around its projected vertices) are cast (Open3D) against every mesh, exactly as before. Elsewhere only the box can be hit: its depth is the slab
         method's in float64, rounded to f4 (within a few um of the triangle cast's f4 value), and
         the rays that pass within :data:`EDGE_MARGIN` of an edge of its triangles (its edges and
         its faces' diagonals, where Open3D's float32 test and its BVH decide hit or miss) are cast

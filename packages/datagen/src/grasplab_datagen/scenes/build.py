@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -238,10 +239,13 @@ def _build_scenes(cfg: ScenesConfig, out: Path, workers: int, scheduler: str | N
         want = min((i + 1) * p, cfg.scenes) - i * p
         path = part_path(out, i)
         if path.exists():
-            with np.load(path, allow_pickle=False) as z:
-                if len(z["n_objects"]) == want and part_is_current(z):
-                    continue
-        todo.append(i)  # missing, cut short, or written by a grasplab of another schema: (re)made
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    if len(z["n_objects"]) == want and part_is_current(z):
+                        continue
+            except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile):
+                pass  # damaged (parts are written atomically, so by hand): made again
+        todo.append(i)  # missing, short, damaged, or written by a grasplab of another schema: (re)made
     t0 = time.perf_counter()
     args = [(cfg.to_dict(), names, str(out), i) for i in todo]
     for _ in run_tasks(make_part, args, workers=workers, scheduler=scheduler, desc="scene parts",
