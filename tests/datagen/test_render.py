@@ -234,24 +234,35 @@ def test_shards_are_valid_and_consistent_with_their_scenes(shards, col_dataset):
         np.testing.assert_allclose(v["world_from_cam"] @ g["cam_from_grasp"], w, atol=1e-4)
 
 
-def test_same_seed_same_shards_and_a_killed_run_resumes_to_the_same_bytes(shards, col_dataset, camera_file,
-                                                                          tmp_path, monkeypatch):
+def _interrupted_render(col_dataset, camera_file, out, monkeypatch, finished: int):
+    """Start a render of ``out`` that is killed (KeyboardInterrupt) when its task ``finished + 1``
+    begins, so ``finished`` task files are left; restore the real task function."""
     real = render_build.render_task
     calls = []
 
-    def dies_on_the_second_task(args):
+    def dies(args):
         calls.append(args[2])
-        if len(calls) == 2:
+        if len(calls) == finished + 1:
             raise KeyboardInterrupt
         return real(args)
 
-    monkeypatch.setattr(render_build, "render_task", dies_on_the_second_task)
-    out = tmp_path / "v.zarr"
+    monkeypatch.setattr(render_build, "render_task", dies)
     with pytest.raises(KeyboardInterrupt):
         render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    monkeypatch.setattr(render_build, "render_task", real)
+
+
+def _data_files(store) -> dict:
+    """Every file of a store but the zarr.json metadata (the root's holds the run's timing), by relative path."""
+    return {p.relative_to(store): p.read_bytes() for p in Path(store).rglob("*") if p.is_file() and p.name != "zarr.json"}
+
+
+def test_same_seed_same_shards_and_a_killed_run_resumes_to_the_same_bytes(shards, col_dataset, camera_file,
+                                                                          tmp_path, monkeypatch):
+    out = tmp_path / "v.zarr"
+    _interrupted_render(col_dataset, camera_file, out, monkeypatch, finished=1)
     assert not out.exists() and (tmp_path / "v.zarr.partial").exists()
     assert len(list((tmp_path / "v.zarr.tasks").glob("task-*.npz"))) == 1
-    monkeypatch.setattr(render_build, "render_task", real)
     render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
     assert not (tmp_path / "v.zarr.tasks").exists() and not (tmp_path / "v.zarr.partial").exists()
     # byte for byte: every chunk / shard file and every array's metadata; the root header differs
@@ -274,31 +285,19 @@ def test_a_task_file_of_another_schema_in_an_interrupted_render_is_done_again(sh
                                                                               tmp_path, monkeypatch):
     """An interrupted render whose finished task file carries no schema stamp (written by an older
     grasplab) redoes that task: the resumed store has the uninterrupted run's bytes."""
-    real = render_build.render_task
-    calls = []
-
-    def dies_on_the_second_task(args):
-        calls.append(args[2])
-        if len(calls) == 2:
-            raise KeyboardInterrupt
-        return real(args)
-
-    monkeypatch.setattr(render_build, "render_task", dies_on_the_second_task)
     out = tmp_path / "v.zarr"
-    with pytest.raises(KeyboardInterrupt):
-        render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    _interrupted_render(col_dataset, camera_file, out, monkeypatch, finished=1)
     (task,) = (tmp_path / "v.zarr.tasks").glob("task-*.npz")
     with np.load(task, allow_pickle=False) as z:
         old = {k: z[k] for k in z.files if k != "schema_version"}
     old["grasps/width"] = old.pop("grasps/contact_width")  # its name before schema 2.0
     with open(task, "wb") as f:
         np.savez(f, **old)
-    redone = []
+    redone, real = [], render_build.render_task
     monkeypatch.setattr(render_build, "render_task", lambda args: redone.append(args[2]) or real(args))
     render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
     assert int(task.stem.split("-")[1]) in redone
-    a = {p.relative_to(shards): p.read_bytes() for p in Path(shards).rglob("*") if p.is_file() and p.name != "zarr.json"}
-    b = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "zarr.json"}
+    a, b = _data_files(shards), _data_files(out)
     assert a.keys() == b.keys() and all(a[k] == b[k] for k in a)
 
 
@@ -307,24 +306,12 @@ def test_damaged_task_files_are_done_again_and_batched_grasp_appends_give_the_sa
     """An interrupted render whose finished task files are empty or cut short redoes those tasks;
     the commit's view grasps appended in many small batches (every 20 rows, in batches of 7-row
     chunks) give the bytes of one run with the defaults."""
-    real = render_build.render_task
-    calls = []
-
-    def dies_on_the_third_task(args):
-        calls.append(args[2])
-        if len(calls) == 3:
-            raise KeyboardInterrupt
-        return real(args)
-
-    monkeypatch.setattr(render_build, "render_task", dies_on_the_third_task)
     out = tmp_path / "v.zarr"
-    with pytest.raises(KeyboardInterrupt):
-        render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
+    _interrupted_render(col_dataset, camera_file, out, monkeypatch, finished=2)
     done = sorted((tmp_path / "v.zarr.tasks").glob("task-*.npz"))
     assert len(done) == 2
     done[0].write_bytes(b"")  # empty
     done[1].write_bytes(done[1].read_bytes()[: len(done[1].read_bytes()) // 2])  # cut short
-    monkeypatch.setattr(render_build, "render_task", real)
     import grasplab_core.spec
 
     monkeypatch.setattr(render_build, "APPEND_ROWS", 20)
@@ -337,8 +324,7 @@ def test_damaged_task_files_are_done_again_and_batched_grasp_appends_give_the_sa
     render_dataset(_rcfg(col_dataset, camera_file), out, progress=False)
     assert appends.count("view_grasps") >= 3
     assert validate_store(out) == []
-    a = {p.relative_to(shards): p.read_bytes() for p in Path(shards).rglob("*") if p.is_file() and p.name != "zarr.json"}
-    b = {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file() and p.name != "zarr.json"}
+    a, b = _data_files(shards), _data_files(out)
     assert a.keys() == b.keys() and all(a[k] == b[k] for k in a)
 
 

@@ -36,6 +36,8 @@ def map_by_pixels(points, pix, height, width, fx, fy, cx, cy, flat, pos, radius,
     r2 = radius * radius
     for q in range(flat.shape[0]):
         qx, qy, qz = flat[q, 0], flat[q, 1], flat[q, 2]
+        # the pair test below is written out twice on purpose: as a shared numba helper (inlined or
+        # not) the kernel ran 1.5-2x slower in an A/B on the bench views
         if qz - radius <= 1e-9:  # at or behind the camera's plane: every point
             for k in range(n):
                 dx, dy, dz = points[k, 0] - qx, points[k, 1] - qy, points[k, 2] - qz

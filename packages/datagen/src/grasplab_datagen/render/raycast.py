@@ -59,8 +59,8 @@ class SceneRaycaster:
                                  else np.zeros((0, 3)))
             obj_verts = [v for v in self._verts[1:] if len(v)]  # the BVH's own (f4) vertices, in f8
             self._obj_verts = np.concatenate(obj_verts).astype(np.float64) if obj_verts else np.zeros((0, 3))
-            self._obj_sizes = np.array([len(v) for v in obj_verts], np.int64)
-            self._obj_ends = np.cumsum(self._obj_sizes)
+            self._obj_ends = np.cumsum([len(v) for v in obj_verts], dtype=np.int64)  # (M,) end offsets
+            self._obj_starts = self._obj_ends - [len(v) for v in obj_verts]
         self.threads = threads
 
     def _build(self, which: range) -> object:
@@ -178,7 +178,7 @@ class SceneRaycaster:
         R, t = np.asarray(world_from_cam[:3, :3], np.float64), np.asarray(world_from_cam[:3, 3], np.float64)
         c = (self._obj_verts - t) @ R  # (V, 3) camera frame
         z = c[:, 2]
-        behind = np.minimum.reduceat(z, self._obj_ends - self._obj_sizes) <= 1e-6  # (M,)
+        behind = np.minimum.reduceat(z, self._obj_starts) <= 1e-6  # (M,) a vertex not in front of the camera
         with np.errstate(divide="ignore", invalid="ignore"):
             uv = np.stack([K.fx * c[:, 0] / z + K.cx, K.fy * c[:, 1] / z + K.cy], 1)
         mark_silhouettes(out, uv, self._obj_ends, behind, SILHOUETTE_MARGIN)
