@@ -168,6 +168,11 @@ def gripper_urdf(cfg: PhysicsConfig | None = None, hand_mesh: str | Path | None 
     (pybullet makes each a convex hull; the finger mesh is convex already), placed exactly as there:
     joint value q is the distance of a finger's inner face from the hand's yz-plane (0.04 = open).
 
+    The masses and the centres of mass are used as written. The inertia tensors are not: without
+    ``URDF_USE_INERTIA_FROM_FILE`` (which the labeller does not pass) pybullet gives each link the
+    inertia of a solid box of its collision shape's bounds and that mass (the hand 0.87 / 3.27 / 2.98
+    g m^2, each finger 5.4 / 5.8 / 2.2 mg m^2 about x / y / z); the calibration was made so.
+
     Args:
         cfg: constants (masses).
         hand_mesh, finger_mesh: mesh files in the frames of pybullet_data's ``hand.obj`` /
@@ -178,7 +183,7 @@ def gripper_urdf(cfg: PhysicsConfig | None = None, hand_mesh: str | Path | None 
     hand_mesh = hand_mesh or d / "hand.obj"
     finger_mesh = finger_mesh or d / "finger.obj"
     fm = cfg.finger_mass
-    fi = fm * 1e-3  # a light finger: inertia of about a 2.5 x 2 x 5 cm box
+    fi = fm * 1e-3  # written for a URDF reader; pybullet replaces it (see above)
     finger = """
   <link name="{name}">
     <inertial><origin xyz="{cx} 0 0.027"/><mass value="{fm}"/>
