@@ -125,6 +125,22 @@ def test_shrink_hull_moves_every_face_in_and_keeps_thin_hulls_alive():
     assert np.all(thin > 0) and np.all(thin[:, :2] < 1) and len(thin) >= 4
 
 
+def test_the_hands_links_get_pybullets_box_inertias_not_the_urdfs():
+    """gripper_urdf's docstring: without URDF_USE_INERTIA_FROM_FILE, pybullet replaces the written inertias
+    by the box inertia of each link's collision shape (the calibrated physics runs with these)."""
+    import pybullet as pb
+
+    with ShakeSimulator([BOX.vertices], BOX_MASS, np.zeros(3), 1.0, QUICK) as sim:
+        g = pb.loadURDF(str(sim._urdf), [0, 0, 0], [0, 0, 0, 1], physicsClientId=sim.client)
+        got = [pb.getDynamicsInfo(g, j, physicsClientId=sim.client) for j in (-1, 0, 1)]
+    written = {-1: QUICK.hand_mass * 2e-3, 0: QUICK.finger_mass * 1e-3, 1: QUICK.finger_mass * 1e-3}
+    stated = {-1: [0.87e-3, 3.27e-3, 2.98e-3], 0: [5.4e-6, 5.8e-6, 2.2e-6], 1: [5.4e-6, 5.8e-6, 2.2e-6]}
+    for j, info in zip((-1, 0, 1), got, strict=True):
+        assert info[0] == pytest.approx(QUICK.hand_mass if j < 0 else QUICK.finger_mass)
+        np.testing.assert_allclose(info[2], stated[j], rtol=0.03)
+        assert not np.allclose(info[2], written[j], rtol=0.1)
+
+
 def test_principal_inertia_reconstructs_a_rotated_tensor():
     rot = trimesh.transformations.rotation_matrix(0.7, [1, 2, 3])[:3, :3]
     tensor = rot @ np.diag([1e-4, 3e-4, 5e-4]) @ rot.T
