@@ -534,3 +534,18 @@ def box_projections(windows_only: bool = False, tasks: int = 6):  # noqa: ANN201
             yield
     finally:
         raycast.SceneRaycaster.object_pixels = saved
+
+
+@contextmanager
+def support_kernel_of_6d92a8a():  # noqa: ANN201
+    """Within the block, the renderer's analytic support is the kernel of commit 6d92a8a (every pixel
+    visited, ``_previous_raycast_kernels.box_depth``), not the one that visits only each row's span."""
+    import _previous_raycast_kernels
+    from grasplab_datagen.render import _raycast_kernels
+
+    saved = _raycast_kernels.box_depth
+    _raycast_kernels.box_depth = _previous_raycast_kernels.box_depth
+    try:
+        yield
+    finally:
+        _raycast_kernels.box_depth = saved

@@ -105,3 +105,45 @@ def test_object_pixels_fall_back_to_the_window_for_a_mesh_behind_the_camera():
     d_ref, s_ref = rc_ref.render(K, pose)
     np.testing.assert_array_equal(s, s_ref)
     assert (s == 1).any()
+
+
+def _grown_box_hits(m: np.ndarray, o: np.ndarray, half: np.ndarray, margin: float) -> np.ndarray:
+    """(H, W) bool: the pixels whose ray (camera frame ``(x, y, 1)``) hits the box grown by
+    ``margin``, by the slab method in numpy over every pixel (the reference)."""
+    u, v = np.meshgrid(np.arange(K.width, dtype=np.float64), np.arange(K.height, dtype=np.float64))
+    d = np.stack([(u - K.cx) / K.fx, (v - K.cy) / K.fy, np.ones_like(u)], -1) @ m.T  # box frame
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t0, t1 = (-half - margin - o) / d, (half + margin - o) / d
+    lo, hi = np.nanmax(np.minimum(t0, t1), -1), np.nanmin(np.maximum(t0, t1), -1)
+    return (hi >= lo) & (lo > 0)
+
+
+def test_the_support_kernel_visits_every_pixel_that_can_see_the_grown_box_and_few_others(rng):
+    """``_box_row_spans``: every pixel whose ray hits the support grown by the edge margin (10x
+    the renderer's, so the test has room) lies inside its row's span, on views from the renderer's
+    range and on a camera 1 cm above the slab (corners behind it: every pixel is visited); over
+    the 8 far views the spans hold at most 1.2x the grown box's pixels, so the pixels that cannot
+    see the box are skipped."""
+    from grasplab_datagen.render._raycast_kernels import _box_row_spans
+    from grasplab_datagen.render.cameras import look_at
+
+    margin = 1e-4
+    slab = _scene(rng)[0]
+    centre, rot, half, _ = _as_box(slab[0], slab[1])
+    poses = list(sample_camera_poses(8, rng, (0.5, 1.3), (10.0, 90.0), (0.0, 360.0)))
+    poses.append(look_at(np.array([[0.0, 0.0, 0.01]]), np.array([0.3, 0.0, -0.05]))[0])  # corners behind it
+    visited_far = hits_far = 0
+    for n, pose in enumerate(poses):
+        R, t = pose[:3, :3], pose[:3, 3]
+        m, o = rot.T @ R, rot.T @ (t - centre)
+        span = np.empty((K.height, 2), np.int64)
+        _box_row_spans(float(K.fx), float(K.fy), float(K.cx), float(K.cy), m, o, half, margin, span, K.width)
+        cols = np.arange(K.width)
+        visited = (cols >= span[:, :1]) & (cols < span[:, 1:])
+        hits = _grown_box_hits(m, o, half, margin)
+        assert not (hits & ~visited).any()
+        if n < len(poses) - 1:
+            visited_far, hits_far = visited_far + int(visited.sum()), hits_far + int(hits.sum())
+        else:
+            assert visited.all()
+    assert hits_far > 0 and visited_far <= 1.2 * hits_far
