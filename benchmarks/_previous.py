@@ -537,15 +537,27 @@ def box_projections(windows_only: bool = False, tasks: int = 6):  # noqa: ANN201
 
 
 @contextmanager
-def support_kernel_of_6d92a8a():  # noqa: ANN201
-    """Within the block, the renderer's analytic support is the kernel of commit 6d92a8a (every pixel
-    visited, ``_previous_raycast_kernels.box_depth``), not the one that visits only each row's span."""
+def renderer_of_6d92a8a():  # noqa: ANN201
+    """Within the block, rendering as at commit 6d92a8a: its support kernel
+    (``_previous_raycast_kernels.box_depth``: every pixel visited, the hits marked in a mask the
+    renderer turned into labels) and its pixel sampling (the picks sorted)."""
     import _previous_raycast_kernels
-    from grasplab_datagen.render import _raycast_kernels
+    from grasplab_datagen.render import _raycast_kernels, points
 
-    saved = _raycast_kernels.box_depth
-    _raycast_kernels.box_depth = _previous_raycast_kernels.box_depth
+    def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, seg, label, cast):  # noqa: ANN001, ANN202
+        hit = np.zeros(depth.shape, bool)
+        _previous_raycast_kernels.box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast)
+        seg[:] = np.where(hit, label, seg).astype(np.int16)
+
+    def sample_pixels(depth: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+        valid = np.flatnonzero(depth.reshape(-1) > 0)
+        if len(valid) == 0:
+            raise ValueError("the view sees nothing (no valid depth)")
+        return np.sort(valid[rng.choice(len(valid), size=n, replace=len(valid) < n)])
+
+    saved = _raycast_kernels.box_depth, points.sample_pixels
+    _raycast_kernels.box_depth, points.sample_pixels = box_depth, sample_pixels
     try:
         yield
     finally:
-        _raycast_kernels.box_depth = saved
+        _raycast_kernels.box_depth, points.sample_pixels = saved

@@ -16,7 +16,7 @@ Zarr's included), ``workers=1`` (the tasks run in this process, one core):
   points queried by the contacts), and the dense distance matrices of Contact-GraspNet's
   formulation as a labelled extra row; outputs compared.
 
-The renderer of commit 6d92a8a (its support kernel visited every pixel of the image) runs in turn with
+The renderer of commit 6d92a8a (its support kernel visited every pixel, its sampling sorted) runs in turn with
 ours, three times each, the stores compared (``interleaved_with_6d92a8a``). The end-to-end figure is
 also measured for the earlier renderer (``benchmarks/_previous.py``:
 every pixel of the meshes' common window cast against every mesh, the support included) in the
@@ -161,16 +161,16 @@ def main(out: str = "reports/bench_render.json", n_scenes: int = 24, repeats: in
         "stage_ms_per_view": {k.replace("_seconds_per_view", ""): 1e3 * float(np.median([t[k] for t in tm]))
                               for k in tm[0] if k.endswith("_seconds_per_view") and tm[0][k] is not None}}
     ours = Path(f"data/bench/col-views-run{repeats - 1}.zarr")
-    # the renderer of commit 6d92a8a (its support kernel visits every pixel), interleaved with ours run by
+    # the renderer of commit 6d92a8a (its support kernel visits every pixel, its sampling sorts), in turn with ours run by
     # run: the change is a few ms per view, less than this machine's drift between minutes
     pair_ours, pair_prev = [], []
     for i in range(3):
         pair_ours.append(n / render(Path(f"data/bench/col-views-pair{i}.zarr"))[0])
-        with _previous.support_kernel_of_6d92a8a():
+        with _previous.renderer_of_6d92a8a():
             pair_prev.append(n / render(Path(f"data/bench/col-views-6d92a8a{i}.zarr"))[0])
     rep["end_to_end"]["interleaved_with_6d92a8a"] = {
-        "what": "ours and the renderer of commit 6d92a8a (the support kernel visiting every pixel) in turn, "
-                "three runs each, views per CPU second",
+        "what": "ours and the renderer of commit 6d92a8a (its support kernel visiting every pixel, its pixel "
+                "sampling sorting the picks) in turn, three runs each, views per CPU second",
         "ours_runs": pair_ours, "previous_runs": pair_prev,
         "speedup_median": float(np.median(pair_ours) / np.median(pair_prev)),
         "same_as_previous": _compare_stores(Path("data/bench/col-views-pair2.zarr"),

@@ -113,6 +113,21 @@ def test_backprojection_then_projection_is_the_identity(rng):
     np.testing.assert_allclose(pts[:, 2], depth.reshape(-1)[pix], rtol=1e-6)
 
 
+def test_sampled_pixels_are_the_generators_picks_of_valid_pixels_in_sorted_order(rng):
+    """Without repeats: the sorted valid pixels at the generator's distinct picks (the mask that
+    sorts them gives exactly ``np.sort``); with more points than valid pixels: every pick kept,
+    repeats included, sorted; never an invalid pixel."""
+    depth = np.where(rng.uniform(size=(K.height, K.width)) < 0.3, 0.0, 1.0).astype(np.float32)
+    valid = np.flatnonzero(depth.reshape(-1) > 0)
+    for n in (5000, len(valid), 2 * len(valid)):
+        seed = int(rng.integers(1 << 30))
+        pix = sample_pixels(depth, n, np.random.default_rng(seed))
+        picks = np.random.default_rng(seed).choice(len(valid), size=n, replace=n > len(valid))
+        np.testing.assert_array_equal(pix, np.sort(valid[picks]))
+        assert len(pix) == n and (depth.reshape(-1)[pix] > 0).all()
+        assert (len(np.unique(pix)) == n) == (n <= len(valid))
+
+
 def test_contact_on_a_visible_face_maps_and_one_on_a_hidden_face_does_not(rng):
     rc, world_from_cam = _box_scene()
     depth, _ = rc.render(K, world_from_cam)

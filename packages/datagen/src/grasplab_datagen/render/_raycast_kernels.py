@@ -30,11 +30,11 @@ def _slab_inv(inv, lo_plane, hi_plane, tmin, tmax):  # noqa: ANN001, ANN202  # p
 
 
 @numba.njit(cache=True, nogil=True)
-def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # noqa: ANN001, ANN201  # pragma: no cover
+def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, seg, label, cast):  # noqa: ANN001, ANN201  # pragma: no cover
     """Depth of a solid box along the ray of every pixel not already marked ``cast`` (slab method, float64).
 
     Only the columns of each row that can see the box are visited (:func:`_box_row_spans`); the
-    others miss it and keep ``depth`` 0, ``hit`` False and ``cast`` as given. Each ray's three
+    others miss it and keep their ``depth``, ``seg`` and ``cast`` as given. Each ray's three
     inverse direction components serve both the box and the box grown by ``margin``.
 
     Args:
@@ -48,7 +48,8 @@ def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # no
             lies within it of two faces' planes or of its face's diagonal, a miss that hits the
             box grown by it) is marked ``cast`` instead.
         depth: (H, W) f4 out, the entry distance (0 where the ray misses).
-        hit: (H, W) bool out.  cast: (H, W) bool in/out, the pixels left to the triangle cast.
+        seg: (H, W) i2 out, set to ``label`` where the ray hits the box (elsewhere left as given).
+        cast: (H, W) bool in/out, the pixels left to the triangle cast.
     """
     h, w = depth.shape
     lo_b, hi_b = -half - o, half - o  # the slabs' planes relative to the camera, per axis
@@ -102,7 +103,7 @@ def box_depth(fx, fy, cx, cy, m, o, half, diag, margin, depth, hit, cast):  # no
                     cast[i, j] = True
                 else:
                     depth[i, j] = tmin
-                    hit[i, j] = True
+                    seg[i, j] = label
             elif gmax >= gmin and gmin > 0.0:  # a near miss (a hit of the box grown by margin)
                 cast[i, j] = True
 

@@ -76,8 +76,11 @@ def sample_pixels(depth: np.ndarray, n: int, rng: np.random.Generator) -> np.nda
     valid = np.flatnonzero(depth.reshape(-1) > 0)
     if len(valid) == 0:
         raise ValueError("the view sees nothing (no valid depth)")
-    pick = rng.choice(len(valid), size=n, replace=len(valid) < n)
-    return np.sort(valid[pick])
+    if len(valid) < n:
+        return np.sort(valid[rng.choice(len(valid), size=n, replace=True)])
+    keep = np.zeros(len(valid), bool)  # distinct picks: a mask gives them sorted without a sort
+    keep[rng.choice(len(valid), size=n, replace=False)] = True
+    return valid[keep]
 
 
 def map_contacts(points: np.ndarray, contacts: np.ndarray, radius: float = 0.005,

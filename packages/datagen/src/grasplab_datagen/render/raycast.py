@@ -203,12 +203,11 @@ class SceneRaycaster:
         centre, rot, half, diag = self._box
         R, t = world_from_cam[:3, :3].astype(np.float64), world_from_cam[:3, 3].astype(np.float64)
         depth = np.zeros((K.height, K.width), np.float32)
-        on_box = np.zeros((K.height, K.width), bool)
+        seg = np.full((K.height, K.width), NO_HIT, np.int16)
         cast = np.zeros((K.height, K.width), bool)  # the pixels that go to Open3D: the windows, then close calls
         self.object_pixels(K, world_from_cam, cast)
         box_depth(float(K.fx), float(K.fy), float(K.cx), float(K.cy), rot.T @ R, rot.T @ (t - centre), half, diag,
-                  EDGE_MARGIN, depth, on_box, cast)
-        seg = np.where(on_box, self.labels[0], np.int16(NO_HIT)).astype(np.int16)
+                  EDGE_MARGIN, depth, seg, self.labels[0], cast)
         pix = np.flatnonzero(cast)
         if len(pix):
             to_rays = np.zeros((4, 6), np.float32)  # (x, y, 1, 1) -> (origin, R (x, y, 1))
