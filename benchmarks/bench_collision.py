@@ -19,7 +19,8 @@ training is in the collision experiment (``reports/experiment_collision.json``),
 MFCM and the fast model are also timed in their previous versions (``benchmarks/_previous.py``:
 the numpy MFCM over chunks of grasps with the ``np.unique`` voxel grid; the cKDTree + conv-BN
 fast model) on the same proposals, outputs compared (MFCM scores bit for bit, probabilities to
-float rounding). The fast model's floor: its point MLP alone on prepared neighbourhoods.
+float rounding). The fast model's floor: its point MLP alone on prepared neighbourhoods, the exact k-NN
+alone, and the core's float32 matrix-product peak (what the MLP's flops would cost at it).
 """
 
 from __future__ import annotations
@@ -141,8 +142,29 @@ def _fast_floor(model: torch.nn.Module, items: list, props: list) -> dict:
         t_mlp = time.process_time() - t
     flop = 2 * model.cfg.k_neighbours * sum(a * b for a, b in zip((3, *model.cfg.fast_mlp[:-1]), model.cfg.fast_mlp,
                                                                     strict=True))
+    peak = _sgemm_peak_gflop_per_s()
+    at_peak = 1.0 / (flop / (peak * 1e9) + t_knn / n)
     return {"mlp_per_cpu_second": n / t_mlp, "knn_per_cpu_second": n / t_knn,
-            "mlp_gflop_per_proposal": flop / 1e9, "mlp_gflop_per_s": flop * n / t_mlp / 1e9}
+            "mlp_gflop_per_proposal": flop / 1e9, "mlp_gflop_per_s": flop * n / t_mlp / 1e9,
+            "sgemm_peak_gflop_per_s": peak, "mlp_share_of_sgemm_peak": flop * n / t_mlp / 1e9 / peak,
+            "proposals_per_cpu_second_with_the_mlp_at_sgemm_peak": at_peak,
+            "what": "the point MLP alone and the exact k-NN alone; the core's best float32 matrix product "
+                    "(torch.mm of 1024 x 1024 matrices, one thread, the best of 5); and the proposals per CPU "
+                    "second if the MLP ran at that rate and the k-NN as measured: a bound this model cannot pass"}
+
+
+def _sgemm_peak_gflop_per_s(n: int = 1024, repeats: int = 5) -> float:
+    """This core's float32 matrix-product rate, GFLOP per CPU second: torch.mm of two n x n matrices on
+    one thread, the best of ``repeats`` timings of 8 products."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    torch.mm(a, b)
+    best = 0.0
+    for _ in range(repeats):
+        t = time.process_time()
+        for _ in range(8):
+            torch.mm(a, b)
+        best = max(best, 8 * 2 * n**3 / (time.process_time() - t) / 1e9)
+    return best
 
 
 if __name__ == "__main__":
