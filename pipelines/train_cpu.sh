@@ -1,13 +1,17 @@
 #!/usr/bin/env bash
-# The `cpu` training profile (issue 23): Contact-GraspNet and the GraspNet baseline trained on this
-# 2-core machine, data generation included, on one core (one intra-op thread: docs/learning.md §2),
-# then AP on seen / similar / novel test views (the novel ones are the demo's embedded benchmark).
+# The `cpu` training profile (issue 23): Contact-GraspNet, the GraspNet baseline and the fast
+# Collision-GraspNet trained on this 2-core machine, data generation included, on one core (one
+# intra-op thread: docs/learning.md §2), then AP on seen / similar / novel test views (the novel ones
+# are the demo's embedded benchmark), Contact-GraspNet also filtered by the trained Collision-GraspNet.
 # Every choice here is measured in docs/learning.md.
 #   data:   the demo's library (20 objects per split); 512 physics-labelled grasps per seen object
 #           (the demo has 64: 4.3x the positive-label density, docs/learning.md §1); SCENES FORK01
-#           scenes of the seen objects, 2 views each
+#           scenes of the seen objects, 2 views each; COL_SCENES COL scenes of the same objects and
+#           grasps, 2 views each with depth noise (the collision model's data)
 #   models: the `cpu` presets (cpu-small on the support plane's frame, <= 20 % support points, its
-#           sides left out), STEPS / GN_STEPS optimiser steps, seed SEED, snapshots for the curves
+#           sides left out), STEPS / GN_STEPS optimiser steps, seed SEED, snapshots for the curves;
+#           Collision-GraspNet cpu-small-fast, COL_STEPS steps (docs/learning.md §9: 0.918 held out
+#           after 6000 steps on 160 COL scenes, 0.920 after 12000)
 #   test:   8 scenes x 2 views per split (seen, similar: seed 1000; novel: the demo's own scenes),
 #           AP with its 95 % CI over views (benchmarks/learning_eval.py) -> DATA/cpu/reports/learning_eval.json
 # Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the two
@@ -16,10 +20,11 @@
 set -euo pipefail
 DATA=${1:-data}; SCENES=${2:-400}; STEPS=${3:-2500}; GN_STEPS=${4:-800}; SEED=${5:-0}
 GRASPS=${GRASPS:-512}; SNAP=${SNAP:-250}; GN_SNAP=${GN_SNAP:-100}; STAGES=${STAGES:-data train eval}
+COL_SCENES=${COL_SCENES:-160}; COL_STEPS=${COL_STEPS:-6000}; COL_SNAP=${COL_SNAP:-500}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 BIN=.venv/bin; OUT="$DATA/cpu"; RUNS="$OUT/runs"; LIB="$DATA/demo/library"
 want() { [[ " $STAGES " == *" $1 "* ]]; }
-RECIPE="pipelines/train_cpu.sh DATA $SCENES $STEPS $GN_STEPS $SEED (GRASPS=$GRASPS)"
+RECIPE="pipelines/train_cpu.sh DATA $SCENES $STEPS $GN_STEPS $SEED (GRASPS=$GRASPS COL_SCENES=$COL_SCENES COL_STEPS=$COL_STEPS)"
 
 if want data; then
   echo "== [cpu] 1. the demo's library and novel grasps, $GRASPS grasps per seen object, 64 per similar one =="
@@ -44,10 +49,17 @@ if want data; then
   [ -d "$DATA/demo/novel-views.zarr" ] || $BIN/datagen render --dataset "$DATA/demo/novel" --views-per-scene 2 \
     --out "$DATA/demo/novel-views.zarr"
   ln -sfn "$(realpath "$DATA/demo/novel-views.zarr")" "$OUT/test-novel.zarr"
+  echo "== [cpu] 4. $COL_SCENES COL scenes (seen objects), 2 views each with depth noise =="
+  [ -d "$OUT/col" ] || $BIN/datagen scenes --variant col --scenes "$COL_SCENES" --library "$LIB" --grasps "$OUT/grasps" \
+    --out "$OUT/col" --seed "$SEED"
+  [ -d "$OUT/col-views.zarr" ] || $BIN/datagen render --dataset "$OUT/col" --views-per-scene 2 --depth-noise \
+    --out "$OUT/col-views.zarr" --seed "$SEED"
 fi
 
 if want train; then
-  echo "== [cpu] 4. Contact-GraspNet ($STEPS steps) and the GraspNet baseline ($GN_STEPS steps), preset cpu =="
+  echo "== [cpu] 5. Contact-GraspNet ($STEPS steps), the GraspNet baseline ($GN_STEPS steps), Collision-GraspNet ($COL_STEPS steps) =="
+  # one after the other; each is one core's work, so two of them may run side by side on two cores
+  # (the shipped files were: the same commands, the same weights)
   mkdir -p "$RUNS"  # what the shipped checkpoints record as their commit: the code that trained them
   printf '{"commit": "%s", "dirty": %s, "recipe": "%s"}\n' "$(git rev-parse HEAD)" \
     "$([ -n "$(git status --porcelain --untracked-files=no)" ] && echo true || echo false)" "$RECIPE" > "$RUNS/trained_at.json"
@@ -55,19 +67,23 @@ if want train; then
     --steps "$STEPS" --seed "$SEED" --snapshot-every "$SNAP"
   $BIN/models train --model graspnet --preset cpu --data "$OUT/train-views.zarr" --out "$RUNS/graspnet" \
     --steps "$GN_STEPS" --seed "$SEED" --snapshot-every "$GN_SNAP"
+  $BIN/models train --model collision-graspnet --preset cpu-small-fast --data "$OUT/col-views.zarr" \
+    --out "$RUNS/collision" --steps "$COL_STEPS" --seed "$SEED" --snapshot-every "$COL_SNAP"
 fi
 
 if want eval; then
-  echo "== [cpu] 5. predictions per split, GraspNet-1Billion AP with the 95 % CI of the mean over views =="
+  echo "== [cpu] 6. predictions per split, GraspNet-1Billion AP with the 95 % CI of the mean over views =="
   # Contact-GraspNet tops up from every centre (--s-low 0): after a CPU budget its scores stay low
   # (docs/learning.md §4), and AP ranks by score, so the thesis' s > 0.19 only throws grasps away.
   ROWS=()
   for split in seen similar novel; do
-    for row in "contact-graspnet:contact:" "contact-graspnet + mfcm:contact:mfcm" "graspnet:graspnet:" \
+    for row in "contact-graspnet:contact:" "contact-graspnet + mfcm:contact:mfcm" \
+               "contact-graspnet + collision-graspnet:contact:collision" "graspnet:graspnet:" \
                "graspnet + mfcm:graspnet:mfcm"; do
       IFS=: read -r name run filter <<< "$row"
       tag="$run${filter:+-$filter}-$split"
       args=(); [ -n "$filter" ] && args=(--collision "$filter")
+      [ "$filter" = collision ] && args=(--collision "$RUNS/collision")
       [ "$run" = contact ] && args+=(--s-low 0)
       [ -d "$OUT/predictions/$tag" ] || $BIN/models predict --checkpoint "$RUNS/$run" --data "$OUT/test-$split.zarr" \
         "${args[@]}" --out "$OUT/predictions/$tag"
@@ -79,8 +95,9 @@ if want eval; then
 fi
 
 if [ -n "${SHIP:-}" ]; then
-  for run in contact:$SNAP graspnet:$GN_SNAP; do
-    .venv/bin/python scripts/ship_checkpoint.py "$RUNS/${run%%:*}" "$SHIP/${run%%:*}-cpu.pt" --recipe "$RECIPE" \
-      --data "$OUT/train-views.zarr" --check-step "${run##*:}"
+  for run in contact:$SNAP:train-views graspnet:$GN_SNAP:train-views collision:$COL_SNAP:col-views; do
+    IFS=: read -r name snap store <<< "$run"
+    .venv/bin/python scripts/ship_checkpoint.py "$RUNS/$name" "$SHIP/$name-cpu.pt" --recipe "$RECIPE" \
+      --data "$OUT/$store.zarr" --check-step "$snap"
   done
 fi

@@ -28,9 +28,9 @@ cli = tool("models", "grasplab-models", "Contact-GraspNet, Collision-GraspNet an
 @click.option("--features", type=click.Choice(["curvature"]),
               help="Contact-GraspNet: also feed the store's point_features (curvature: the CRV model).")
 @click.option("--snapshot-every", default=0, show_default=True, type=click.IntRange(min=0),
-              help="Contact-GraspNet / GraspNet: keep a checkpoint copy every N steps (OUT/snapshots/, for learning curves).")
+              help="Keep a checkpoint copy every N steps (OUT/snapshots/: learning curves, shipped checkpoints' checks).")
 @click.option("--stop-after", type=click.IntRange(min=1),
-              help="Contact-GraspNet / GraspNet: stop after N of the --steps schedule (its first N steps, bit for bit).")
+              help="Stop after N of the --steps schedule (its first N steps, bit for bit; a later run resumes it).")
 def train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
           steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int,
           stop_after: int | None) -> None:
@@ -55,8 +55,6 @@ def train(model_name: str, preset: str, data: str | None, graspnet_root: str | N
 def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | None, camera: str, out: str,
            steps: int, seed: int, max_test: int, features: str | None, snapshot_every: int = 0,
            stop_after: int | None = None) -> None:
-    if stop_after is not None and model_name == "collision-graspnet":
-        raise click.UsageError("--stop-after is for --model contact-graspnet or graspnet")
     if model_name == "graspnet":
         from grasplab_models.graspnet.train import train_graspnet
 
@@ -85,7 +83,8 @@ def _train(model_name: str, preset: str, data: str | None, graspnet_root: str | 
         return
     from grasplab_models.collision.train import train as run
 
-    m = run(data, out, preset=preset, steps=steps, seed=seed, max_test=max_test)
+    m = run(data, out, preset=preset, steps=steps, seed=seed, max_test=max_test, snapshot_every=snapshot_every,
+            stop_after=stop_after)
     if "rank" in m:
         return
     click.echo(f"{preset}: test accuracy {m['accuracy']:.3f}  colliding P/R {m['precision_colliding']:.3f}/"

@@ -136,8 +136,14 @@ def lr_at(cfg: CollisionNetConfig, samples_seen: int, total_samples: int) -> flo
 
 def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = "cpu-small", steps: int = 300,
           seed: int = 0, test_fraction: float = 0.1, log_every: int = 10, max_test: int = 4000, progress: bool = True,
-          threads: int | None = None) -> dict[str, Any]:
-    """Train (or resume) a preset on COL shards; test it on the held-out scenes; returns the metrics."""
+          threads: int | None = None, snapshot_every: int = 0, stop_after: int | None = None) -> dict[str, Any]:
+    """Train (or resume) a preset on COL shards; test it on the held-out scenes; returns the metrics.
+
+    Every logged row carries ``cpu_seconds``, the training process' CPU time so far (resumes
+    included). ``snapshot_every`` keeps a checkpoint copy every so many steps (``snapshots/``);
+    ``stop_after`` ends the run after that many steps of a ``steps``-step schedule (checkpointed
+    there; a later call resumes it): the first steps of a long run, bit for bit.
+    """
     from tqdm import tqdm
 
     cfg, preset = runs.resolve_preset(preset, PRESETS, CollisionNetConfig, "Collision-GraspNet")
@@ -149,7 +155,8 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
     out.mkdir(parents=True, exist_ok=True)
     reader = ViewReader(data)
     train_s, test_s = col_samples(reader, test_fraction)
-    run_cfg = {"preset": preset, "model": cfg.to_dict(), "data": str(Path(data).resolve()), "steps": steps,
+    run_cfg = {"preset": preset, "model": "collision-graspnet", "config": cfg.to_dict(),
+               "data": str(Path(data).resolve()), "steps": steps,
                "seed": seed, "test_fraction": test_fraction, "schema_version": SCHEMA_VERSION}
     cfg_path = out / "config.json"
     if cfg_path.exists():
@@ -164,9 +171,11 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
     net, model, opt, step = runs.start(model, out, ctx, cfg.lr)
     loader = SampleLoader(reader, cfg)
     t0 = time.perf_counter()
+    clock = runs.CpuClock(out)
     bar = tqdm(total=steps, initial=step, desc=f"train {preset}", disable=not (progress and ctx.is_main),
                dynamic_ncols=True)
-    while step < steps:
+    end = steps if stop_after is None else min(steps, stop_after)
+    while step < end:
         rng = runs.step_rng(seed, step, ctx)
         batch = balanced_batch(train_s, cfg.batch, rng)  # the global batch; this rank trains on its slice
         if ctx.distributed:
@@ -184,15 +193,15 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
         opt.step()
         step += 1
         bar.update()
-        if step % log_every == 0 or step == steps:
+        if runs.should_log(step, steps, log_every, snapshot_every) or step == end:
             acc = dist.mean_scalar(float(((logit > 0).float() == y).float().mean()), ctx)
             loss_v = dist.mean_scalar(float(loss.detach()), ctx)
             bar.set_postfix(loss=f"{loss_v:.3f}", acc=f"{acc:.2f}")
-            runs.log_step(ctx, out, {"step": step, "loss": loss_v, "accuracy": acc, "lr": lr}, model, opt, cfg,
-                          preset, None)
+            runs.log_step(ctx, out, {"step": step, "loss": loss_v, "accuracy": acc, "lr": lr, "cpu_seconds": clock()},
+                          model, opt, cfg, preset, None, snapshot_every)
     bar.close()
     return runs.finish(ctx, model, out, t0, {"preset": preset, "steps": steps, "train_samples": int(len(train_s.label)),
-                                             "test_samples_total": int(len(test_s.label))},
+                                             "test_samples_total": int(len(test_s.label)), "cpu_seconds": clock()},
                        lambda m: test(m, reader, test_s, out, max_test=max_test, seed=seed), preset)
 
 
