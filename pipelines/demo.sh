@@ -31,17 +31,18 @@ $BIN/evaluation collision --results cgn-fast="$RUNS/cgn-fast/test.npz" --results
 $BIN/models refine --checkpoint "$RUNS/cgn-fast" --data "$DATA/demo/col-views.zarr" --tries 100 --out "$RUNS/refined.npz"
 $BIN/evaluation recheck --data "$DATA/demo/col-views.zarr" --refined "$RUNS/refined.npz" --out "$RUNS/refined-checked.npz"
 $BIN/evaluation refine --results "$RUNS/refined-checked.npz" --out "$DATA/demo/reports/refine"
-# The two grasp generators are the checkpoints shipped in checkpoints/ (trained by the `cpu` profile,
-# `make train-cpu`, 38 CPU-minutes of training; checkpoints/README.md says how each was made).
+# The two grasp generators and the collision filter of their AP rows are the checkpoints shipped in
+# checkpoints/ (trained by the `cpu` profile, `make train-cpu`; checkpoints/README.md says how each was
+# made). The 300-step Collision-GraspNet above is the demo's own walk through training and refinement.
 # Contact-GraspNet tops up from every centre (--s-low 0): its scores stay under the thesis' 0.19
 # after a CPU budget, and AP ranks grasps by score (docs/learning.md).
-CONTACT=checkpoints/contact-cpu.pt; GRASPNET=checkpoints/graspnet-cpu.pt
+CONTACT=checkpoints/contact-cpu.pt; GRASPNET=checkpoints/graspnet-cpu.pt; COLLISION=checkpoints/collision-cpu.pt
 echo "== 7. Contact-GraspNet (the shipped cpu-profile checkpoint), AP on the novel scenes =="
 $BIN/models predict --checkpoint "$CONTACT" --data "$DATA/demo/novel-views.zarr" --s-low 0 --out "$DATA/demo/predictions/contact"
 $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact" \
   --out "$DATA/demo/reports/ap-contact" --workers "$WORKERS"
 for filter in mfcm cgn-fast; do  # Tables 5.1-5.2: the same predictions, collision-filtered
-  check=$filter; [ "$filter" = cgn-fast ] && check="$RUNS/cgn-fast"
+  check=$filter; [ "$filter" = cgn-fast ] && check="$COLLISION"
   $BIN/models predict --checkpoint "$CONTACT" --data "$DATA/demo/novel-views.zarr" --s-low 0 --collision "$check" \
     --out "$DATA/demo/predictions/contact-$filter"
   $BIN/evaluation ap --split novel --data "$DATA/demo/novel-views.zarr" --predictions "$DATA/demo/predictions/contact-$filter" \

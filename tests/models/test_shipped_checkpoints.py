@@ -19,6 +19,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import os
+import re
 import subprocess
 from dataclasses import replace
 from pathlib import Path
@@ -42,13 +43,31 @@ def _ship():
 def _preset(model_type: str):
     if model_type == "contact-graspnet":
         from grasplab_models.contact.net import PRESETS
-    else:
+    elif model_type == "graspnet":
         from grasplab_models.graspnet.net import PRESETS
+    else:
+        from grasplab_models.collision.net import PRESETS
+
+        return PRESETS["cpu-small-fast"]
     return PRESETS["cpu"]
 
 
-def test_the_demo_ships_a_contact_graspnet_and_a_graspnet_checkpoint():
-    assert {p.name for p in SHIPPED} == {"contact-cpu.pt", "graspnet-cpu.pt"}
+def _train_fn(model_type: str):
+    if model_type == "contact-graspnet":
+        from grasplab_models.contact.train import train_contact
+
+        return train_contact
+    if model_type == "graspnet":
+        from grasplab_models.graspnet.train import train_graspnet
+
+        return train_graspnet
+    from grasplab_models.collision.train import train
+
+    return train
+
+
+def test_the_demo_ships_a_contact_graspnet_a_graspnet_and_a_collision_graspnet_checkpoint():
+    assert {p.name for p in SHIPPED} == {"contact-cpu.pt", "graspnet-cpu.pt", "collision-cpu.pt"}
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
@@ -64,14 +83,16 @@ def test_a_shipped_checkpoint_loads_weights_only_with_complete_provenance_and_it
     assert "optimizer" not in state and path.stat().st_size < 5e6
 
 
-@pytest.mark.parametrize("model", ["contact-graspnet", "graspnet"])
-def test_cpu_preset_training_is_a_bit_exact_function_of_data_and_seed(model, built, tmp_path):
+@pytest.mark.parametrize("model", ["contact-graspnet", "graspnet", "collision-graspnet"])
+def test_shipped_preset_training_is_a_bit_exact_function_of_data_and_seed_and_stops_where_told(model, built, tmp_path):
+    """Two runs of the shipped preset (on fewer points) agree in every weight, another seed does not;
+    and a run of a 4-step schedule stopped after 2 steps (what the slow test retrains) has the
+    weights of the first 2 steps of the 4-step run, which then resumes to the full run's weights."""
     from grasplab_models.checkpoints import read_checkpoint
-    from grasplab_models.contact.train import train_contact
-    from grasplab_models.graspnet.train import train_graspnet
 
-    train = train_contact if model == "contact-graspnet" else train_graspnet
-    cpu = replace(_preset(model), points=1024)  # the cpu preset's loop on fewer points (a quicker test)
+    train = _train_fn(model)
+    small = {"points": 1024} if model != "collision-graspnet" else {"scene_points": 1024, "batch": 8}
+    cpu = replace(_preset(model), **small)  # the shipped preset's loop on fewer points (a quicker test)
     data = built("views_col_refine")
     digest = _ship().weights_digest
     threads = torch.get_num_threads()
@@ -79,12 +100,20 @@ def test_cpu_preset_training_is_a_bit_exact_function_of_data_and_seed(model, bui
     try:
         got = []
         for name, seed in (("a", 0), ("b", 0), ("c", 1)):
-            train(data, tmp_path / name, preset=cpu, steps=2, seed=seed, progress=False)
+            train(data, tmp_path / name, preset=cpu, steps=2, seed=seed, progress=False, snapshot_every=1)
             got.append(digest(read_checkpoint(tmp_path / name)["model"]))
+        train(data, tmp_path / "long", preset=cpu, steps=4, seed=0, progress=False, snapshot_every=2)
+        train(data, tmp_path / "stopped", preset=cpu, steps=4, seed=0, progress=False, stop_after=2)
+        stopped = read_checkpoint(tmp_path / "stopped")
+        first = digest(stopped["model"])
+        train(data, tmp_path / "stopped", preset=cpu, steps=4, seed=0, progress=False)
     finally:
         torch.set_num_threads(threads)
     assert got[0] == got[1]
     assert got[2] != got[0]
+    assert int(stopped["step"]) == 2
+    assert first == digest(read_checkpoint(tmp_path / "long" / "snapshots" / "step_000002.pt")["model"])
+    assert digest(read_checkpoint(tmp_path / "stopped")["model"]) == digest(read_checkpoint(tmp_path / "long")["model"])
 
 
 @pytest.mark.slow
@@ -96,21 +125,22 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
     recipe = next(iter(provs.values()))["recipe"].split()
     scenes, steps, gn_steps, seed = recipe[2:6]
     env = {**os.environ, "STAGES": "data", "OMP_NUM_THREADS": "1"}
+    for prov in provs.values():  # the recipe's settings given as variables, e.g. (GRASPS=512 COL_SCENES=160)
+        env.update(re.findall(r"\b([A-Z_]+)=(\d+)", prov["recipe"]))
     subprocess.run(["bash", "pipelines/train_cpu.sh", str(tmp_path), scenes, steps, gn_steps, seed], cwd=ROOT,
                    env=env, check=True, capture_output=True)
-    train = tmp_path / "cpu" / "train-views.zarr"
+    stores = {"contact-graspnet": "train-views.zarr", "graspnet": "train-views.zarr", "collision-graspnet": "col-views.zarr"}
     changed = subprocess.run(["git", "diff", "--stat", next(iter(provs.values()))["commit"], "HEAD", "--",
                               "packages/core/src", "packages/datagen/src", "pipelines"],
                              cwd=ROOT, capture_output=True, text=True).stdout.strip()
-    for prov in provs.values():
-        assert data_digest(train) == prov["data_digest"], (
-            "the recipe no longer remakes the shipped checkpoints' data; refresh them with "
+    for name, prov in provs.items():
+        assert data_digest(tmp_path / "cpu" / stores[prov["model_type"]]) == prov["data_digest"], (
+            f"the recipe no longer remakes the data of checkpoints/{name}.pt; refresh the files with "
             f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
     for name, prov in provs.items():
-        model = "contact-graspnet" if prov["model_type"] == "contact-graspnet" else "graspnet"
         run = tmp_path / name
-        subprocess.run([str(ROOT / ".venv/bin/models"), "train", "--model", model, "--preset", prov["preset"],
-                        "--data", str(train), "--out", str(run), "--steps", str(prov["steps"]),
-                        "--stop-after", str(prov["check_step"]), "--seed", str(prov["seed"])],
+        subprocess.run([str(ROOT / ".venv/bin/models"), "train", "--model", prov["model_type"], "--preset", prov["preset"],
+                        "--data", str(tmp_path / "cpu" / stores[prov["model_type"]]), "--out", str(run),
+                        "--steps", str(prov["steps"]), "--stop-after", str(prov["check_step"]), "--seed", str(prov["seed"])],
                        cwd=ROOT, env=env, check=True, capture_output=True)
-        assert _ship().weights_digest(read_checkpoint(run)["model"]) == prov["check_sha256"]
+        assert _ship().weights_digest(read_checkpoint(run)["model"]) == prov["check_sha256"], name
