@@ -135,6 +135,11 @@ def fig_collision_speed(_: str) -> str:
                 f"{_k(mf['previous_per_cpu_second'])} ({'the same scores bit for bit' if mf['scores_identical_to_previous'] else 'other scores'}); "
                 f"the fast model's point MLP alone runs {_k(fl['mlp_per_cpu_second'])}/s "
                 f"({fl['mlp_gflop_per_s']:.0f} GFLOP/s) and its exact k-NN alone {_k(fl['knn_per_cpu_second'])}/s.")
+        if "sgemm_peak_gflop_per_s" in fl:
+            prev += (f" This core's best float32 matrix product runs {fl['sgemm_peak_gflop_per_s']:.0f} GFLOP/s, so "
+                     f"the MLP is at {100 * fl['mlp_share_of_sgemm_peak']:.0f} % of it, and with the MLP at that peak "
+                     f"and its k-NN as measured the model could make at most "
+                     f"{_k(fl['proposals_per_cpu_second_with_the_mlp_at_sgemm_peak'])}/s: its floor on this machine.")
     return (f"Speed (`reports/bench_collision.json`, proposals per CPU second, the same proposals of the same "
             f"views): the fast model {_k(fast['per_cpu_second'])}, MFCM "
             f"{_k(mf['per_cpu_second'])}, the occlusion-aware check {_k(c['occlusion_aware']['per_cpu_second'])}, "
