@@ -87,7 +87,7 @@ CPU_STEPS ?= 2500
 CPU_GN_STEPS ?= 800
 SHIP ?=
 
-train-cpu: setup ## the `cpu` training profile: data + Contact-GraspNet + GraspNet on one core, AP per split -> $(DATA)/cpu/ (SHIP=checkpoints: refresh the demo's)
+train-cpu: setup ## the `cpu` training profile: data + Contact-GraspNet + GraspNet + Collision-GraspNet on one core, AP per split -> $(DATA)/cpu/ (SHIP=checkpoints: refresh the demo's)
 	SHIP="$(SHIP)" bash pipelines/train_cpu.sh "$(DATA)" $(CPU_SCENES) $(CPU_STEPS) $(CPU_GN_STEPS)
 
 lint-docker: setup ## lint docker/Dockerfile.* with hadolint (rules in .hadolint.yaml)

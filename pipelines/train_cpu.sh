@@ -10,11 +10,11 @@
 #           grasps, 2 views each with depth noise (the collision model's data)
 #   models: the `cpu` presets (cpu-small on the support plane's frame, <= 20 % support points, its
 #           sides left out), STEPS / GN_STEPS optimiser steps, seed SEED, snapshots for the curves;
-#           Collision-GraspNet cpu-small-fast, COL_STEPS steps (docs/learning.md §9: 0.918 held out
-#           after 6000 steps on 160 COL scenes, 0.920 after 12000)
+#           Collision-GraspNet cpu-small-fast, COL_STEPS steps (docs/learning.md §6: 0.906 held out
+#           after 6000 steps on the recipe's 160 COL scenes)
 #   test:   8 scenes x 2 views per split (seen, similar: seed 1000; novel: the demo's own scenes),
 #           AP with its 95 % CI over views (benchmarks/learning_eval.py) -> DATA/cpu/reports/learning_eval.json
-# Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the two
+# Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the three
 # trained models as small, provenance-stamped checkpoints (scripts/ship_checkpoint.py) into DIR.
 # Usage: pipelines/train_cpu.sh DATA_DIR [SCENES] [STEPS] [GN_STEPS] [SEED]
 set -euo pipefail

@@ -123,7 +123,8 @@ def test_the_support_kernel_visits_every_pixel_that_can_see_the_grown_box_and_fe
     the renderer's, so the test has room) lies inside its row's span, on views from the renderer's
     range and on a camera 1 cm above the slab (corners behind it: every pixel is visited); over
     the 8 far views the spans hold at most 1.2x the grown box's pixels, so the pixels that cannot
-    see the box are skipped."""
+    see the box are skipped; and a margin that would grow the box's projection by about 4 px, more
+    than the spans' 1.5, sends every row to all its columns."""
     from grasplab_datagen.render._raycast_kernels import _box_row_spans
     from grasplab_datagen.render.cameras import look_at
 
@@ -144,6 +145,11 @@ def test_the_support_kernel_visits_every_pixel_that_can_see_the_grown_box_and_fe
         assert not (hits & ~visited).any()
         if n < len(poses) - 1:
             visited_far, hits_far = visited_far + int(visited.sum()), hits_far + int(hits.sum())
+            # a margin that grows the box's projection by about 4 px, past the 1.5 px the spans add:
+            # the bound on that growth must send the kernel to every column
+            wide = 4e-3 * float(np.linalg.norm(t - centre))
+            _box_row_spans(float(K.fx), float(K.fy), float(K.cx), float(K.cy), m, o, half, wide, span, K.width)
+            assert (span[:, 0] == 0).all() and (span[:, 1] == K.width).all()
         else:
             assert visited.all()
     assert hits_far > 0 and visited_far <= 1.2 * hits_far

@@ -4,12 +4,14 @@ How a shipped checkpoint is tied to its recipe (checkpoints/README.md):
 
 * cheap: the file loads with ``weights_only=True``, carries complete provenance (recipe, command,
   seed, steps, CPU seconds, commit, the training data's digest), its weights hash to the recorded
-  digest, its configuration is the ``cpu`` preset's; and the ``cpu`` preset's training loop is bit
-  for bit a function of the data and the seed (two runs of a few steps on a small store agree in
-  every weight, another seed does not);
-* slow (``-m slow``, about 15 CPU-minutes): the recipe's data stage run again from scratch gives the
-  recorded data digest, and its first ``check_step`` optimiser steps give the recorded weights at
-  that step bit for bit. The rest of the run is the same deterministic loop for more steps. A
+  digest, its configuration is its shipped preset's (``cpu``; ``cpu-small-fast`` for the collision
+  model); and each preset's training loop is bit for bit a function of the data and the seed (two
+  runs of a few steps on a small store agree in every weight, another seed does not), and a run
+  stopped after N steps holds the first N steps of the longer run;
+* slow (``-m slow``, about 20 CPU-minutes): the recipe's data stage run again from scratch gives each
+  file's recorded data digest (the training views for the grasp generators, the COL views for the
+  collision model), and its first ``check_step`` optimiser steps give the recorded weights at that
+  step bit for bit. The rest of the run is the same deterministic loop for more steps. A
   change to datagen or core since the recorded commit that changes the data fails it, naming the
   changed files: the checkpoints are then to be retrained (``make train-cpu SHIP=checkpoints``).
 """
@@ -122,21 +124,26 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
     from grasplab_models.checkpoints import read_checkpoint
 
     provs = {p.stem: json.loads(p.with_suffix(".json").read_text()) for p in SHIPPED}
-    recipe = next(iter(provs.values()))["recipe"].split()
-    scenes, steps, gn_steps, seed = recipe[2:6]
+    calls = {tuple(prov["recipe"].split()[2:6]) for prov in provs.values()}
+    assert len(calls) == 1, f"the shipped files name different recipe calls: {calls}"
+    scenes, steps, gn_steps, seed = calls.pop()
     env = {**os.environ, "STAGES": "data", "OMP_NUM_THREADS": "1"}
-    for prov in provs.values():  # the recipe's settings given as variables, e.g. (GRASPS=512 COL_SCENES=160)
-        env.update(re.findall(r"\b([A-Z_]+)=(\d+)", prov["recipe"]))
+    settings: dict[str, str] = {}  # the recipe's settings given as variables, e.g. (GRASPS=512 COL_SCENES=160)
+    for name, prov in provs.items():
+        for key, value in re.findall(r"\b([A-Z_]+)=(\d+)", prov["recipe"]):
+            assert settings.setdefault(key, value) == value, (
+                f"checkpoints/{name}.pt's recipe sets {key}={value}, another file's {settings[key]}")
+    env.update(settings)
     subprocess.run(["bash", "pipelines/train_cpu.sh", str(tmp_path), scenes, steps, gn_steps, seed], cwd=ROOT,
                    env=env, check=True, capture_output=True)
     stores = {"contact-graspnet": "train-views.zarr", "graspnet": "train-views.zarr", "collision-graspnet": "col-views.zarr"}
-    changed = subprocess.run(["git", "diff", "--stat", next(iter(provs.values()))["commit"], "HEAD", "--",
-                              "packages/core/src", "packages/datagen/src", "pipelines"],
-                             cwd=ROOT, capture_output=True, text=True).stdout.strip()
     for name, prov in provs.items():
-        assert data_digest(tmp_path / "cpu" / stores[prov["model_type"]]) == prov["data_digest"], (
-            f"the recipe no longer remakes the data of checkpoints/{name}.pt; refresh the files with "
-            f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
+        if data_digest(tmp_path / "cpu" / stores[prov["model_type"]]) != prov["data_digest"]:
+            changed = subprocess.run(["git", "diff", "--stat", prov["commit"], "HEAD", "--", "packages/core/src",
+                                      "packages/datagen/src", "pipelines"],
+                                     cwd=ROOT, capture_output=True, text=True).stdout.strip()
+            pytest.fail(f"the recipe no longer remakes the data of checkpoints/{name}.pt; refresh the files with "
+                        f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
     for name, prov in provs.items():
         run = tmp_path / name
         subprocess.run([str(ROOT / ".venv/bin/models"), "train", "--model", prov["model_type"], "--preset", prov["preset"],
