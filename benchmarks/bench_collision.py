@@ -150,7 +150,7 @@ def _fast_floor(model: torch.nn.Module, items: list, props: list) -> dict:
             "proposals_per_cpu_second_with_the_mlp_at_sgemm_peak": at_peak,
             "what": "the point MLP alone and the exact k-NN alone; the core's best float32 matrix product "
                     "(torch.mm of 1024 x 1024 matrices, one thread, the best of 5); and the proposals per CPU "
-                    "second if the MLP ran at that rate and the k-NN as measured: a bound this model cannot pass"}
+                    "second if the MLP ran at that rate and the k-NN as measured: this model's bound with this k-NN"}
 
 
 def _sgemm_peak_gflop_per_s(n: int = 1024, repeats: int = 5) -> float:

@@ -139,7 +139,9 @@ def fig_collision_speed(_: str) -> str:
             prev += (f" This core's best float32 matrix product runs {fl['sgemm_peak_gflop_per_s']:.0f} GFLOP/s, so "
                      f"the MLP is at {100 * fl['mlp_share_of_sgemm_peak']:.0f} % of it, and with the MLP at that peak "
                      f"and its k-NN as measured the model could make at most "
-                     f"{_k(fl['proposals_per_cpu_second_with_the_mlp_at_sgemm_peak'])}/s: its floor on this machine.")
+                     f"{_k(fl['proposals_per_cpu_second_with_the_mlp_at_sgemm_peak'])}/s; for 50k/s its k-NN would "
+                     f"have to take under {20.0 - 1e6 * fl['mlp_gflop_per_proposal'] / fl['sgemm_peak_gflop_per_s']:.1f} us "
+                     f"per proposal, not {1e6 / fl['knn_per_cpu_second']:.1f}.")
     return (f"Speed (`reports/bench_collision.json`, proposals per CPU second, the same proposals of the same "
             f"views): the fast model {_k(fast['per_cpu_second'])}, MFCM "
             f"{_k(mf['per_cpu_second'])}, the occlusion-aware check {_k(c['occlusion_aware']['per_cpu_second'])}, "
