@@ -118,6 +118,14 @@ def test_shipped_preset_training_is_a_bit_exact_function_of_data_and_seed_and_st
     assert digest(read_checkpoint(tmp_path / "stopped")["model"]) == digest(read_checkpoint(tmp_path / "long")["model"])
 
 
+def _run(cmd: list[str], env: dict[str, str]) -> None:
+    """Run a recipe command; on failure, fail with its last lines of output (not a bare exit status)."""
+    r = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True)
+    if r.returncode:
+        tail = "\n".join((r.stdout + r.stderr).splitlines()[-15:])
+        pytest.fail(f"{' '.join(cmd[:2])} ... exited {r.returncode}:\n{tail}")
+
+
 @pytest.mark.slow
 def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_path):
     from grasplab_core.store import data_digest
@@ -134,8 +142,7 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
             assert settings.setdefault(key, value) == value, (
                 f"checkpoints/{name}.pt's recipe sets {key}={value}, another file's {settings[key]}")
     env.update(settings)
-    subprocess.run(["bash", "pipelines/train_cpu.sh", str(tmp_path), scenes, steps, gn_steps, seed], cwd=ROOT,
-                   env=env, check=True, capture_output=True)
+    _run(["bash", "pipelines/train_cpu.sh", str(tmp_path), scenes, steps, gn_steps, seed], env)
     stores = {"contact-graspnet": "train-views.zarr", "graspnet": "train-views.zarr", "collision-graspnet": "col-views.zarr"}
     for name, prov in provs.items():
         if data_digest(tmp_path / "cpu" / stores[prov["model_type"]]) != prov["data_digest"]:
@@ -146,8 +153,7 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
                         f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
     for name, prov in provs.items():
         run = tmp_path / name
-        subprocess.run([str(ROOT / ".venv/bin/models"), "train", "--model", prov["model_type"], "--preset", prov["preset"],
-                        "--data", str(tmp_path / "cpu" / stores[prov["model_type"]]), "--out", str(run),
-                        "--steps", str(prov["steps"]), "--stop-after", str(prov["check_step"]), "--seed", str(prov["seed"])],
-                       cwd=ROOT, env=env, check=True, capture_output=True)
+        _run([str(ROOT / ".venv/bin/models"), "train", "--model", prov["model_type"], "--preset", prov["preset"],
+              "--data", str(tmp_path / "cpu" / stores[prov["model_type"]]), "--out", str(run),
+              "--steps", str(prov["steps"]), "--stop-after", str(prov["check_step"]), "--seed", str(prov["seed"])], env)
         assert _ship().weights_digest(read_checkpoint(run)["model"]) == prov["check_sha256"], name
