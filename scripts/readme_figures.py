@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+import statistics
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -111,6 +112,15 @@ def fig_render(_: str) -> str:
                  f"{e['box_projections_views_per_cpu_second']:.1f} views/s in the same run "
                  f"({'the same segmentation, points and labels' if same else 'different images'}, depth within "
                  f"{sb['max_depth_difference_m'] * 1e6:.1f} um).")
+    if "interleaved_with_6d92a8a" in e:
+        it = e["interleaved_with_6d92a8a"]
+        si = it["same_as_previous"]
+        same = all(si[k] for k in ("segmentation_identical", "point_instance_identical", "point_grasp_identical",
+                                   "grasps_identical")) and si["max_depth_difference_m"] == 0 == si["max_point_difference_m"]
+        prev += (f" Run in turn with the renderer of commit 6d92a8a (its support kernel visiting every pixel), three "
+                 f"runs each: {statistics.median(it['ours_runs']):.1f} against "
+                 f"{statistics.median(it['previous_runs']):.1f} views/s ({it['speedup_median']:.2f}x; "
+                 f"{'the same stores, depth and points to the bit' if same else 'other stores'}).")
     return (f"End to end, the whole `render_dataset` call on one core (every task, the first included, and the "
             f"final commit) makes {e['views_per_cpu_second']:.1f} views per CPU second at 640x480 "
             f"({n['views_per_cpu_second']:.1f} with depth noise), {e['bytes_per_view'] / 1000:.0f} kB per view; "
