@@ -112,6 +112,18 @@ DOP_DIRECTIONS = 16  # a mesh's silhouette is bounded by its support lines in 16
 
 
 @numba.njit(cache=True, nogil=True)
+def _dop_normals():  # noqa: ANN202  # pragma: no cover - compiled
+    """The :data:`DOP_DIRECTIONS` unit directions ``(nu, nv)`` (each (16,)) of the support lines,
+    22.5 degrees apart from the +u axis, the vertical and horizontal ones exact."""
+    nd = DOP_DIRECTIONS
+    nu = np.cos(np.arange(nd) * (2.0 * np.pi / nd))
+    nv = np.sin(np.arange(nd) * (2.0 * np.pi / nd))
+    nu[np.abs(nu) < 1e-12] = 0.0
+    nv[np.abs(nv) < 1e-12] = 0.0
+    return nu, nv
+
+
+@numba.njit(cache=True, nogil=True)
 def mark_silhouettes(cast, uv, ends, skip, margin):  # noqa: ANN001, ANN201  # pragma: no cover - compiled
     """Mark ``cast`` (H, W) at the pixels whose centre ``(u, v) = (column, row)`` lies inside a
     mesh's projected-vertex polygon grown by ``margin`` px.
@@ -130,10 +142,7 @@ def mark_silhouettes(cast, uv, ends, skip, margin):  # noqa: ANN001, ANN201  # p
     """
     h, w = cast.shape
     nd = DOP_DIRECTIONS
-    nu = np.cos(np.arange(nd) * (2.0 * np.pi / nd))
-    nv = np.sin(np.arange(nd) * (2.0 * np.pi / nd))
-    nu[np.abs(nu) < 1e-12] = 0.0  # the vertical and horizontal directions exactly
-    nv[np.abs(nv) < 1e-12] = 0.0
+    nu, nv = _dop_normals()
     support = np.empty(nd)
     start = 0
     for k in range(len(ends)):
@@ -206,10 +215,7 @@ def _box_row_spans(fx, fy, cx, cy, m, o, half, margin, span, w):  # noqa: ANN001
                 us[q] = fx * x / z + cx
                 vs[q] = fy * y / z + cy
                 q += 1
-    nu = np.cos(np.arange(nd) * (2.0 * np.pi / nd))
-    nv = np.sin(np.arange(nd) * (2.0 * np.pi / nd))
-    nu[np.abs(nu) < 1e-12] = 0.0  # the vertical and horizontal directions exactly
-    nv[np.abs(nv) < 1e-12] = 0.0
+    nu, nv = _dop_normals()
     sup = np.full(nd, -np.inf)
     for c in range(8):
         for d in range(nd):
