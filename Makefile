@@ -83,7 +83,7 @@ reproduce-curvature: setup ## thesis §5.2 (Table 5.3): Contact-GraspNet vs Cont
 	bash pipelines/reproduce_curvature.sh "$(PROFILE)" "$(DATA)" "$(WORKERS)"
 
 CPU_SCENES ?= 400
-CPU_STEPS ?= 2500
+CPU_STEPS ?= 1000
 CPU_GN_STEPS ?= 800
 SHIP ?=
 

@@ -12,15 +12,19 @@
 #           sides left out), STEPS / GN_STEPS optimiser steps, seed SEED, snapshots for the curves;
 #           Collision-GraspNet cpu-small-fast, COL_STEPS steps (docs/learning.md §6: 0.906 held out
 #           after 6000 steps on the recipe's 160 COL scenes)
-#   test:   8 scenes x 2 views per split (seen, similar: seed 1000; novel: the demo's own scenes),
-#           AP with its 95 % CI over views (benchmarks/learning_eval.py) -> DATA/cpu/reports/learning_eval.json
+#   val:    VAL_SCENES FORK01 scenes of the seen objects (seed 2000), 2 views each: the learning curves
+#           that chose STEPS (docs/learning.md §10), never the test splits
+#   test:   TEST_SCENES scenes x 2 views per split (seen, similar: seed 1000; novel: seed 0, whose first 8
+#           scenes are the demo's embedded benchmark, also scored alone as `embedded`), AP with its 95 % CI
+#           over views (benchmarks/learning_eval.py) -> DATA/cpu/reports/learning_eval.json
 # Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the three
 # trained models as small, provenance-stamped checkpoints (scripts/ship_checkpoint.py) into DIR.
 # Usage: pipelines/train_cpu.sh DATA_DIR [SCENES] [STEPS] [GN_STEPS] [SEED]
 set -euo pipefail
-DATA=${1:-data}; SCENES=${2:-400}; STEPS=${3:-2500}; GN_STEPS=${4:-800}; SEED=${5:-0}
+DATA=${1:-data}; SCENES=${2:-400}; STEPS=${3:-1000}; GN_STEPS=${4:-800}; SEED=${5:-0}
 GRASPS=${GRASPS:-512}; SNAP=${SNAP:-250}; GN_SNAP=${GN_SNAP:-100}; STAGES=${STAGES:-data train eval}
 COL_SCENES=${COL_SCENES:-160}; COL_STEPS=${COL_STEPS:-6000}; COL_SNAP=${COL_SNAP:-500}
+TEST_SCENES=${TEST_SCENES:-48}; VAL_SCENES=${VAL_SCENES:-24}
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
 BIN=.venv/bin; OUT="$DATA/cpu"; RUNS="$OUT/runs"; LIB="$DATA/demo/library"
 want() { [[ " $STAGES " == *" $1 "* ]]; }
@@ -36,19 +40,24 @@ if want data; then
     --out "$OUT/train" --seed "$SEED"
   [ -d "$OUT/train-views.zarr" ] || $BIN/datagen render --dataset "$OUT/train" --views-per-scene 2 \
     --out "$OUT/train-views.zarr" --seed "$SEED"
-  echo "== [cpu] 3. test views: seen and similar (seed 1000), novel (the demo's benchmark) =="
-  for split in seen similar; do
-    g="$OUT/grasps"; [ "$split" = similar ] && g="$OUT/grasps-similar"
-    [ -d "$OUT/test-$split" ] || $BIN/datagen scenes --variant fork01 --split "$split" --scenes 8 --seed 1000 \
-      --library "$LIB" --grasps "$g" --out "$OUT/test-$split"
-    [ -d "$OUT/test-$split.zarr" ] || $BIN/datagen render --dataset "$OUT/test-$split" --views-per-scene 2 --seed 1000 \
-      --out "$OUT/test-$split.zarr"
+  echo "== [cpu] 3. validation views (seen objects, seed 2000); test views: seen and similar (seed 1000), novel (seed 0) =="
+  [ -d "$OUT/val" ] || $BIN/datagen scenes --variant fork01 --split seen --scenes "$VAL_SCENES" --seed 2000 \
+    --library "$LIB" --grasps "$OUT/grasps" --out "$OUT/val"
+  [ -d "$OUT/val.zarr" ] || $BIN/datagen render --dataset "$OUT/val" --views-per-scene 2 --seed 2000 --out "$OUT/val.zarr"
+  for split in seen similar novel; do
+    g="$OUT/grasps"; seed=1000
+    [ "$split" = similar ] && g="$OUT/grasps-similar"
+    [ "$split" = novel ] && g="$DATA/demo/grasps" && seed=0  # the demo's scenes are its first 8
+    [ -d "$OUT/test-$split" ] || $BIN/datagen scenes --variant fork01 --split "$split" --scenes "$TEST_SCENES" \
+      --seed $seed --library "$LIB" --grasps "$g" --out "$OUT/test-$split"
+    [ -d "$OUT/test-$split.zarr" ] || $BIN/datagen render --dataset "$OUT/test-$split" --views-per-scene 2 \
+      --seed $seed --out "$OUT/test-$split.zarr"
   done
   [ -d "$DATA/demo/novel" ] || $BIN/datagen scenes --variant fork01 --split novel --scenes 8 --library "$LIB" \
     --grasps "$DATA/demo/grasps" --out "$DATA/demo/novel"
   [ -d "$DATA/demo/novel-views.zarr" ] || $BIN/datagen render --dataset "$DATA/demo/novel" --views-per-scene 2 \
     --out "$DATA/demo/novel-views.zarr"
-  ln -sfn "$(realpath "$DATA/demo/novel-views.zarr")" "$OUT/test-novel.zarr"
+  ln -sfn "$(realpath "$DATA/demo/novel-views.zarr")" "$OUT/test-embedded.zarr"
   echo "== [cpu] 4. $COL_SCENES COL scenes (seen objects), 2 views each with depth noise =="
   [ -d "$OUT/col" ] || $BIN/datagen scenes --variant col --scenes "$COL_SCENES" --library "$LIB" --grasps "$OUT/grasps" \
     --out "$OUT/col" --seed "$SEED"
@@ -76,7 +85,7 @@ if want eval; then
   # Contact-GraspNet tops up from every centre (--s-low 0): after a CPU budget its scores stay low
   # (docs/learning.md §4), and AP ranks by score, so the thesis' s > 0.19 only throws grasps away.
   ROWS=()
-  for split in seen similar novel; do
+  for split in seen similar novel embedded; do
     for row in "contact-graspnet:contact:" "contact-graspnet + mfcm:contact:mfcm" \
                "contact-graspnet + collision-graspnet:contact:collision" "graspnet:graspnet:" \
                "graspnet + mfcm:graspnet:mfcm"; do

@@ -233,3 +233,35 @@ def test_acronym_source_keeps_its_scale(tmp_path):
     np.testing.assert_allclose(st["objects"]["extents"][0], [0.06, 0.06, 0.1], atol=2e-3)
     with pytest.raises(InputError, match="needs --root"):
         build_library(LibraryConfig(source="acronym"), tmp_path / "x", progress=False)
+
+
+def test_a_rerun_with_nothing_new_leaves_the_library_store_and_its_digest_as_they_were(tmp_path, mesh_folder):
+    """Resuming a finished library (every object's record there, the same config) must not rewrite
+    library.zarr: a new header (its timings) would change its content digest and invalidate every
+    store built from it. A record redone with the same content changes nothing either; a damaged
+    store or another object set is written again."""
+    from grasplab_core.store import read_header
+
+    cfg = LibraryConfig(source=str(mesh_folder), hulls=False)
+    out = tmp_path / "lib"
+    store = build_library(cfg, out, progress=False)
+    digest = read_header(store)["content_digest"]
+    build_library(cfg, out, progress=False)
+    assert read_header(store)["content_digest"] == digest
+    os.remove(out / "records" / "box.json")  # redone: the same record, other timings
+    build_library(cfg, out, progress=False)
+    assert read_header(store)["content_digest"] == digest
+    rec = out / "records" / "box.json"  # another object set (a changed record): a new store
+    r = json.loads(rec.read_text())
+    r["friction"] = float(r["friction"]) + 0.1
+    rec.write_text(json.dumps(r))
+    build_library(cfg, out, progress=False)
+    assert read_header(store)["content_digest"] != digest
+    assert open_store(store)["objects"]["friction"][:].max() == pytest.approx(r["friction"])
+    digest = read_header(store)["content_digest"]
+    chunk = next(p for p in sorted((store / "objects" / "mass").rglob("*")) if p.is_file() and p.name != "zarr.json")
+    chunk.write_bytes(b"\0" * chunk.stat().st_size)  # damaged bytes: written again, valid
+    build_library(cfg, out, progress=False)
+    from grasplab_core.store import validate_store
+
+    assert validate_store(store) == []

@@ -81,7 +81,8 @@ def test_a_shipped_checkpoint_loads_weights_only_with_complete_provenance_and_it
     assert not missing, missing
     assert _ship().weights_digest(state["model"]) == prov["weights_sha256"]
     assert int(state["step"]) == prov["steps"] and prov["check_step"] < prov["steps"]
-    assert json.loads(state["config_json"]) == _preset(prov["model_type"]).to_dict()
+    preset = _preset(prov["model_type"])  # a field added since, at its default, is the same preset
+    assert type(preset).from_dict(json.loads(state["config_json"])) == preset
     assert "optimizer" not in state and path.stat().st_size < 5e6
 
 

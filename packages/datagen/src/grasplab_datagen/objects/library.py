@@ -13,6 +13,7 @@ A rerun skips objects whose record exists, so an interrupted build resumes.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import time
@@ -25,7 +26,7 @@ import numpy as np
 from grasplab_core import gripper as G
 from grasplab_core.errors import InputError, StoreError
 from grasplab_core.files import atomic_path, atomic_write_text
-from grasplab_core.store import StoreWriter, open_store
+from grasplab_core.store import StoreWriter, open_store, validate_store
 from grasplab_core.version import SCHEMA_VERSION
 
 from grasplab_datagen.config import LibraryConfig
@@ -276,7 +277,21 @@ def build_library(cfg: LibraryConfig, out: str | Path, workers: int = 1, schedul
 
 
 def assemble_store(out: Path, cfg: LibraryConfig, records: list[dict[str, Any]], wall: float) -> Path:
-    """Write ``library.zarr`` from the records (kept ones as rows, dropped ones in the header)."""
+    """Write ``library.zarr`` from the records (kept ones as rows, dropped ones in the header).
+
+    A rerun whose records and config are those of the complete store already there (every object
+    resumed) leaves that store as it is: rewriting it would give it a new content digest (its
+    header's timings) and so invalidate every grasps, scenes and views store built from it.
+    """
+    digest = hashlib.sha256(json.dumps([cfg.to_dict(), [{k: v for k, v in r.items() if k != "seconds"} for r in records]],
+                                       sort_keys=True, default=str).encode()).hexdigest()
+    if (out / STORE_NAME).exists():
+        try:
+            same = open_store(out / STORE_NAME, kind="library").header.get("records_digest") == digest
+        except StoreError:
+            same = False  # incomplete, damaged or not a library: written again below
+        if same and not validate_store(out / STORE_NAME):  # every byte and mesh hash checked, else rewritten
+            return out / STORE_NAME
     kept = [r for r in records if "dropped" not in r]
     dropped = [{"name": r["name"], "source": r["source"], "reason": r["dropped"]} for r in records if "dropped" in r]
     if not kept:
@@ -288,6 +303,7 @@ def assemble_store(out: Path, cfg: LibraryConfig, records: list[dict[str, Any]],
         "dropped": dropped,
         "build_seconds_wall": wall,
         "object_seconds_total": float(sum(r.get("seconds", 0.0) for r in records)),
+        "records_digest": digest,
     }
     meshes = [r[k] for r in kept for k in ("mesh_path", "hull_path") if r[k]]  # hashed in the store's manifest
     w = StoreWriter(out / STORE_NAME, "library", attrs=header, overwrite=True, external=meshes)
