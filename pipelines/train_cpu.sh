@@ -2,7 +2,8 @@
 # The `cpu` training profile (issue 23): Contact-GraspNet, the GraspNet baseline and the fast
 # Collision-GraspNet trained on this 2-core machine, data generation included, on one core (one
 # intra-op thread: docs/learning.md §2), then AP on seen / similar / novel test views (the novel ones
-# are the demo's embedded benchmark), Contact-GraspNet also filtered by the trained Collision-GraspNet.
+# hold the demo's embedded benchmark), both generators also filtered by MFCM and by the trained
+# Collision-GraspNet.
 # Every choice here is measured in docs/learning.md.
 #   data:   the demo's library (20 objects per split); 512 physics-labelled grasps per seen object
 #           (the demo has 64: 4.3x the positive-label density, docs/learning.md §1); SCENES FORK01
@@ -17,7 +18,9 @@
 #   test:   TEST_SCENES scenes x 2 views per split (seen, similar: seed 1000; novel: seed 0, whose first 8
 #           scenes are the demo's embedded benchmark, also scored alone as `embedded`), AP with its 95 % CI
 #           over views (benchmarks/learning_eval.py) -> DATA/cpu/reports/learning_eval.json
-# Stages are skipped when their output exists (a rerun resumes). SHIP=DIR also writes the three
+# Stages are skipped when their output exists (a rerun resumes): after changing a setting, remove
+# what it makes (e.g. test-*, predictions/ for another TEST_SCENES; `models train` refuses a run
+# folder already past the asked steps). SHIP=DIR also writes the three
 # trained models as small, provenance-stamped checkpoints (scripts/ship_checkpoint.py) into DIR.
 # Usage: pipelines/train_cpu.sh DATA_DIR [SCENES] [STEPS] [GN_STEPS] [SEED]
 set -euo pipefail
@@ -44,6 +47,8 @@ if want data; then
   [ -d "$OUT/val" ] || $BIN/datagen scenes --variant fork01 --split seen --scenes "$VAL_SCENES" --seed 2000 \
     --library "$LIB" --grasps "$OUT/grasps" --out "$OUT/val"
   [ -d "$OUT/val.zarr" ] || $BIN/datagen render --dataset "$OUT/val" --views-per-scene 2 --seed 2000 --out "$OUT/val.zarr"
+  # before 22d1525 test-novel.zarr was a link to the demo's 16 views: the 48-scene store replaces it
+  if [ -L "$OUT/test-novel.zarr" ]; then rm "$OUT/test-novel.zarr"; fi
   for split in seen similar novel; do
     g="$OUT/grasps"; seed=1000
     [ "$split" = similar ] && g="$OUT/grasps-similar"
@@ -88,7 +93,7 @@ if want eval; then
   for split in seen similar novel embedded; do
     for row in "contact-graspnet:contact:" "contact-graspnet + mfcm:contact:mfcm" \
                "contact-graspnet + collision-graspnet:contact:collision" "graspnet:graspnet:" \
-               "graspnet + mfcm:graspnet:mfcm"; do
+               "graspnet + mfcm:graspnet:mfcm" "graspnet + collision-graspnet:graspnet:collision"; do
       IFS=: read -r name run filter <<< "$row"
       tag="$run${filter:+-$filter}-$split"
       args=(); [ -n "$filter" ] && args=(--collision "$filter")

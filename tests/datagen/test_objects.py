@@ -1,5 +1,6 @@
 import json
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -262,6 +263,10 @@ def test_a_rerun_with_nothing_new_leaves_the_library_store_and_its_digest_as_the
     chunk = next(p for p in sorted((store / "objects" / "mass").rglob("*")) if p.is_file() and p.name != "zarr.json")
     chunk.write_bytes(b"\0" * chunk.stat().st_size)  # damaged bytes: written again, valid
     build_library(cfg, out, progress=False)
-    from grasplab_core.store import validate_store
-
     assert validate_store(store) == []
+    digest = read_header(store)["content_digest"]
+    mesh = Path(json.loads(rec.read_text())["mesh_path"])  # a mesh file changed under the same record
+    mesh = mesh if mesh.is_absolute() else out / mesh
+    mesh.write_bytes(mesh.read_bytes() + b"\n")
+    build_library(cfg, out, progress=False)
+    assert validate_store(store) == [] and read_header(store)["content_digest"] != digest

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from grasplab_core.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "checkpoints").glob("*.pt"))
@@ -87,10 +88,11 @@ def test_a_shipped_checkpoint_loads_weights_only_with_complete_provenance_and_it
 
 
 @pytest.mark.parametrize("model", ["contact-graspnet", "graspnet", "collision-graspnet"])
-def test_shipped_preset_training_is_a_bit_exact_function_of_data_and_seed_and_stops_where_told(model, built, tmp_path):
+def test_shipped_preset_training_is_bit_exact_stops_where_told_and_refuses_a_shorter_rerun(model, built, tmp_path):
     """Two runs of the shipped preset (on fewer points) agree in every weight, another seed does not;
-    and a run of a 4-step schedule stopped after 2 steps (what the slow test retrains) has the
-    weights of the first 2 steps of the 4-step run, which then resumes to the full run's weights."""
+    a run of a 4-step schedule stopped after 2 steps (what the slow test retrains) has the weights
+    of the first 2 steps of the 4-step run, which then resumes to the full run's weights; and the
+    finished 4-step folder refuses a 2-step run (which would train nothing under a 2-step config)."""
     from grasplab_models.checkpoints import read_checkpoint
 
     train = _train_fn(model)
@@ -117,6 +119,10 @@ def test_shipped_preset_training_is_a_bit_exact_function_of_data_and_seed_and_st
     assert int(stopped["step"]) == 2
     assert first == digest(read_checkpoint(tmp_path / "long" / "snapshots" / "step_000002.pt")["model"])
     assert digest(read_checkpoint(tmp_path / "stopped")["model"]) == digest(read_checkpoint(tmp_path / "long")["model"])
+    config = (tmp_path / "long" / "config.json").read_text()
+    with pytest.raises(InputError, match="holds a run at step 4, past --steps 2"):
+        train(data, tmp_path / "long", preset=cpu, steps=2, seed=0, progress=False)
+    assert (tmp_path / "long" / "config.json").read_text() == config
 
 
 def _run(cmd: list[str], env: dict[str, str]) -> None:

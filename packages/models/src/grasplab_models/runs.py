@@ -69,6 +69,23 @@ def resume(model: torch.nn.Module, ckpt: Path) -> tuple[dict | None, int]:
     return state, step
 
 
+def refuse_past(out: Path, steps: int) -> None:
+    """Refuse a run folder whose checkpoint is already past ``steps`` (before anything is written there).
+
+    Resuming it would train nothing and leave the longer run's weights under a shorter run's
+    ``config.json``: a later ship or prediction would take them for a ``steps``-step run.
+
+    Raises:
+        InputError: the folder's checkpoint holds more steps than asked for.
+    """
+    ckpt = Path(out) / "checkpoint.pt"
+    if ckpt.exists():
+        done = int(read_checkpoint(ckpt).get("step", 0))
+        if done > steps:
+            raise InputError(f"--out {out}: holds a run at step {done}, past --steps {steps}; use another --out "
+                             f"(or --steps {done} or more to go on with it)")
+
+
 def start(model: torch.nn.Module, out: Path, ctx: dist.DistContext,
           lr: float) -> tuple[torch.nn.Module, torch.nn.Module, torch.optim.Optimizer, int]:
     """Resume ``model`` from ``out/checkpoint.pt`` when there is one, wrap it for this process

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 from grasplab_core import gripper as G
-from grasplab_core.errors import InputError, StoreError
+from grasplab_core.errors import GrasplabError, InputError, StoreError
 from grasplab_core.files import atomic_path, atomic_write_text
 from grasplab_core.store import StoreWriter, open_store, validate_store
 from grasplab_core.version import SCHEMA_VERSION
@@ -276,6 +276,11 @@ def build_library(cfg: LibraryConfig, out: str | Path, workers: int = 1, schedul
     return assemble_store(out, cfg, records, wall)
 
 
+_STORE_LAYOUT = 1
+"""What :func:`assemble_store` writes from the records: raise it with any change to that, so that a rerun
+rewrites a store kept from before (its ``records_digest`` covers this number)."""
+
+
 def assemble_store(out: Path, cfg: LibraryConfig, records: list[dict[str, Any]], wall: float) -> Path:
     """Write ``library.zarr`` from the records (kept ones as rows, dropped ones in the header).
 
@@ -283,13 +288,14 @@ def assemble_store(out: Path, cfg: LibraryConfig, records: list[dict[str, Any]],
     resumed) leaves that store as it is: rewriting it would give it a new content digest (its
     header's timings) and so invalidate every grasps, scenes and views store built from it.
     """
-    digest = hashlib.sha256(json.dumps([cfg.to_dict(), [{k: v for k, v in r.items() if k != "seconds"} for r in records]],
-                                       sort_keys=True, default=str).encode()).hexdigest()
+    digest = hashlib.sha256(json.dumps([SCHEMA_VERSION, _STORE_LAYOUT, cfg.to_dict(),
+                                        [{k: v for k, v in r.items() if k != "seconds"} for r in records]],
+                                       sort_keys=True).encode()).hexdigest()
     if (out / STORE_NAME).exists():
         try:
             same = open_store(out / STORE_NAME, kind="library").header.get("records_digest") == digest
-        except StoreError:
-            same = False  # incomplete, damaged or not a library: written again below
+        except GrasplabError:
+            same = False  # incomplete, damaged, of another schema or not a library: written again below
         if same and not validate_store(out / STORE_NAME):  # every byte and mesh hash checked, else rewritten
             return out / STORE_NAME
     kept = [r for r in records if "dropped" not in r]

@@ -153,6 +153,7 @@ def train(data: str | Path, out: str | Path, preset: str | CollisionNetConfig = 
     ctx.check_batch(cfg.batch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    runs.refuse_past(out, steps)
     reader = ViewReader(data)
     train_s, test_s = col_samples(reader, test_fraction)
     run_cfg = {"preset": preset, "model": "collision-graspnet", "config": cfg.to_dict(),

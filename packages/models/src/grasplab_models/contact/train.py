@@ -70,6 +70,7 @@ def train_contact(data: str | Path, out: str | Path, preset: str | ContactNetCon
     ctx.check_batch(cfg.batch)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    runs.refuse_past(out, steps)
     ds = ViewDataset(data, points=cfg.points, seed=seed, frame=cfg.frame, support_share=cfg.support_share,
                      drop_below=cfg.drop_below)
     train_idx, test_idx = runs.split_views(ds.reader.scene_index)

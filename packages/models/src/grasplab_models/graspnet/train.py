@@ -107,6 +107,7 @@ def train_graspnet(data: str | Path | None, out: str | Path, preset: str | Grasp
         train_idx, test_idx = runs.split_views(ds.reader.scene_index)
     if not len(train_idx):
         raise InputError(f"{data or graspnet_root}: no training views")
+    runs.refuse_past(out, steps)
     if ctx.is_main:
         atomic_write_text(out / "config.json", json.dumps({
             "model": "graspnet", "preset": preset, "config": cfg.to_dict(),
