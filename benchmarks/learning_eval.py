@@ -11,7 +11,11 @@ folder on our views store with the evaluation package's own per-frame AP (its me
 * why the evaluated grasps (the protocol's top 10 per object after NMS) fail: the shares that
   collide with the scene and that hold no object points between the fingers;
 * score calibration: the evaluated grasps binned by predicted score, with the share that succeed
-  (not colliding, not empty, force closure for some friction of the protocol).
+  (not colliding, not empty, force closure for some friction of the protocol);
+* the poses of the evaluated grasps (:func:`pose_diagnosis`): how far each lies from the nearest
+  labelled positive grasp of its view (ADD-S, Contact-GraspNet's control-point distance, eq. 4.14, at
+  the full opening), how far its approach turns from that grasp's, the share that approach from
+  above, and which gripper parts the colliding ones collide with (one finger, both, the palm).
 
 Usage (a JSON spec of rows): python benchmarks/learning_eval.py OUT.json SPEC.json
 SPEC: {"what": ..., "rows": [{"name": ..., "predictions": DIR, "data": VIEWS.zarr, "split": ..., ...}]}
@@ -51,6 +55,98 @@ def grasp_points(f: Any) -> np.ndarray:
     return pose[:, :3, 3] + PAD_DEPTH * pose[:, :3, 2] if len(pose) else np.zeros((0, 3))
 
 
+ADDS_THRESHOLDS = (0.02, 0.04)  # m: the shares of evaluated grasps whose ADD-S lies below these
+ABOVE_DEG = 45.0  # a grasp approaches from above when its approach is within this of the world's -z
+
+
+def nearest_positive(cam_from_grasp: np.ndarray, positives: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """ADD-S of grasps to the nearest of a set of ground-truth grasps, and the approach angle to it.
+
+    Args:
+        cam_from_grasp: (P, 4, 4) grasps (grasp frame: x the closing axis, z the approach), m.
+        positives: (G, 4, 4) ground-truth grasps in the same frame, G >= 1.
+
+    Returns:
+        adds (P,) m: ``min_u ||X_i - X_u||`` over the ground truth and its finger-swapped twins, with
+        ``X`` the (5, 3) control points of :data:`grasplab_core.gripper.CONTROL_POINTS` (the full
+        opening) and the Frobenius norm (eq. 4.14); approach_deg (P,): the angle between each grasp's
+        approach and that of its nearest ground-truth grasp, degrees.
+    """
+    from grasplab_core.gripper import CONTROL_POINTS, CONTROL_POINTS_SYMMETRIC
+
+    def cps(pose: np.ndarray, cp: np.ndarray) -> np.ndarray:
+        return (np.einsum("pij,kj->pki", pose[:, :3, :3], cp) + pose[:, None, :3, 3]).reshape(len(pose), 15)
+
+    from scipy.spatial.distance import cdist
+
+    p = cps(cam_from_grasp, CONTROL_POINTS)
+    g = np.concatenate([cps(positives, CONTROL_POINTS), cps(positives, CONTROL_POINTS_SYMMETRIC)])
+    d = cdist(p, g)
+    j = d.argmin(1)
+    cos = np.einsum("pi,pi->p", cam_from_grasp[:, :3, 2], positives[j % len(positives), :3, 2])
+    return d[np.arange(len(p)), j], np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def pose_diagnosis(poses: list[np.ndarray], positives: list[np.ndarray], world_from_cam: list[np.ndarray],
+                   colliding: list[np.ndarray], parts: list[np.ndarray],
+                   contact_distance: list[np.ndarray] | None = None, chance: list[float] | None = None
+                   ) -> dict[str, Any]:
+    """The poses of the evaluated grasps of several views (see the module doc).
+
+    Args (one entry per view): poses (P, 4, 4) the evaluated grasps, camera frame; positives (G, 4, 4)
+    the view's labelled positive grasps (those its points are mapped to), camera frame; world_from_cam
+    (4, 4); colliding (P,) bool; parts (P,) uint8 the evaluator's ``collision_parts`` bits;
+    contact_distance (P,) m, for models that predict a contact point (Contact-GraspNet): its distance
+    to the nearest positive-labelled point of the view; chance: the share of the view's object points
+    within the mapping radius of a positive point (what a contact drawn at random on the objects
+    scores), averaged over the views.
+    """
+    from grasplab_core.gripper import PAD_DEPTH
+    from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PALM, PART_PLUS_Y
+    from scipy.spatial import cKDTree
+
+    def share(m: np.ndarray) -> float | None:
+        return float(m.mean()) if len(m) else None
+
+    adds, ang, centre = [], [], []
+    for pose, gt in zip(poses, positives, strict=True):
+        if len(pose) and len(gt):
+            a, b = nearest_positive(pose, gt)
+            adds.append(a)
+            ang.append(b)
+            gp = gt[:, :3, 3] + PAD_DEPTH * gt[:, :3, 2]  # the points between the pads
+            centre.append(cKDTree(gp).query(pose[:, :3, 3] + PAD_DEPTH * pose[:, :3, 2])[0])
+    above = np.concatenate([(pose[:, :3, 2] @ wc[:3, :3].T)[:, 2] < -np.cos(np.radians(ABOVE_DEG))
+                            for pose, wc in zip(poses, world_from_cam, strict=True)]) if poses else np.zeros(0, bool)
+    col = np.concatenate(colliding) if colliding else np.zeros(0, bool)
+    prt = np.concatenate(parts) if parts else np.zeros(0, np.uint8)
+    adds_a = np.concatenate(adds) if adds else np.zeros(0)
+    ang_a = np.concatenate(ang) if ang else np.zeros(0)
+    fingers = ((prt & PART_PLUS_Y) > 0).astype(int) + ((prt & PART_MINUS_Y) > 0)
+    c = prt[col]
+
+    cen_a = np.concatenate(centre) if centre else np.zeros(0)
+    cd = np.concatenate(contact_distance) if contact_distance else None
+    return {"evaluated_grasps": int(len(col)),
+            "with_positives_in_view": int(len(adds_a)),
+            "adds_to_nearest_positive_median_m": float(np.median(adds_a)) if len(adds_a) else None,
+            "pad_centre_to_nearest_positive_pad_centre_median_m": float(np.median(cen_a)) if len(cen_a) else None,
+            "share_pad_centre_within_0.01_m": share(cen_a < 0.01),
+            **({"contact_to_nearest_positive_point_median_m": float(np.median(cd)) if len(cd) else None,
+                "share_contact_within_0.005_m (the mapping radius)": share(cd < 0.005),
+                "chance_share_of_object_points_within_0.005_m": float(np.mean(chance)) if chance else None}
+               if cd is not None else {}),
+            **{f"share_adds_below_{t:g}_m": share(adds_a < t) for t in ADDS_THRESHOLDS},
+            "approach_deg_to_nearest_positive_median": float(np.median(ang_a)) if len(ang_a) else None,
+            f"from_above_share (approach within {ABOVE_DEG:g} deg of world -z)": share(above),
+            "colliding_share_from_above": share(col[above]), "colliding_share_otherwise": share(col[~above]),
+            "colliding": int(col.sum()),
+            "of_colliding_one_finger_only": share(fingers[col] == 1) if col.any() else None,
+            "of_colliding_one_finger_only_without_palm": share((fingers[col] == 1) & ((c & PART_PALM) == 0)) if col.any() else None,
+            "of_colliding_both_fingers": share(fingers[col] == 2) if col.any() else None,
+            "of_colliding_palm": share((c & PART_PALM) > 0) if col.any() else None}
+
+
 def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 50) -> dict[str, Any]:
     """Per-view AP, its CI, landing shares and calibration of one prediction folder (see module doc)."""
     from grasplab_core.artefacts import read_artefact
@@ -66,9 +162,23 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
     r = ViewReader(data)
     on_support_all, on_support_top, n_grasps = [], [], []
     conf, ok, col, emp = [], [], [], []
+    p_pose, p_pos, p_wc, p_part, p_cd, p_chance = [], [], [], [], [], []
     for f in frames:
         v = r[int(f["key"])]
         z = read_artefact(src.prediction_path(str(predictions), f["key"]), "grasps")
+        d = f["details"]
+        ev_rows = np.asarray(d["row"])[np.asarray(d["rank"]) >= 0]
+        pg = np.asarray(v["point_grasp"])
+        p_pose.append(np.asarray(z["cam_from_grasp"], np.float64)[ev_rows] if len(ev_rows) else np.zeros((0, 4, 4)))
+        p_pos.append(np.asarray(v["grasps"]["cam_from_grasp"], np.float64)[np.unique(pg[pg >= 0])])
+        p_wc.append(np.asarray(v["world_from_cam"], np.float64))
+        p_part.append(np.asarray(d["collision_parts"])[np.asarray(d["rank"]) >= 0])
+        if "contact" in z:
+            pos_pts = np.asarray(v["points"])[pg >= 0]
+            obj_pts = np.asarray(v["points"])[np.asarray(v["point_instance"]) > 0]
+            tree = cKDTree(pos_pts) if len(pos_pts) else None
+            p_cd.append(tree.query(np.asarray(z["contact"])[ev_rows])[0] if tree else np.full(len(ev_rows), np.inf))
+            p_chance.append(float((tree.query(obj_pts)[0] < 0.005).mean()) if tree and len(obj_pts) else 0.0)
         g = grasp_points(z)
         n_grasps.append(len(g))
         if len(g):
@@ -77,7 +187,6 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
             order = np.argsort(-np.asarray(z["score"]), kind="stable")[:top]
             on_support_all.append(float(sup.mean()))
             on_support_top.append(float(sup[order].mean()))
-        d = f["details"]
         ev = np.asarray(d["rank"]) >= 0
         conf.append(np.asarray(d["confidence"])[ev])
         col.append((np.asarray(d["collision"]) == 1)[ev])
@@ -98,7 +207,7 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
             "evaluated_grasps": int(len(conf_a)), "evaluated_success_share": float(ok_a.mean()) if len(ok_a) else None,
             "evaluated_colliding_share": float(np.concatenate(col).mean()) if len(conf_a) else None,
             "evaluated_empty_share": float(np.concatenate(emp).mean()) if len(conf_a) else None,
-            "calibration": bins}
+            "calibration": bins, "pose": pose_diagnosis(p_pose, p_pos, p_wc, col, p_part, *((p_cd, p_chance) if len(p_cd) == len(frames) else ()))}
 
 
 def main(argv: list[str]) -> None:

@@ -10,6 +10,9 @@ import trimesh
 from grasplab_core.sampling import voxel_downsample
 from grasplab_evaluation.ap import Frame, FrameObject, eval_frame, precision_at_k
 from grasplab_evaluation.geometry import (
+    PART_MINUS_Y,
+    PART_PALM,
+    PART_PLUS_Y,
     ForceClosure,
     collision_and_empty,
     grasp_nms,
@@ -77,6 +80,34 @@ def test_table_collision_and_empty_grasp():
     assert coll.tolist() == [False, True, False, True]
     # fingers sunk into the box close on its hollow inside: model points lie on the surface, so it is empty too
     assert empty.tolist() == [False, False, True, True]
+
+
+def test_collision_parts_name_the_finger_or_palm_that_holds_the_point():
+    # top_grasp: approach -z, closing axis (the rows' y) +x, grasp point at z = 0.02, width 0.06
+    g = top_grasp(z_point=0.02)
+    y_finger = 0.03 + P.finger_width / 2                     # inside a finger, 1 cm deep along the approach
+    palm_z = 0.02 + P.depth_base + P.finger_width / 2        # behind the grasp point by depth_base + fw / 2
+    cases = {"+y finger": ([y_finger, 0, 0.01], PART_PLUS_Y), "-y finger": ([-y_finger, 0, 0.01], PART_MINUS_Y),
+             "palm": ([0, 0, palm_z], PART_PALM), "between the fingers": ([0, 0, 0.01], 0),
+             "beside the gripper": ([0, 0.05, 0.01], 0)}
+    for name, (point, bits) in cases.items():
+        coll, empty, part = collision_and_empty(g[None], np.asarray([point], float), P, parts=True)
+        assert part.tolist() == [bits], name
+        assert coll.tolist() == [bits != 0], name
+        assert collision_and_empty(g[None], np.asarray([point], float), P)[0].tolist() == coll.tolist()
+    # one scene holding the +y finger's point and the palm's: both bits
+    both = np.asarray([cases["+y finger"][0], cases["palm"][0]], float)
+    assert collision_and_empty(g[None], both, P, parts=True)[2].tolist() == [PART_PLUS_Y | PART_PALM]
+
+
+def test_eval_frame_records_the_colliding_parts_of_exactly_the_colliding_evaluated_grasps():
+    f = box_frame()
+    good = top_grasp(z_point=0.02, score=0.9)
+    through_box = top_grasp(z_point=0.02, width=0.02, score=0.8, yaw=np.radians(60))  # both fingers in the box's top
+    d = eval_frame(np.stack([good, through_box]), f, P).details
+    assert d["rank"].tolist() == [0, 1]
+    assert d["collision"].tolist() == [False, True]
+    assert d["collision_parts"].tolist() == [0, PART_PLUS_Y | PART_MINUS_Y]
 
 
 def test_nms_merges_near_duplicates_and_keeps_the_flipped_twin():

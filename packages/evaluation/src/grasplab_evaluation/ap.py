@@ -102,7 +102,8 @@ def _empty_details(rows: np.ndarray, row_ids: np.ndarray) -> dict[str, np.ndarra
     n = len(rows)
     return {"row": np.asarray(row_ids, np.int64), "confidence": rows[:, 0].copy(), "width": rows[:, 1].copy(),
             "stage": np.zeros(n, np.int8), "object": np.full(n, -1, np.int32), "collision": np.zeros(n, bool),
-            "empty": np.zeros(n, bool), "min_mu": np.full(n, np.nan), "rank": np.full(n, -1, np.int32)}
+            "empty": np.zeros(n, bool), "collision_parts": np.zeros(n, np.uint8), "min_mu": np.full(n, np.nan),
+            "rank": np.full(n, -1, np.int32)}
 
 
 def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
@@ -120,6 +121,8 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         A :class:`FrameResult` whose ``details`` hold, per predicted row: ``row``, ``confidence``,
         ``width`` (clipped), ``stage`` (index into :data:`STAGES`), ``object`` (index into
         ``frame.objects``, -1 when NMS removed it), ``collision`` (a point in a finger or the palm),
+        ``collision_parts`` (which: the bits of :data:`~grasplab_evaluation.geometry.PART_PLUS_Y`,
+        ``PART_MINUS_Y`` and ``PART_PALM``; 0 unless evaluated),
         ``empty`` (fewer than ``empty_points`` points between the fingers), ``min_mu`` (smallest
         passing friction, -1 failure, NaN unless evaluated) and ``rank`` (0-based position in the
         confidence order of the evaluated grasps, -1 otherwise).
@@ -169,9 +172,10 @@ def eval_frame(rows: np.ndarray, frame: Frame, proto: Protocol = Protocol(),
         near = np.concatenate([pts, t if frame.table_near is None else frame.table[frame.table_near[k]]])
         crop = near[np.flatnonzero((near[:, 0] > lo[0]) & (near[:, 0] < hi[0]))]
         crop = crop[(crop[:, 1] > lo[1]) & (crop[:, 1] < hi[1]) & (crop[:, 2] > lo[2]) & (crop[:, 2] < hi[2])]
-        coll, empty = collision_and_empty(r, crop, proto)
+        coll, empty, part = collision_and_empty(r, crop, proto, parts=True)
         det["stage"][sel] = 3
         det["collision"][sel], det["empty"][sel], det["min_mu"][sel] = coll, empty, -1.0
+        det["collision_parts"][sel] = part
         evaluated.append(sel)
         if (~(coll | empty)).any():
             checks.append((k, sel[~(coll | empty)]))

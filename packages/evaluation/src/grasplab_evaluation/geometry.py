@@ -81,8 +81,13 @@ def table_points(lx: float, ly: float, thickness: float, grid: float) -> np.ndar
     return np.stack(np.meshgrid(x, y, z, indexing="ij"), -1).reshape(-1, 3)
 
 
+PART_PLUS_Y, PART_MINUS_Y, PART_PALM = 1, 2, 4
+"""Bits of :func:`collision_and_empty`'s ``parts``: the finger on the grasp frame's +y side (the closing
+axis of GraspNet rows), the one on its -y side, the palm."""
+
+
 def collision_and_empty(rows: np.ndarray, scene: np.ndarray, proto: Protocol = Protocol(),
-                        chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+                        chunk: int = 64, parts: bool = False) -> tuple[np.ndarray, ...]:
     """The eval-time gripper check (graspnetAPI ``collision_detection``) of rows against scene points.
 
     Args:
@@ -90,16 +95,20 @@ def collision_and_empty(rows: np.ndarray, scene: np.ndarray, proto: Protocol = P
         scene: (m, 3) points (already cropped to the object's neighbourhood).
         proto: constants (height, depth_base, finger_width, empty_points).
         chunk: grasps per vectorised block.
+        parts: also return which parts hold a point.
 
     Returns:
         collision (n,) bool (a point in a finger or the palm) and empty (n,) bool (fewer than
-        ``empty_points`` points between the fingers).
+        ``empty_points`` points between the fingers); with ``parts``, also (n,) uint8 the bits
+        :data:`PART_PLUS_Y`, :data:`PART_MINUS_Y` and :data:`PART_PALM` of the parts that hold a
+        point (non-zero exactly where collision is true).
     """
     n = len(rows)
     coll = np.zeros(n, bool)
     empty = np.ones(n, bool)
+    part = np.zeros(n, np.uint8)
     if n == 0:
-        return coll, empty
+        return (coll, empty, part) if parts else (coll, empty)
     h, db, fw = proto.height, proto.depth_base, proto.finger_width
     rot = rotations(rows)
     for s in range(0, n, chunk):
@@ -115,7 +124,11 @@ def collision_and_empty(rows: np.ndarray, scene: np.ndarray, proto: Protocol = P
         palm = band & (x > -(db + fw)) & (x < -db) & (ay < w / 2 + fw)
         coll[s:s + chunk] = (fingers | palm).any(axis=1)
         empty[s:s + chunk] = (along & (ay <= w / 2)).sum(axis=1) < proto.empty_points
-    return coll, empty
+        if parts:
+            plus = p[..., 1] > 0
+            part[s:s + chunk] = ((fingers & plus).any(axis=1) * PART_PLUS_Y | (fingers & ~plus).any(axis=1) * PART_MINUS_Y
+                                 | palm.any(axis=1) * PART_PALM)
+    return (coll, empty, part) if parts else (coll, empty)
 
 
 def _norm(v: np.ndarray) -> np.ndarray:
