@@ -103,9 +103,14 @@ if want eval; then
         "${args[@]}" --out "$OUT/predictions/$tag"
       ROWS+=("{\"name\": \"$name\", \"split\": \"$split\", \"predictions\": \"$OUT/predictions/$tag\", \"data\": \"$OUT/test-$split.zarr\"}")
     done
+    # the reference: the views' own labelled grasps scored by the same protocol
+    [ -d "$OUT/predictions/oracle-$split" ] || $BIN/evaluation oracle --data "$OUT/test-$split.zarr" \
+      --out "$OUT/predictions/oracle-$split"
+    ROWS+=("{\"name\": \"oracle (the views' labelled grasps)\", \"split\": \"$split\", \"predictions\": \"$OUT/predictions/oracle-$split\", \"data\": \"$OUT/test-$split.zarr\"}")
   done
   (IFS=,; echo "{\"what\": \"the cpu profile: AP per split (${RECIPE})\", \"rows\": [${ROWS[*]}]}") > "$OUT/eval_spec.json"
-  .venv/bin/python benchmarks/learning_eval.py "$OUT/reports/learning_eval.json" "$OUT/eval_spec.json"
+  .venv/bin/python benchmarks/learning_eval.py "$OUT/reports/learning_eval.json" "$OUT/eval_spec.json" \
+    --figure "$OUT/reports/learning_outcomes_novel.png" novel
 fi
 
 if [ -n "${SHIP:-}" ]; then
