@@ -95,6 +95,8 @@ def test_views_labels_are_the_full_mesh_truth_and_the_protocol_s_verdicts(views,
     for d in det:
         k = idx[(d["frame"], int(d["row"]))]
         assert (bool(z["protocol_collision"][k]), bool(z["empty"][k])) == (d["collision"] == "1", d["empty"] == "1")
+        assert (d["collision_parts"] != "") == (d["collision"] == "1")  # a colliding grasp names its parts
+        assert set(filter(None, d["collision_parts"].split(";"))) <= {"+y finger", "-y finger", "palm"}
         assert z["min_mu"][k] == pytest.approx(float(d["min_mu"]))
     ok = z["success"]
     np.testing.assert_array_equal(ok, ~z["protocol_collision"] & ~z["empty"] & (z["min_mu"] > 0))

@@ -24,7 +24,7 @@ cli = tool("evaluation", "grasplab-evaluation", "GraspNet-1Billion AP, collision
 @click.option("--max-rows", default=250_000, show_default=True, type=click.IntRange(min=1),
               help="Refuse a prediction file with more grasps than this.")
 @click.option("--details", is_flag=True, help="Also write OUT/details.csv: the per-grasp record of every frame "
-              "(NMS, object, cut, collision, empty, min mu, rank) to compare with another evaluator.")
+              "(NMS, object, cut, collision, empty, colliding parts, min mu, rank) to compare with another evaluator.")
 def ap(split: str, data: str | None, graspnet_root: str | None, camera: str, predictions: str, out: str,
        workers: int, allow_missing: bool, max_rows: int, details: bool) -> None:
     """GraspNet-1Billion AP of predictions: report.json, report.md, precision@k plot.

@@ -89,7 +89,15 @@ def evaluate_ap(source: Any, predictions: str, proto: Protocol = Protocol(), wor
 
 
 DETAIL_COLUMNS = ("frame", "row", "confidence", "width", "stage", "object", "object_name", "collision", "empty",
-                  "min_mu", "rank")
+                  "collision_parts", "min_mu", "rank")
+
+
+def parts_text(bits: int) -> str:
+    """The evaluator's ``collision_parts`` bits as text: '+y finger', '-y finger', 'palm', joined by ';'."""
+    from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PALM, PART_PLUS_Y
+
+    names = [n for b, n in ((PART_PLUS_Y, "+y finger"), (PART_MINUS_Y, "-y finger"), (PART_PALM, "palm")) if bits & b]
+    return ";".join(names)
 
 
 def write_details(frames: list[dict[str, Any]], path: str | Path) -> Path:
@@ -99,7 +107,9 @@ def write_details(frames: list[dict[str, Any]], path: str | Path) -> Path:
     for NaN or a bad rotation are absent), ``confidence``, ``width`` (after the clip), ``stage``
     (suppressed by NMS / over_object_cap / below_top_k / evaluated), ``object`` (index in the
     frame's annotation order, -1 if suppressed), ``object_name``, ``collision`` and ``empty`` (0/1,
-    evaluated rows only), ``min_mu`` (smallest passing friction, -1 failure, empty unless
+    evaluated rows only), ``collision_parts`` (which parts of the protocol's gripper hold a scene
+    point: '+y finger', '-y finger' and 'palm' joined by ';', the y axis being the rows' closing axis;
+    empty when none or not evaluated), ``min_mu`` (smallest passing friction, -1 failure, empty unless
     evaluated) and ``rank`` (position among the evaluated grasps by confidence, from 0; -1
     otherwise). Lines are in frame order, then file row order.
     """
@@ -119,6 +129,7 @@ def write_details(frames: list[dict[str, Any]], path: str | Path) -> Path:
                 w.writerow([f["key"], int(d["row"][i]), repr(float(d["confidence"][i])), repr(float(d["width"][i])),
                             STAGES[d["stage"][i]], int(d["object"][i]), d["object_name"][i],
                             int(d["collision"][i]) if ev[i] else "", int(d["empty"][i]) if ev[i] else "",
+                            parts_text(int(d["collision_parts"][i])) if ev[i] else "",
                             f"{mu[i]:g}" if ev[i] else "", int(d["rank"][i])])
     return path
 
