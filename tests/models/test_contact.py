@@ -84,16 +84,30 @@ def test_predicted_contacts_lie_on_the_observed_cloud(rng):
     np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape), atol=1e-5)
 
 
-def test_a_centre_at_the_second_contact_gets_the_flipped_baseline():
-    pose = torch.eye(4)[None, None]  # one grasp: baseline +x, contacts at x = -0.02 and x = +0.02
-    grasps = {"cam_from_grasp": pose, "contact_width": torch.tensor([[0.04]]),
-              "contacts": torch.tensor([[[[-0.02, 0.0, G.PAD_DEPTH], [0.02, 0.0, G.PAD_DEPTH]]]])}
-    centres = torch.tensor([[[-0.02, 0.0, G.PAD_DEPTH], [0.02, 0.0, G.PAD_DEPTH]]])
+@pytest.mark.parametrize("order", ["core (left +x, right -x)", "reversed"])
+def test_the_baseline_label_points_from_the_centre_s_contact_to_the_other_in_either_contact_order(order):
+    # one grasp turned about its approach by 30 degrees, shifted; contacts where core puts the pads
+    # (grasplab_core.gripper.finger_pad_centres: left +x, then right -x), or in the other order
+    yaw = np.radians(30.0)
+    pose = torch.eye(4, dtype=torch.float64)
+    pose[:2, :2] = torch.tensor([[np.cos(yaw), -np.sin(yaw)], [np.sin(yaw), np.cos(yaw)]])
+    pose[:3, 3] = torch.tensor([0.1, -0.05, 0.4])
+    pads = torch.from_numpy(G.finger_pad_centres(0.04))
+    contacts = pads @ pose[:3, :3].T + pose[:3, 3]
+    if order == "reversed":
+        contacts = contacts.flip(0)
+    grasps = {"cam_from_grasp": pose[None, None], "contact_width": torch.tensor([[0.04]], dtype=torch.float64),
+              "contacts": contacts[None, None]}
+    centres = (contacts + torch.tensor([0.001, 0.0, -0.002], dtype=torch.float64))[None]  # near each contact
     lab = centre_labels(torch.tensor([[0, 1]]), torch.tensor([[0, 0]]), grasps, torch.tensor([[True]]), centres)
-    assert lab["baseline"][0, 0].tolist() == [1.0, 0.0, 0.0] and lab["baseline"][0, 1].tolist() == [-1.0, 0.0, 0.0]
-    # from either contact, c + w/2 b is the grasp centre
-    mid = centres[0] + 0.02 * lab["baseline"][0]
-    assert torch.allclose(mid[0], mid[1])
+    b = lab["baseline"][0]
+    for k in range(2):  # each centre's baseline is a unit axis of the grasp pointing at the other contact
+        to_other = contacts[1 - k] - contacts[k]
+        torch.testing.assert_close(b[k], to_other / to_other.norm())
+    # from either contact, c + w/2 b is the grasp centre (between the pads)
+    mid = contacts + 0.02 * b
+    torch.testing.assert_close(mid[0], mid[1])
+    torch.testing.assert_close(mid[0], pose[:3, 3] + G.PAD_DEPTH * pose[:3, 2])
 
 
 def test_feature_channels_reach_the_prediction():

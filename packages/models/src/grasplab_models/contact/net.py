@@ -294,9 +294,12 @@ def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: d
                   mask: torch.Tensor, centres: torch.Tensor | None = None) -> dict[str, torch.Tensor]:
     """Labels of the centres from the views' contact mapping: positive, GT approach, baseline, width.
 
-    The baseline points from the centre's own contact towards the other one: a centre nearer the
-    grasp's second (+x) contact gets -x (the same grasp turned 180 degrees about its approach),
-    so that ``c + w/2 b`` is always the grasp centre.
+    The baseline points from the centre's own contact (the grasp's contact nearer the centre)
+    towards the other one: the grasp's x axis, or -x (the same grasp turned 180 degrees about its
+    approach) where x points the other way, so that ``c + w/2 b`` is always the grasp centre. The
+    sign comes from the two contacts' positions, not from their order (core's order is left, +x,
+    then right, -x: :func:`grasplab_core.gripper.finger_pad_centres`). Without ``centres`` or
+    ``contacts`` the baseline is the grasp's x axis.
     """
     pg = torch.gather(point_grasp, 1, centre_idx)  # (B, M) row in the view's grasps, -1 negative
     pos = pg >= 0
@@ -308,8 +311,10 @@ def centre_labels(centre_idx: torch.Tensor, point_grasp: torch.Tensor, grasps: d
     baseline = g[..., :3, 0]
     if centres is not None and "contacts" in grasps:
         c = grasps["contacts"][bidx, j].to(centres)  # (B, M, 2, 3)
-        second = (centres - c[..., 1, :]).norm(dim=-1) < (centres - c[..., 0, :]).norm(dim=-1)
-        baseline = torch.where(second[..., None], -baseline, baseline)
+        second = ((centres - c[..., 1, :]).norm(dim=-1) < (centres - c[..., 0, :]).norm(dim=-1))[..., None]
+        own, other = torch.where(second, c[..., 1, :], c[..., 0, :]), torch.where(second, c[..., 0, :], c[..., 1, :])
+        away = ((other - own) * baseline).sum(-1, keepdim=True) < 0
+        baseline = torch.where(away, -baseline, baseline)
     return {"positive": valid, "approach": g[..., :3, 2], "baseline": baseline,
             "width": grasps["contact_width"][bidx, j].float()}
 
