@@ -17,7 +17,8 @@ folder on our views store with the evaluation package's own per-frame AP (its me
   the full opening), how far its approach turns from that grasp's, the share that approach from
   above, and which gripper parts the colliding ones collide with (one finger, both, the palm).
 
-Usage (a JSON spec of rows): python benchmarks/learning_eval.py OUT.json SPEC.json
+Usage (a JSON spec of rows): python benchmarks/learning_eval.py OUT.json SPEC.json [--figure PNG SPLIT]
+(the figure: the evaluated grasps of SPLIT's rows by outcome, :func:`outcomes`)
 SPEC: {"what": ..., "rows": [{"name": ..., "predictions": DIR, "data": VIEWS.zarr, "split": ..., ...}]}
 """
 
@@ -147,6 +148,55 @@ def pose_diagnosis(poses: list[np.ndarray], positives: list[np.ndarray], world_f
             "of_colliding_palm": share((c & PART_PALM) > 0) if col.any() else None}
 
 
+OUTCOMES = ("success", "no force closure", "empty", "palm", "both fingers", "one finger")
+
+
+def outcomes(colliding: np.ndarray, empty: np.ndarray, success: np.ndarray, parts: np.ndarray) -> dict[str, float]:
+    """Shares of evaluated grasps by why they fail (:data:`OUTCOMES`, each grasp in exactly one; they sum to 1).
+
+    A colliding grasp counts as ``palm`` when the palm holds a point, else by its fingers; ``empty`` is a
+    grasp that does not collide and holds too few points; ``no force closure`` neither collides nor is
+    empty and passes at no friction of the protocol.
+    """
+    from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PALM, PART_PLUS_Y
+
+    n = max(len(colliding), 1)
+    fingers = ((parts & PART_PLUS_Y) > 0).astype(int) + ((parts & PART_MINUS_Y) > 0)
+    palm = colliding & ((parts & PART_PALM) > 0)
+    free = ~colliding & ~empty
+    return {"success": float(success.sum() / n), "no force closure": float((free & ~success).sum() / n),
+            "empty": float((~colliding & empty).sum() / n), "palm": float(palm.sum() / n),
+            "both fingers": float((colliding & ~palm & (fingers == 2)).sum() / n),
+            "one finger": float((colliding & ~palm & (fingers == 1)).sum() / n)}
+
+
+def plot_outcomes(report: dict[str, Any], split: str, path: str | Path) -> None:
+    """A stacked bar per row of ``split``: the shares of its evaluated grasps by :data:`OUTCOMES`."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in report["rows"] if r["split"] == split]
+    fig, ax = plt.subplots(figsize=(9, 0.55 * len(rows) + 1.6))
+    colours = ["#2a9d8f", "#8ab17d", "#e9c46a", "#6d597a", "#e76f51", "#f4a261"]
+    for i, r in enumerate(rows):
+        left = 0.0
+        for k, c in zip(OUTCOMES, colours, strict=True):
+            w = r["outcomes"][k]
+            ax.barh(i, w, left=left, color=c, label=k if i == 0 else None)
+            left += w
+        ax.text(1.01, i, f"AP {r['AP']:.2f}", va="center", fontsize=8)
+    ax.set_yticks(range(len(rows)), [r["name"] for r in rows], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1)
+    ax.set_xlabel(f"share of the evaluated grasps (the protocol's top 10 per object), {split} split; colliding: by part")
+    ax.legend(ncol=6, fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 50) -> dict[str, Any]:
     """Per-view AP, its CI, landing shares and calibration of one prediction folder (see module doc)."""
     from grasplab_core.artefacts import read_artefact
@@ -207,12 +257,19 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
             "evaluated_grasps": int(len(conf_a)), "evaluated_success_share": float(ok_a.mean()) if len(ok_a) else None,
             "evaluated_colliding_share": float(np.concatenate(col).mean()) if len(conf_a) else None,
             "evaluated_empty_share": float(np.concatenate(emp).mean()) if len(conf_a) else None,
-            "calibration": bins, "pose": pose_diagnosis(p_pose, p_pos, p_wc, col, p_part, *((p_cd, p_chance) if len(p_cd) == len(frames) else ()))}
+            "calibration": bins,
+            "outcomes": outcomes(*(np.concatenate(x) if x else np.zeros(0, bool) for x in (col, emp, ok)),
+                                 np.concatenate(p_part) if p_part else np.zeros(0, np.uint8)),
+            "pose": pose_diagnosis(p_pose, p_pos, p_wc, col, p_part, *((p_cd, p_chance) if len(p_cd) == len(frames) else ()))}
 
 
 def main(argv: list[str]) -> None:
     from _report import write_report
 
+    figure = None
+    if "--figure" in argv:  # --figure PNG SPLIT: the outcomes of SPLIT's rows as stacked bars
+        i = argv.index("--figure")
+        figure, argv = argv[i + 1:i + 3], argv[:i] + argv[i + 3:]
     out, spec = argv[0], json.loads(Path(argv[1]).read_text())
     rows = []
     for row in spec["rows"]:
@@ -220,8 +277,11 @@ def main(argv: list[str]) -> None:
         rows.append({**row, **res})
         print(f"{row['name']} [{row.get('split')}]: AP {res['AP']:.2f} (95% CI {res['AP_ci95'][0]:.2f}-"
               f"{res['AP_ci95'][1]:.2f}) over {res['views']} views of {res['scenes']} scenes")
-    write_report(out, {**{k: v for k, v in spec.items() if k != "rows"}, "rows": rows},
-                 ["python", "benchmarks/learning_eval.py", *argv])
+    rep = {**{k: v for k, v in spec.items() if k != "rows"}, "rows": rows}
+    if figure:
+        plot_outcomes(rep, figure[1], figure[0])
+        rep["figure"] = figure[0]
+    write_report(out, rep, ["python", "benchmarks/learning_eval.py", *argv, *(["--figure", *figure] if figure else [])])
 
 
 if __name__ == "__main__":

@@ -70,3 +70,14 @@ def test_pose_diagnosis_counts_from_above_and_the_colliding_parts():
     np.testing.assert_allclose(d["chance_share_of_object_points_within_0.005_m"], 0.2)
     assert d["share_adds_below_0.02_m"] == 0.25  # only the ground-truth grasp itself
     np.testing.assert_allclose(d["approach_deg_to_nearest_positive_median"], 45.0, atol=1e-6)  # of 0, 30, 60, 90
+
+
+def test_outcomes_put_each_evaluated_grasp_in_exactly_one_class():
+    # six grasps: a success, free but no force closure, empty, palm (+ a finger), both fingers, one finger
+    colliding = np.array([False, False, False, True, True, True])
+    empty = np.array([False, False, True, True, False, False])
+    success = np.array([True, False, False, False, False, False])
+    parts = np.array([0, 0, 0, PART_PALM | PART_PLUS_Y, PART_PLUS_Y | PART_MINUS_Y, PART_MINUS_Y], np.uint8)
+    o = LE.outcomes(colliding, empty, success, parts)
+    assert list(o) == list(LE.OUTCOMES)
+    assert all(v == 1 / 6 for v in o.values())
