@@ -15,7 +15,9 @@ folder on our views store with the evaluation package's own per-frame AP (its me
 * the poses of the evaluated grasps (:func:`pose_diagnosis`): how far each lies from the nearest
   labelled positive grasp of its view (ADD-S, Contact-GraspNet's control-point distance, eq. 4.14, at
   the full opening), how far its approach turns from that grasp's, the share that approach from
-  above, and which gripper parts the colliding ones collide with (one finger, both, the palm).
+  above, and which gripper parts the colliding ones collide with (one finger, both, the palm; a
+  finger alone by side: the rows' -y finger is the one at a Contact-GraspNet grasp's predicted
+  contact, +y the far one).
 
 Usage (a JSON spec of rows): python benchmarks/learning_eval.py OUT.json SPEC.json [--figure PNG SPLIT]
 (the figure: the evaluated grasps of SPLIT's rows by outcome, :func:`outcomes`)
@@ -143,6 +145,9 @@ def pose_diagnosis(poses: list[np.ndarray], positives: list[np.ndarray], world_f
             "colliding_share_from_above": share(col[above]), "colliding_share_otherwise": share(col[~above]),
             "colliding": int(col.sum()),
             "of_colliding_one_finger_only": share(fingers[col] == 1) if col.any() else None,
+            # Contact-GraspNet's grasps: -y is the finger at the predicted contact, +y the far one
+            "of_colliding_plus_y_finger_only": share(c == PART_PLUS_Y) if col.any() else None,
+            "of_colliding_minus_y_finger_only": share(c == PART_MINUS_Y) if col.any() else None,
             "of_colliding_one_finger_only_without_palm": share((fingers[col] == 1) & ((c & PART_PALM) == 0)) if col.any() else None,
             "of_colliding_both_fingers": share(fingers[col] == 2) if col.any() else None,
             "of_colliding_palm": share((c & PART_PALM) > 0) if col.any() else None}

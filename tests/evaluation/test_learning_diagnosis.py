@@ -65,6 +65,8 @@ def test_pose_diagnosis_counts_from_above_and_the_colliding_parts():
     assert d["of_colliding_one_finger_only"] == 2 / 3
     assert d["of_colliding_one_finger_only_without_palm"] == 1 / 3
     assert d["of_colliding_both_fingers"] == 1 / 3
+    assert d["of_colliding_plus_y_finger_only"] == 1 / 3  # the first grasp: +y alone
+    assert d["of_colliding_minus_y_finger_only"] == 0.0  # the third: -y with the palm, not alone
     assert d["of_colliding_palm"] == 1 / 3
     assert d["share_contact_within_0.005_m (the mapping radius)"] == 0.5
     np.testing.assert_allclose(d["chance_share_of_object_points_within_0.005_m"], 0.2)
