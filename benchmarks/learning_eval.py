@@ -161,7 +161,8 @@ def outcomes(colliding: np.ndarray, empty: np.ndarray, success: np.ndarray, part
 
     A colliding grasp counts as ``palm`` when the palm holds a point, else by its fingers; ``empty`` is a
     grasp that does not collide and holds too few points; ``no force closure`` neither collides nor is
-    empty and passes at no friction of the protocol.
+    empty and passes at no friction of the protocol; ``success`` is counted only where the grasp
+    neither collides nor is empty. With no evaluated grasps every share is 0.
     """
     from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PALM, PART_PLUS_Y
 
@@ -169,6 +170,7 @@ def outcomes(colliding: np.ndarray, empty: np.ndarray, success: np.ndarray, part
     fingers = ((parts & PART_PLUS_Y) > 0).astype(int) + ((parts & PART_MINUS_Y) > 0)
     palm = colliding & ((parts & PART_PALM) > 0)
     free = ~colliding & ~empty
+    success = success & free
     return {"success": float(success.sum() / n), "no force closure": float((free & ~success).sum() / n),
             "empty": float((~colliding & empty).sum() / n), "palm": float(palm.sum() / n),
             "both fingers": float((colliding & ~palm & (fingers == 2)).sum() / n),
