@@ -2,24 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
+import sys
 from pathlib import Path
 
 import numpy as np
 from grasplab_core.gripper import CONTROL_POINTS
 from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PALM, PART_PLUS_Y
 
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _module():
-    spec = importlib.util.spec_from_file_location("learning_eval", ROOT / "benchmarks" / "learning_eval.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-LE = _module()
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import learning_eval as LE  # noqa: E402
 
 
 def pose(rot_deg_about_x=0.0, t=(0.0, 0.0, 0.5), yaw_deg=0.0):
