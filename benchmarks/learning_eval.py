@@ -58,6 +58,13 @@ def grasp_points(f: Any) -> np.ndarray:
     return pose[:, :3, 3] + PAD_DEPTH * pose[:, :3, 2] if len(pose) else np.zeros((0, 3))
 
 
+def finger_count(parts: np.ndarray) -> np.ndarray:
+    """(n,) how many of the two fingers hold a point, from the evaluator's ``collision_parts`` bits."""
+    from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PLUS_Y
+
+    return ((parts & PART_PLUS_Y) > 0).astype(int) + ((parts & PART_MINUS_Y) > 0)
+
+
 ADDS_THRESHOLDS = (0.02, 0.04)  # m: the shares of evaluated grasps whose ADD-S lies below these
 ABOVE_DEG = 45.0  # a grasp approaches from above when its approach is within this of the world's -z
 
@@ -76,11 +83,10 @@ def nearest_positive(cam_from_grasp: np.ndarray, positives: np.ndarray) -> tuple
         approach and that of its nearest ground-truth grasp, degrees.
     """
     from grasplab_core.gripper import CONTROL_POINTS, CONTROL_POINTS_SYMMETRIC
+    from scipy.spatial.distance import cdist
 
     def cps(pose: np.ndarray, cp: np.ndarray) -> np.ndarray:
         return (np.einsum("pij,kj->pki", pose[:, :3, :3], cp) + pose[:, None, :3, 3]).reshape(len(pose), 15)
-
-    from scipy.spatial.distance import cdist
 
     p = cps(cam_from_grasp, CONTROL_POINTS)
     g = np.concatenate([cps(positives, CONTROL_POINTS), cps(positives, CONTROL_POINTS_SYMMETRIC)])
@@ -125,7 +131,7 @@ def pose_diagnosis(poses: list[np.ndarray], positives: list[np.ndarray], world_f
     prt = np.concatenate(parts) if parts else np.zeros(0, np.uint8)
     adds_a = np.concatenate(adds) if adds else np.zeros(0)
     ang_a = np.concatenate(ang) if ang else np.zeros(0)
-    fingers = ((prt & PART_PLUS_Y) > 0).astype(int) + ((prt & PART_MINUS_Y) > 0)
+    fingers = finger_count(prt)
     c = prt[col]
 
     cen_a = np.concatenate(centre) if centre else np.zeros(0)
@@ -164,10 +170,10 @@ def outcomes(colliding: np.ndarray, empty: np.ndarray, success: np.ndarray, part
     empty and passes at no friction of the protocol; ``success`` is counted only where the grasp
     neither collides nor is empty. With no evaluated grasps every share is 0.
     """
-    from grasplab_evaluation.geometry import PART_MINUS_Y, PART_PALM, PART_PLUS_Y
+    from grasplab_evaluation.geometry import PART_PALM
 
     n = max(len(colliding), 1)
-    fingers = ((parts & PART_PLUS_Y) > 0).astype(int) + ((parts & PART_MINUS_Y) > 0)
+    fingers = finger_count(parts)
     palm = colliding & ((parts & PART_PALM) > 0)
     free = ~colliding & ~empty
     success = success & free
@@ -224,12 +230,13 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
         v = r[int(f["key"])]
         z = read_artefact(src.prediction_path(str(predictions), f["key"]), "grasps")
         d = f["details"]
-        ev_rows = np.asarray(d["row"])[np.asarray(d["rank"]) >= 0]
+        ev = np.asarray(d["rank"]) >= 0  # the evaluated grasps
+        ev_rows = np.asarray(d["row"])[ev]
         pg = np.asarray(v["point_grasp"])
         p_pose.append(np.asarray(z["cam_from_grasp"], np.float64)[ev_rows] if len(ev_rows) else np.zeros((0, 4, 4)))
         p_pos.append(np.asarray(v["grasps"]["cam_from_grasp"], np.float64)[np.unique(pg[pg >= 0])])
         p_wc.append(np.asarray(v["world_from_cam"], np.float64))
-        p_part.append(np.asarray(d["collision_parts"])[np.asarray(d["rank"]) >= 0])
+        p_part.append(np.asarray(d["collision_parts"])[ev])
         if "contact" in z:
             pos_pts = np.asarray(v["points"])[pg >= 0]
             obj_pts = np.asarray(v["points"])[np.asarray(v["point_instance"]) > 0]
@@ -244,7 +251,6 @@ def evaluate_predictions(predictions: str | Path, data: str | Path, top: int = 5
             order = np.argsort(-np.asarray(z["score"]), kind="stable")[:top]
             on_support_all.append(float(sup.mean()))
             on_support_top.append(float(sup[order].mean()))
-        ev = np.asarray(d["rank"]) >= 0
         conf.append(np.asarray(d["confidence"])[ev])
         col.append((np.asarray(d["collision"]) == 1)[ev])
         emp.append((np.asarray(d["empty"]) == 1)[ev])
