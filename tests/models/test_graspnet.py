@@ -210,3 +210,129 @@ def test_training_on_a_graspnet_root_logs_every_step_and_reports_its_saved_model
     assert again["test_objectness_accuracy"] == pytest.approx(m["test_objectness_accuracy"])
     with pytest.raises(Exception, match="either a views store"):
         train_graspnet(None, tmp_path / "run2", preset=TINY, steps=1, progress=False)
+
+
+def _perfect_heads(cfg, seeds, lab):
+    """Stage-1/2 outputs that say exactly what the labels say (one-hot view, angle, depth; the label width)."""
+    m, d, a = seeds.shape[1], len(cfg.hmax), cfg.num_angle
+    score = torch.zeros(1, m, d, a)
+    score[0, torch.arange(m), lab["depth"][0], :] = 1.0
+    return {"seeds": seeds, "top_view": lab["view"],
+            "objectness": torch.stack([(~lab["labelled"]).float(), lab["labelled"].float()], -1) * 10,
+            "angle_logits": torch.nn.functional.one_hot(lab["angle"], a).float()[:, :, None].repeat(1, 1, d, 1),
+            "score": score, "width": lab["width"][:, :, None, None].repeat(1, 1, d, a),
+            "tolerance": torch.full((1, m, d, a), 0.05)}
+
+
+def test_labels_decoded_by_perfect_heads_give_back_the_labelled_grasps(rng):
+    """The round trip graspnet_labels -> decode -> graspnet_to_pose: each labelled seed's decoded Panda pose
+    has its grasp's approach within the view lattice's spacing, its closing axis within half an angle bin
+    (modulo the gripper's 180-degree symmetry) and its fingertips within the label radius plus half a depth
+    bin; the decoded opening is 1.2 x the contact width."""
+    cfg = replace(TINY, num_view=300, label_radius=0.01)
+    poses = []
+    for k in range(6):  # turned grasps on a slab top at z = 0.5 (the camera looks down +z)
+        tilt = rng.uniform(0, 0.5)
+        a = np.array([np.sin(tilt) * np.cos(k), np.sin(tilt) * np.sin(k), np.cos(tilt)])
+        x = np.cross(a, rng.normal(size=3))
+        x /= np.linalg.norm(x)
+        p = np.eye(4)
+        p[:3, 0], p[:3, 2] = x, a
+        p[:3, 1] = np.cross(a, x)
+        tips = np.array([0.06 * k - 0.15, 0.0, 0.52])
+        p[:3, 3] = tips - G.TIP_DEPTH * a
+        poses.append(p)
+    poses = np.stack(poses)
+    tips = poses[:, :3, 3] + G.TIP_DEPTH * poses[:, :3, 2]
+    seeds = torch.from_numpy(tips - 0.02 * poses[:, :3, 2] + rng.uniform(-0.003, 0.003, (6, 3))).float()[None]
+    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None], "contact_width": torch.full((1, 6), 0.05),
+              "col_label": torch.zeros(1, 6, dtype=torch.int8)}
+    lab = graspnet_labels(cfg, seeds, torch.ones(1, 6, dtype=torch.long), grasps, torch.ones(1, 6, dtype=torch.bool))
+    assert lab["labelled"].all()
+    model = GraspNet(cfg)
+    rows = decode(model, _perfect_heads(cfg, seeds, lab))[0]
+    pose, opening, _ = graspnet_to_pose(rows)
+    spacing = np.degrees(np.sqrt(4 * np.pi / 300))  # the lattice's mean spacing, ~11.7 degrees
+    approach_err = np.degrees(np.arccos(np.clip((pose[:, :3, 2] * poses[:, :3, 2]).sum(-1), -1, 1)))
+    assert approach_err.max() < spacing
+    closing_err = np.degrees(np.arccos(np.clip(np.abs((pose[:, :3, 0] * poses[:, :3, 0]).sum(-1)), 0, 1)))
+    assert closing_err.max() < 7.5 + spacing  # half a 15-degree bin, plus the view's own turn
+    got_tips = pose[:, :3, 3] + G.TIP_DEPTH * pose[:, :3, 2]
+    assert np.linalg.norm(got_tips - tips, axis=1).max() < 0.01 + 0.005 + 0.02 * np.radians(spacing)
+    np.testing.assert_allclose(opening, 1.2 * 0.05, rtol=1e-6)
+
+
+def test_graspable_objectness_and_all_grasp_view_targets():
+    """objectness='graspable' makes only labelled seeds positive (an unlabelled object seed is negative);
+    view_target='all' peaks at the view of every grasp within the label radius, 'nearest' at one; decode then
+    keeps every seed and ranks it by its graspable probability times its grasp score."""
+    cfg = replace(TINY, num_view=300, label_radius=0.01)
+    up, side = _box_grasp("x", (0.0, 0.0)), _box_grasp("y", (0.0, 0.0))
+    turn = np.eye(4)
+    turn[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # the second grasp approaches along +y (a side grasp)
+    side = side.copy()
+    side[:3, :3] = turn[:3, :3] @ side[:3, :3]
+    seed = up[:3, 3] + (G.TIP_DEPTH - 0.02) * up[:3, 2]  # both grasps' 0.02 m label points are at the seed
+    side[:3, 3] = seed - (G.TIP_DEPTH - 0.02) * side[:3, 2]
+    grasps = {"cam_from_grasp": torch.from_numpy(np.stack([up, side])).float()[None],
+              "contact_width": torch.tensor([[0.04, 0.05]]), "col_label": torch.zeros(1, 2, dtype=torch.int8)}
+    seeds = torch.from_numpy(np.stack([seed, [0.3, 0.3, 0.5]])).float()[None]
+    inst, mask = torch.tensor([[1, 1]]), torch.ones(1, 2, dtype=torch.bool)
+    views = torch.from_numpy(grasp_views(300)).float()
+    v_up, v_side = int(torch.argmax(views @ -torch.from_numpy(up[:3, 2]).float())), \
+        int(torch.argmax(views @ -torch.from_numpy(side[:3, 2]).float()))
+    near = graspnet_labels(cfg, seeds, inst, grasps, mask)
+    both = graspnet_labels(replace(cfg, view_target="all", objectness="graspable"), seeds, inst, grasps, mask)
+    assert near["objectness"][0].tolist() == [1, 1] and both["objectness"][0].tolist() == [1, 0]
+    assert near["labelled"][0].tolist() == both["labelled"][0].tolist() == [True, False]
+    t_near, t_both = near["view_target"][0, 0], both["view_target"][0, 0]
+    matched = int(near["view"][0, 0])
+    other = v_side if matched == v_up else v_up
+    assert t_near[matched] > 0.5 and t_near[other] < 1e-6  # a lattice view is within ~6 degrees of any direction
+    assert t_both[matched] == t_near[matched] and t_both[other] > 0.5
+    np.testing.assert_array_equal(t_both.numpy(), np.maximum(t_near.numpy(), t_both.numpy()))
+    # decode: every seed, ranked by P(graspable) x score x tolerance / 0.05
+    gcfg = replace(cfg, objectness="graspable")
+    model = GraspNet(gcfg)
+    pred = _perfect_heads(gcfg, seeds, both)
+    pred["objectness"] = torch.tensor([[[0.0, 2.0], [1.0, 0.0]]])
+    rows = decode(model, pred)[0]
+    p = torch.tensor([[0.0, 2.0], [1.0, 0.0]]).softmax(-1)[:, 1].numpy()
+    assert len(rows) == 2
+    np.testing.assert_allclose(rows[:, 0], p, atol=1e-6)  # both seeds have score 1 at their depth
+    released = decode(GraspNet(cfg), {**pred})[0]
+    assert len(released) == 1 and released[0, 0] == pytest.approx(1.0)
+
+
+def test_predictions_on_a_store_write_the_asked_opening_and_keep_the_width_head(tmp_path):
+    """`models predict --data` with a GraspNet checkpoint: a fixed opening (the default, the Panda's 0.08 m, as
+    for Contact-GraspNet) in both ``opening`` and the rows' width column, the width head as ``contact_width``;
+    'predicted' keeps the release's decoded width (1.2 x the head); 'contact' writes the head itself. The poses
+    and scores are the same in all three."""
+    from grasplab_core.artefacts import read_artefact
+    from grasplab_core.testing import make_tiny_store
+    from grasplab_core.version import SCHEMA_VERSION
+    from grasplab_models.checkpoints import save_checkpoint
+    from grasplab_models.predict import predict_views
+
+    data = make_tiny_store(tmp_path / "v.zarr", "views", n=2, seed=2, dims={"N": 400})
+    cfg = replace(TINY, objectness="graspable")  # every seed is decoded: grasps even from an untrained model
+    torch.manual_seed(0)
+    save_checkpoint({"model": GraspNet(cfg).state_dict(), "config": cfg.to_dict(), "step": 0,
+                     "schema_version": SCHEMA_VERSION, "preset": "tiny", "model_type": "graspnet"},
+                    tmp_path / "checkpoint.pt")
+    got = {}
+    for name, opening in (("fixed", G.MAX_OPENING), ("predicted", "predicted"), ("contact", "contact")):
+        predict_views(tmp_path / "checkpoint.pt", data, tmp_path / name, progress=False, opening=opening)
+        got[name] = read_artefact(tmp_path / name / "000000.npz", "grasps")
+    fixed, pred, cont = got["fixed"], got["predicted"], got["contact"]
+    n = len(fixed["score"])
+    assert n > 0
+    np.testing.assert_array_equal(fixed["opening"], np.full(n, G.MAX_OPENING))
+    np.testing.assert_array_equal(fixed["rows"][:, 1], fixed["opening"])
+    np.testing.assert_allclose(fixed["contact_width"] * 1.2, pred["opening"], rtol=1e-12)
+    np.testing.assert_array_equal(cont["opening"], fixed["contact_width"])
+    assert pred["opening"].max() <= 0.1
+    for other in (pred, cont):
+        np.testing.assert_array_equal(other["cam_from_grasp"], fixed["cam_from_grasp"])
+        np.testing.assert_array_equal(other["score"], fixed["score"])

@@ -331,9 +331,10 @@ def _opening(value: str) -> float | str:
 @click.option("--split", help="--data: refuse a store rendered from scenes of another split (seen | similar | novel); "
               "--graspnet-root: the split to predict (seen | similar | novel | test | train).")
 @click.option("--opening", default=str(MAX_OPENING), show_default=True,
-              help="Contact-GraspNet: the gripper opening written: in m (the Panda approaches open), 'predicted' "
-                   "(the reference's min(w + 0.005, 0.08) of the predicted contact width) or 'contact' (the predicted "
-                   "contact width itself; it is also written as contact_width).")
+              help="The gripper opening written: in m (the Panda approaches open), 'predicted' (Contact-GraspNet: "
+                   "the reference's min(w + 0.005, 0.08) of the predicted contact width; GraspNet with --data: the "
+                   "release's 1.2 x its width head) or 'contact' (the predicted contact width itself; it is also "
+                   "written as contact_width). On a GraspNet-1Billion root GraspNet keeps the release's widths.")
 @click.option("--points", default=20000, show_default=True, type=click.IntRange(min=1),
               help="--depth / --graspnet-root: points sampled from each depth image.")
 @click.option("--seed", default=0, show_default=True)

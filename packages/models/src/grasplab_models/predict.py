@@ -73,11 +73,23 @@ def _contact_predictor(checkpoint: str | Path, data: str | Path, n_grasps: int, 
     return one, {"n_grasps": n_grasps, "s_high": s_high, "s_low": s_low, "opening": opening}
 
 
-def _graspnet_predictor(checkpoint: str | Path) -> tuple[Any, dict[str, Any]]:
+def _graspnet_predictor(checkpoint: str | Path, opening: float | str | None) -> tuple[Any, dict[str, Any]]:
     from grasplab_models.graspnet.train import load_graspnet, predict_graspnet_view
 
     model = load_graspnet(checkpoint)
-    return (lambda item, i: predict_graspnet_view(model, item["points"], seed=i)), {}
+
+    def one(item: dict[str, Any], i: int) -> dict[str, np.ndarray]:
+        g = predict_graspnet_view(model, item["points"], seed=i)
+        if opening == "predicted":  # the release's decoded width, 1.2 x the width head, at most 0.1
+            return g
+        g["contact_width"] = g["opening"] / 1.2  # the width head: the labels' contact width
+        w = g["contact_width"].copy() if opening in (None, "contact") else np.full(len(g["opening"]), float(opening))
+        g["opening"] = w
+        g["rows"] = g["rows"].copy()
+        g["rows"][:, 1] = w
+        return g
+
+    return one, {"opening": opening}
 
 
 def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_grasps: int = 2048,
@@ -86,15 +98,17 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
     """Predictions of a Contact-GraspNet or GraspNet checkpoint for every view of a store as ``%06d.npz``.
 
     Args:
-        n_grasps, s_high, s_low, opening: Contact-GraspNet only (the GraspNet baseline decodes its own
-            widths and keeps its decoded grasps). n_grasps: grasps per view (the thesis fills up to
-            2048, §4.1.2.3); s_high, s_low: the inference thresholds (thesis: 0.23 / 0.19; its best run
-            0.18 / 0.15); opening: the ``opening`` written (what the evaluation and the collision filter
+        n_grasps, s_high, s_low: Contact-GraspNet only (the GraspNet baseline keeps its decoded
+            grasps). n_grasps: grasps per view (the thesis fills up to 2048, §4.1.2.3); s_high, s_low: the
+            inference thresholds (thesis: 0.23 / 0.19; its best run 0.18 / 0.15).
+        opening: the ``opening`` written, for both models (what the evaluation and the collision filter
             check; :func:`~grasplab_models.contact.net.apply_opening`): a fixed opening (the Panda
             approaches fully open, :data:`~grasplab_core.gripper.MAX_OPENING`, and closes on the object:
             the predicted contact distance would put the fingers on the surface and count as a
-            collision), 'predicted' (the reference's ``min(w + 0.005, MAX_OPENING)``) or 'contact' / None
-            (the contact distance). The predicted contact distance is kept as ``contact_width``.
+            collision), 'predicted' (Contact-GraspNet: the reference's ``min(w + 0.005, MAX_OPENING)``;
+            GraspNet: the release's decoded width, 1.2 x its width head, at most 0.1) or 'contact' / None
+            (the predicted contact distance; GraspNet's width head learns the labels' contact width).
+            The predicted contact distance is kept as ``contact_width``.
         collision: drop predicted grasps a collision check calls colliding: 'mfcm' or a
             Collision-GraspNet run (Tables 5.1-5.2's "+ MFCM" rows); None keeps all.
 
@@ -109,7 +123,7 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
 
     kind = read_checkpoint(checkpoint, MODELS, "`models predict --data`")["model_type"]
     if kind == "graspnet":
-        one, settings = _graspnet_predictor(checkpoint)
+        one, settings = _graspnet_predictor(checkpoint, opening)
     else:
         one, settings = _contact_predictor(checkpoint, data, n_grasps, s_high, s_low, opening)
     check = collision_post_filter(collision) if collision else None

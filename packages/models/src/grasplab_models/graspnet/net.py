@@ -38,6 +38,17 @@ class GraspNetConfig(Config):
     + w_tol * L(tolerance / 0.05)``; ``view_loss`` 'mse' (released) or 'smooth_l1' (thesis).
     ``frame``, ``support_share``, ``drop_below``: the input the model sees, as for Contact-GraspNet
     (:func:`grasplab_models.data.view_input`; the release: the camera frame, uniform points).
+
+    ``objectness`` 'object' (the release: a seed on any object is positive) or 'graspable' (a seed is
+    positive where it carries a grasp label, so the view loss covers labelled seeds only and
+    :func:`decode` ranks every seed by its graspable probability times its grasp score: what a
+    sparse grasp set supports, where GraspNet-1Billion labels every object point). ``view_target``
+    'nearest' (the seed's matched grasp) or 'all' (the largest of the targets of every grasp with a
+    label point within ``label_radius`` of the seed). ``label_depth`` 'nearest' (the bin of the
+    label point nearest the seed) or 'floor' (the deepest bin whose fingertips, ``seed + depth *
+    approach``, stay at or above the grasp's own, within 1 mm: a seed up to ``label_radius`` off the
+    grasp's axis then never puts the palm deeper than the labelled grasp; a seed less than the first
+    bin above the fingertips is left unlabelled).
     """
 
     name: str = "released"
@@ -76,6 +87,9 @@ class GraspNetConfig(Config):
     frame: Literal["camera", "plane"] = "camera"
     support_share: float | None = option(None, gt=0, le=1)
     drop_below: bool = False
+    objectness: Literal["object", "graspable"] = "object"
+    view_target: Literal["nearest", "all"] = "nearest"
+    label_depth: Literal["nearest", "floor"] = "nearest"
 
 
 PRESETS: Presets[GraspNetConfig] = Presets("GraspNet", {
@@ -91,8 +105,13 @@ PRESETS: Presets[GraspNetConfig] = Presets("GraspNet", {
                                 op_mlp=(64, 64), tol_mlp=(64, 64), batch=2, lr=2e-3),
 })
 # the `cpu` training profile's model (docs/learning.md): cpu-small on the support plane's frame,
-# at most 20 % of the points on the support, its sides left out
-PRESETS.add("cpu", PRESETS["cpu-small"].replace(name="cpu", frame="plane", support_share=0.2, drop_below=True))
+# at most 20 % of the points on the support, its sides left out; labels for a sparse grasp set (§13):
+# graspable seeds positive, every nearby grasp's view in the view target, fingertips never deeper
+# than the labelled grasp's
+PRESETS.add("cpu", PRESETS["cpu-small"].replace(name="cpu", frame="plane", support_share=0.2, drop_below=True,
+                                                objectness="graspable", view_target="all", label_depth="floor"))
+# the same with the release's objectness (every object seed positive), measured beside it (§13)
+PRESETS.add("cpu-object", PRESETS["cpu"].replace(name="cpu-object", objectness="object"))
 
 
 def grasp_views(n: int = 300) -> np.ndarray:
@@ -250,7 +269,7 @@ def graspnet_labels(cfg: GraspNetConfig, seeds: torch.Tensor, seed_instance: tor
     least 80 % of the label points within r share the seed label's (view, angle, depth).
 
     Returns:
-        objectness (B, M) long; labelled (B, M) bool; view_target (B, M, V); view, angle, depth
+        objectness (B, M) long (on an object, or labelled where ``cfg.objectness`` is 'graspable'); labelled (B, M) bool; view_target (B, M, V); view, angle, depth
         (B, M) long; width (B, M) the grasp's contact width (the store's contact_width); tolerance (B, M); rot (B, M, 3, 3) the matched template
         rotation at angle 0 (what stage 2 crops with in training).
     """
@@ -288,6 +307,13 @@ def graspnet_labels(cfg: GraspNetConfig, seeds: torch.Tensor, seed_instance: tor
         tree = cKDTree(lp)
         dist, j = tree.query(seeds[i].detach().numpy(), distance_upper_bound=cfg.label_radius)
         hit = np.isfinite(dist) & (seed_instance[i].numpy() > 0)
+        if cfg.label_depth == "floor" and hit.any():  # the deepest bin that keeps the fingertips at or above the grasp's
+            gi = lg[torch.from_numpy(j[hit])]
+            u = ((tips[gi] - seeds[i][torch.from_numpy(np.flatnonzero(hit))]) * a[gi]).sum(-1).numpy()
+            floor = np.searchsorted(np.asarray(cfg.hmax), u + 1e-3, side="right") - 1  # -1: tips above the first bin
+            j = j.copy()
+            j[hit] = np.where(floor >= 0, gi.numpy() * d + np.maximum(floor, 0), j[hit])
+            hit[np.flatnonzero(hit)[floor < 0]] = False
         if not hit.any():
             continue
         sel = torch.from_numpy(np.flatnonzero(hit))
@@ -310,9 +336,21 @@ def graspnet_labels(cfg: GraspNetConfig, seeds: torch.Tensor, seed_instance: tor
         out["view"][i, sel], out["angle"][i, sel], out["depth"][i, sel] = lv[jj], la[jj], ld[jj]
         out["width"][i, sel] = grasps["contact_width"][i][keep][gsel].float()
         out["tolerance"][i, sel] = torch.from_numpy(tol).float()
-        ang = torch.arccos(cosv[gsel].clamp(-1, 1))
-        out["view_target"][i, sel] = torch.exp(-ang ** 2 / (2 * sig ** 2)).float()
+        if cfg.view_target == "all":  # every grasp with a label point within the radius of the seed
+            near = tree.query_ball_point(seeds[i][sel].detach().numpy(), cfg.label_radius)
+            owner = np.repeat(np.arange(len(sel)), [len(x) for x in near])
+            cand = lg[torch.from_numpy(np.concatenate(near).astype(np.int64))]
+            ang = torch.arccos(cosv[cand].clamp(-1, 1))
+            tgt = torch.zeros(len(sel), cfg.num_view, dtype=ang.dtype)
+            own = torch.from_numpy(owner)[:, None].expand(-1, cfg.num_view)
+            tgt.scatter_reduce_(0, own, torch.exp(-ang ** 2 / (2 * sig ** 2)), "amax")
+        else:
+            ang = torch.arccos(cosv[gsel].clamp(-1, 1))
+            tgt = torch.exp(-ang ** 2 / (2 * sig ** 2))
+        out["view_target"][i, sel] = tgt.float()
         out["rot"][i, sel] = r_v[gsel].float()
+    if cfg.objectness == "graspable":
+        out["objectness"] = out["labelled"].long()
     return out
 
 
@@ -352,7 +390,8 @@ def graspnet_losses(pred: dict[str, torch.Tensor], lab: dict[str, torch.Tensor],
 @torch.no_grad()
 def decode(model: GraspNet, pred: dict[str, torch.Tensor]) -> list[np.ndarray]:
     """Per batch item, (G, 17) GraspNet rows as released: best angle, best depth, width x 1.2,
-    objectness-positive seeds only, score x tolerance / 0.05."""
+    objectness-positive seeds only, score x tolerance / 0.05. With ``cfg.objectness`` 'graspable',
+    every seed, its score also times its graspable probability."""
     cfg = model.cfg
     views = model.views[pred["top_view"]]  # (B, M, 3)
     a_cls = pred["angle_logits"].argmax(-1)  # (B, M, D)
@@ -367,13 +406,18 @@ def decode(model: GraspNet, pred: dict[str, torch.Tensor]) -> list[np.ndarray]:
     ang = torch.gather(a_cls, -1, pick)[..., 0].float() * (math.pi / cfg.num_angle)
     rot = view_angle_to_matrix(-views, ang)
     depth = torch.tensor(cfg.hmax, dtype=s.dtype)[d_idx]
-    keep = pred["objectness"].argmax(-1) == 1
+    conf = s * t / 0.05
+    if cfg.objectness == "graspable":
+        keep = torch.ones_like(s, dtype=torch.bool)
+        conf = conf * pred["objectness"].softmax(-1)[..., 1]
+    else:
+        keep = pred["objectness"].argmax(-1) == 1
     out = []
     for i in range(len(s)):
         k = keep[i]
         n = int(k.sum())
         rows = np.zeros((n, 17))
-        rows[:, 0] = (s[i][k] * t[i][k] / 0.05).numpy()
+        rows[:, 0] = conf[i][k].numpy()
         rows[:, 1] = w[i][k].numpy()
         rows[:, 2] = 0.02
         rows[:, 3] = depth[i][k].numpy()
