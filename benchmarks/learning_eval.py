@@ -206,7 +206,7 @@ def plot_outcomes(report: dict[str, Any], split: str, path: str | Path) -> None:
     ax.set_xlabel(f"share of the evaluated grasps (the protocol's top 10 per object), {split} split; colliding: by part")
     ax.legend(ncol=6, fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), frameon=False)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    fig.savefig(path, dpi=120, bbox_inches="tight")  # long row names and the legend stay inside the picture
     plt.close(fig)
 
 

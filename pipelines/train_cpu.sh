@@ -87,6 +87,8 @@ fi
 
 if want eval; then
   echo "== [cpu] 6. predictions per split, GraspNet-1Billion AP with the 95 % CI of the mean over views =="
+  # Both generators write the Panda's full opening (models predict's default --opening; GraspNet's width
+  # head learns the contact width, docs/learning.md §13).
   # Contact-GraspNet tops up from every centre (--s-low 0): after a CPU budget its scores stay low
   # (docs/learning.md §4), and AP ranks by score, so the thesis' s > 0.19 only throws grasps away.
   ROWS=()

@@ -336,3 +336,25 @@ def test_predictions_on_a_store_write_the_asked_opening_and_keep_the_width_head(
     for other in (pred, cont):
         np.testing.assert_array_equal(other["cam_from_grasp"], fixed["cam_from_grasp"])
         np.testing.assert_array_equal(other["score"], fixed["score"])
+
+
+def test_floor_depth_labels_never_put_the_fingertips_deeper_than_the_labelled_grasp():
+    """A top-down grasp with its fingertips at z = 0.52 (the approach is +z, so deeper is larger z). A seed at
+    z = 0.503 is nearest the 0.02 m label point (z = 0.50): 'nearest' labels bin 0.02, whose decoded fingertips
+    (0.523) are 3 mm deeper than the grasp's; 'floor' labels 0.01 (0.513). A seed at z = 0.515 lies less than
+    the first bin above the fingertips: 'nearest' labels it (tips at 0.525), 'floor' leaves it unlabelled."""
+    cfg = replace(TINY, num_view=300, label_radius=0.01)
+    assert cfg.hmax == (0.01, 0.02, 0.03, 0.04)
+    pose = _box_grasp("x", (0.0, 0.0), top=0.5, into=0.02)
+    grasps = {"cam_from_grasp": torch.from_numpy(pose).float()[None, None], "contact_width": torch.tensor([[0.04]]),
+              "col_label": torch.zeros(1, 1, dtype=torch.int8)}
+    seeds = torch.tensor([[[0.0, 0.0, 0.503], [0.0, 0.002, 0.515]]])
+    inst, mask = torch.ones(1, 2, dtype=torch.long), torch.ones(1, 1, dtype=torch.bool)
+    near = graspnet_labels(cfg, seeds, inst, grasps, mask)
+    floor = graspnet_labels(replace(cfg, label_depth="floor"), seeds, inst, grasps, mask)
+    assert near["labelled"][0].tolist() == [True, True] and near["depth"][0].tolist() == [1, 0]
+    assert floor["labelled"][0].tolist() == [True, False] and int(floor["depth"][0, 0]) == 0
+    for lab, tips in ((near, [0.523, 0.525]), (floor, [0.513])):
+        got = [float(seeds[0, k, 2]) + cfg.hmax[int(lab["depth"][0, k])] for k in range(len(tips))]
+        np.testing.assert_allclose(got, tips, atol=1e-6)
+    assert floor["view"][0, 0] == near["view"][0, 0] and floor["angle"][0, 0] == near["angle"][0, 0]

@@ -105,13 +105,14 @@ PRESETS: Presets[GraspNetConfig] = Presets("GraspNet", {
                                 op_mlp=(64, 64), tol_mlp=(64, 64), batch=2, lr=2e-3),
 })
 # the `cpu` training profile's model (docs/learning.md): cpu-small on the support plane's frame,
-# at most 20 % of the points on the support, its sides left out; labels for a sparse grasp set (§13):
-# graspable seeds positive, every nearby grasp's view in the view target, fingertips never deeper
-# than the labelled grasp's
-PRESETS.add("cpu", PRESETS["cpu-small"].replace(name="cpu", frame="plane", support_share=0.2, drop_below=True,
-                                                objectness="graspable", view_target="all", label_depth="floor"))
-# the same with the release's objectness (every object seed positive), measured beside it (§13)
-PRESETS.add("cpu-object", PRESETS["cpu"].replace(name="cpu-object", objectness="object"))
+# at most 20 % of the points on the support, its sides left out
+PRESETS.add("cpu", PRESETS["cpu-small"].replace(name="cpu", frame="plane", support_share=0.2, drop_below=True))
+# measured beside it, not kept (docs/learning.md §13: no better on the validation views): labels for a
+# sparse grasp set (graspable seeds positive, every nearby grasp's view in the view target, fingertips
+# never deeper than the labelled grasp's), and the same with the release's objectness
+PRESETS.add("cpu-sparse", PRESETS["cpu"].replace(name="cpu-sparse", objectness="graspable", view_target="all",
+                                                 label_depth="floor"))
+PRESETS.add("cpu-sparse-object", PRESETS["cpu-sparse"].replace(name="cpu-sparse-object", objectness="object"))
 
 
 def grasp_views(n: int = 300) -> np.ndarray:
