@@ -57,9 +57,7 @@ def label_oracle(views: str | Path, out: str | Path, label_depth: str = "floor",
                 "objectness": torch.stack([(~lab["labelled"]).float(), lab["labelled"].float()], -1) * 10,
                 "angle_logits": torch.nn.functional.one_hot(lab["angle"], a).float()[:, :, None].repeat(1, 1, d, 1),
                 "width": lab["width"][:, :, None, None].repeat(1, 1, d, a), "tolerance": torch.full((1, m, d, a), 0.05)}
-        rows = decode(net, pred)[0]
-        if cfg.objectness == "graspable":  # decode keeps every seed there: keep the labelled ones
-            rows = rows[lab["labelled"][0].numpy()]
+        rows = decode(net, pred)[0]  # the objectness-positive seeds: the labelled ones
         cam_from_in = np.linalg.inv(b["in_from_cam"][0].double().numpy())
         rows[:, 4:13] = (cam_from_in[:3, :3] @ rows[:, 4:13].reshape(-1, 3, 3)).reshape(-1, 9)
         rows[:, 13:16] = rows[:, 13:16] @ cam_from_in[:3, :3].T + cam_from_in[:3, 3]

@@ -262,22 +262,28 @@ def test_labels_decoded_by_perfect_heads_give_back_the_labelled_grasps(rng):
     np.testing.assert_allclose(opening, 1.2 * 0.05, rtol=1e-6)
 
 
-def test_graspable_objectness_and_all_grasp_view_targets():
+def test_graspable_objectness_all_grasp_view_targets_and_their_decoding():
     """objectness='graspable' makes only labelled seeds positive (an unlabelled object seed is negative);
-    view_target='all' peaks at the view of every grasp within the label radius, 'nearest' at one; decode then
-    keeps every seed and ranks it by its graspable probability times its grasp score."""
+    view_target='all' is the elementwise max of the targets of every grasp within the label radius ('nearest':
+    one grasp's); decode with 'graspable' keeps every seed, its score times its graspable probability, where
+    the release keeps the objectness-positive seeds only."""
     cfg = replace(TINY, num_view=300, label_radius=0.01)
     up, side = _box_grasp("x", (0.0, 0.0)), _box_grasp("y", (0.0, 0.0))
     turn = np.eye(4)
     turn[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # the second grasp approaches along +y (a side grasp)
     side = side.copy()
     side[:3, :3] = turn[:3, :3] @ side[:3, :3]
-    seed = up[:3, 3] + (G.TIP_DEPTH - 0.02) * up[:3, 2]  # both grasps' 0.02 m label points are at the seed
+    seed = up[:3, 3] + (G.TIP_DEPTH - 0.02) * up[:3, 2]  # every grasp's 0.02 m label point is at the seed
     side[:3, 3] = seed - (G.TIP_DEPTH - 0.02) * side[:3, 2]
-    grasps = {"cam_from_grasp": torch.from_numpy(np.stack([up, side])).float()[None],
-              "contact_width": torch.tensor([[0.04, 0.05]]), "col_label": torch.zeros(1, 2, dtype=torch.int8)}
+    tilt = up.copy()  # a third grasp, its approach 10 degrees from the first one's, its 0.02 m label point there too
+    c, sn = np.cos(np.radians(10)), np.sin(np.radians(10))
+    tilt[:3, :3] = np.array([[1, 0, 0], [0, c, -sn], [0, sn, c]]) @ up[:3, :3]
+    tilt[:3, 3] = seed - (G.TIP_DEPTH - 0.02) * tilt[:3, 2]
+    poses = np.stack([up, side, tilt])
+    grasps = {"cam_from_grasp": torch.from_numpy(poses).float()[None],
+              "contact_width": torch.tensor([[0.04, 0.05, 0.04]]), "col_label": torch.zeros(1, 3, dtype=torch.int8)}
     seeds = torch.from_numpy(np.stack([seed, [0.3, 0.3, 0.5]])).float()[None]
-    inst, mask = torch.tensor([[1, 1]]), torch.ones(1, 2, dtype=torch.bool)
+    inst, mask = torch.tensor([[1, 1]]), torch.ones(1, 3, dtype=torch.bool)
     views = torch.from_numpy(grasp_views(300)).float()
     v_up, v_side = int(torch.argmax(views @ -torch.from_numpy(up[:3, 2]).float())), \
         int(torch.argmax(views @ -torch.from_numpy(side[:3, 2]).float()))
@@ -286,11 +292,12 @@ def test_graspable_objectness_and_all_grasp_view_targets():
     assert near["objectness"][0].tolist() == [1, 1] and both["objectness"][0].tolist() == [1, 0]
     assert near["labelled"][0].tolist() == both["labelled"][0].tolist() == [True, False]
     t_near, t_both = near["view_target"][0, 0], both["view_target"][0, 0]
-    matched = int(near["view"][0, 0])
-    other = v_side if matched == v_up else v_up
-    assert t_near[matched] > 0.5 and t_near[other] < 1e-6  # a lattice view is within ~6 degrees of any direction
-    assert t_both[matched] == t_near[matched] and t_both[other] > 0.5
-    np.testing.assert_array_equal(t_both.numpy(), np.maximum(t_near.numpy(), t_both.numpy()))
+    alone = [graspnet_labels(cfg, seeds, inst, {k: v[:, [g]] for k, v in grasps.items()}, mask[:, :1])["view_target"][0, 0]
+             for g in range(3)]  # each grasp's own target at the seed
+    np.testing.assert_allclose(t_both.numpy(), np.max([t.numpy() for t in alone], axis=0), atol=1e-7)  # the max, not a sum
+    assert (alone[0] * alone[2]).max() > 0.1  # the first and third grasps' targets overlap: a sum would exceed the max
+    assert any(np.array_equal(t_near.numpy(), t.numpy()) for t in alone)  # 'nearest': one grasp's target
+    assert t_both[v_up] > 0.5 and t_both[v_side] > 0.5  # 'all': a peak at each grasp's view
     # decode: every seed, ranked by P(graspable) x score x tolerance / 0.05
     gcfg = replace(cfg, objectness="graspable")
     model = GraspNet(gcfg)
@@ -318,7 +325,10 @@ def test_predictions_on_a_store_write_the_asked_opening_and_keep_the_width_head(
     data = make_tiny_store(tmp_path / "v.zarr", "views", n=2, seed=2, dims={"N": 400})
     cfg = replace(TINY, objectness="graspable")  # every seed is decoded: grasps even from an untrained model
     torch.manual_seed(0)
-    save_checkpoint({"model": GraspNet(cfg).state_dict(), "config": cfg.to_dict(), "step": 0,
+    net = GraspNet(cfg)
+    with torch.no_grad():  # width head around 5 cm (untrained it sits at or below 0, where decoding clips to 0)
+        net.operation[-1].bias[2 * cfg.num_angle:] = 0.05
+    save_checkpoint({"model": net.state_dict(), "config": cfg.to_dict(), "step": 0,
                      "schema_version": SCHEMA_VERSION, "preset": "tiny", "model_type": "graspnet"},
                     tmp_path / "checkpoint.pt")
     got = {}
@@ -328,32 +338,45 @@ def test_predictions_on_a_store_write_the_asked_opening_and_keep_the_width_head(
     fixed, pred, cont = got["fixed"], got["predicted"], got["contact"]
     n = len(fixed["score"])
     assert n > 0
+    # the release's decoding of the same heads: 1.2 x the width head at the chosen angle and depth, in [0, 0.1]
+    from grasplab_core.reader import ViewReader
+    from grasplab_models.graspnet.train import load_graspnet, predict_graspnet_view
+
+    release = predict_graspnet_view(load_graspnet(tmp_path / "checkpoint.pt"), ViewReader(data)[0]["points"],
+                                    seed=0)["opening"]
+    np.testing.assert_array_equal(pred["opening"], release)
+    assert release.min() > 0 and release.max() <= 0.1
     np.testing.assert_array_equal(fixed["opening"], np.full(n, G.MAX_OPENING))
-    np.testing.assert_array_equal(fixed["rows"][:, 1], fixed["opening"])
-    np.testing.assert_allclose(fixed["contact_width"] * 1.2, pred["opening"], rtol=1e-12)
-    np.testing.assert_array_equal(cont["opening"], fixed["contact_width"])
-    assert pred["opening"].max() <= 0.1
-    for other in (pred, cont):
+    np.testing.assert_array_equal(cont["opening"], release / 1.2)
+    for other in (fixed, pred, cont):
+        np.testing.assert_array_equal(other["rows"][:, 1], other["opening"])
+        np.testing.assert_array_equal(other["contact_width"], release / 1.2)
         np.testing.assert_array_equal(other["cam_from_grasp"], fixed["cam_from_grasp"])
         np.testing.assert_array_equal(other["score"], fixed["score"])
+    with pytest.raises(ValueError, match="'predicted' or 'contact'"):
+        predict_views(tmp_path / "checkpoint.pt", data, tmp_path / "bad", progress=False, opening="open")
 
 
 def test_floor_depth_labels_never_put_the_fingertips_deeper_than_the_labelled_grasp():
     """A top-down grasp with its fingertips at z = 0.52 (the approach is +z, so deeper is larger z). A seed at
     z = 0.503 is nearest the 0.02 m label point (z = 0.50): 'nearest' labels bin 0.02, whose decoded fingertips
     (0.523) are 3 mm deeper than the grasp's; 'floor' labels 0.01 (0.513). A seed at z = 0.515 lies less than
-    the first bin above the fingertips: 'nearest' labels it (tips at 0.525), 'floor' leaves it unlabelled."""
+    the first bin above the fingertips: 'nearest' labels it (tips at 0.525), 'floor' leaves it unlabelled; one at
+    z = 0.5105 is within the rule's 1 mm slack and keeps the first bin. The grasp is the store's second one."""
     cfg = replace(TINY, num_view=300, label_radius=0.01)
     assert cfg.hmax == (0.01, 0.02, 0.03, 0.04)
+    far = _box_grasp("y", (0.3, 0.3), top=0.5, into=0.02)  # grasp 0, away from the seeds: the tested one is grasp 1
     pose = _box_grasp("x", (0.0, 0.0), top=0.5, into=0.02)
-    grasps = {"cam_from_grasp": torch.from_numpy(pose).float()[None, None], "contact_width": torch.tensor([[0.04]]),
-              "col_label": torch.zeros(1, 1, dtype=torch.int8)}
-    seeds = torch.tensor([[[0.0, 0.0, 0.503], [0.0, 0.002, 0.515]]])
-    inst, mask = torch.ones(1, 2, dtype=torch.long), torch.ones(1, 1, dtype=torch.bool)
+    grasps = {"cam_from_grasp": torch.from_numpy(np.stack([far, pose])).float()[None],
+              "contact_width": torch.tensor([[0.05, 0.04]]), "col_label": torch.zeros(1, 2, dtype=torch.int8)}
+    # the third seed: 9.5 mm above the tips, within the rule's 1 mm slack of the first bin
+    seeds = torch.tensor([[[0.0, 0.0, 0.503], [0.0, 0.002, 0.515], [0.0, 0.0, 0.5105]]])
+    inst, mask = torch.ones(1, 3, dtype=torch.long), torch.ones(1, 2, dtype=torch.bool)
     near = graspnet_labels(cfg, seeds, inst, grasps, mask)
     floor = graspnet_labels(replace(cfg, label_depth="floor"), seeds, inst, grasps, mask)
-    assert near["labelled"][0].tolist() == [True, True] and near["depth"][0].tolist() == [1, 0]
-    assert floor["labelled"][0].tolist() == [True, False] and int(floor["depth"][0, 0]) == 0
+    assert near["labelled"][0].tolist() == [True, True, True] and near["depth"][0].tolist() == [1, 0, 0]
+    assert floor["labelled"][0].tolist() == [True, False, True] and floor["depth"][0, [0, 2]].tolist() == [0, 0]
+    np.testing.assert_allclose(floor["width"][0, [0, 2]].numpy(), [0.04, 0.04])  # grasp 1's labels, not grasp 0's
     for lab, tips in ((near, [0.523, 0.525]), (floor, [0.513])):
         got = [float(seeds[0, k, 2]) + cfg.hmax[int(lab["depth"][0, k])] for k in range(len(tips))]
         np.testing.assert_allclose(got, tips, atol=1e-6)

@@ -76,13 +76,16 @@ def _contact_predictor(checkpoint: str | Path, data: str | Path, n_grasps: int, 
 def _graspnet_predictor(checkpoint: str | Path, opening: float | str | None) -> tuple[Any, dict[str, Any]]:
     from grasplab_models.graspnet.train import load_graspnet, predict_graspnet_view
 
+    if isinstance(opening, str) and opening not in ("predicted", "contact"):
+        raise ValueError(f"opening {opening!r}: an opening in m, 'predicted' or 'contact'")
     model = load_graspnet(checkpoint)
 
     def one(item: dict[str, Any], i: int) -> dict[str, np.ndarray]:
         g = predict_graspnet_view(model, item["points"], seed=i)
+        # the width head (the labels' contact width), as decoded: clamped to [0, 0.1 / 1.2]
+        g["contact_width"] = g["opening"] / 1.2
         if opening == "predicted":  # the release's decoded width, 1.2 x the width head, at most 0.1
             return g
-        g["contact_width"] = g["opening"] / 1.2  # the width head: the labels' contact width
         w = g["contact_width"].copy() if opening in (None, "contact") else np.full(len(g["opening"]), float(opening))
         g["opening"] = w
         g["rows"] = g["rows"].copy()
@@ -108,7 +111,8 @@ def predict_views(checkpoint: str | Path, data: str | Path, out: str | Path, n_g
             collision), 'predicted' (Contact-GraspNet: the reference's ``min(w + 0.005, MAX_OPENING)``;
             GraspNet: the release's decoded width, 1.2 x its width head, at most 0.1) or 'contact' / None
             (the predicted contact distance; GraspNet's width head learns the labels' contact width).
-            The predicted contact distance is kept as ``contact_width``.
+            The predicted contact distance is kept as ``contact_width`` (GraspNet: its head as decoded,
+            within [0, 0.1 / 1.2]).
         collision: drop predicted grasps a collision check calls colliding: 'mfcm' or a
             Collision-GraspNet run (Tables 5.1-5.2's "+ MFCM" rows); None keeps all.
 
