@@ -4,8 +4,10 @@ A report under ``reports/`` is only worth committing if a reader can tell what m
 written through :func:`write_report` carries a ``provenance`` block:
 
 * ``commit``: ``git rev-parse HEAD``, whether the work tree had uncommitted changes and which files;
-* ``cpu_model``, ``cores`` (logical CPUs this process may use) and ``load_average_at_start`` (the
-  1/5/15-minute load when this module was first imported, i.e. before the benchmark ran);
+* ``cpu_model``, ``cpu_simd`` (the CPU's vector extensions among :data:`SIMD`: physics labels differ
+  between CPUs with and without AVX-512, checkpoints/README.md), ``cores`` (logical CPUs this process
+  may use) and ``load_average_at_start`` (the 1/5/15-minute load when this module was first imported,
+  i.e. before the benchmark ran);
 * ``command``: the command line that made the report, and the UTC time it finished;
 * ``python`` and the versions of the main libraries that are importable.
 
@@ -48,6 +50,23 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+SIMD = ("sse4_2", "avx", "avx2", "fma", "avx512f", "avx512bw", "avx512vl", "avx512dq", "avx512cd", "avx512_vnni",
+        "avx512_bf16", "amx_tile", "asimd", "sve")
+
+
+def cpu_simd(cpuinfo: str | Path = "/proc/cpuinfo") -> list[str]:
+    """The vector extensions of :data:`SIMD` (in its order) that ``cpuinfo`` lists for the first CPU: its
+    ``flags`` line (x86) or ``Features`` line (Arm); empty where the file is unreadable or has neither."""
+    try:
+        for line in Path(cpuinfo).read_text().splitlines():
+            if line.startswith(("flags", "Features")):
+                have = set(line.split(":", 1)[1].split())
+                return [f for f in SIMD if f in have]
+    except OSError:
+        pass
+    return []
+
+
 def provenance(command: list[str] | None = None) -> dict[str, Any]:
     """The provenance block of a report (see the module docstring)."""
     versions = {}
@@ -62,6 +81,7 @@ def provenance(command: list[str] | None = None) -> dict[str, Any]:
         # a shared work tree: name the uncommitted files, so a reader sees whether they touch the benchmark
         "uncommitted_files": sorted(line.split(None, 1)[1] for line in status.splitlines())[:50] if status else [],
         "cpu_model": cpu_model(),
+        "cpu_simd": cpu_simd(),
         "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
         "load_average_at_start": [round(x, 2) for x in _LOAD_AT_START],
         "command": shlex.join(command if command is not None else [Path(sys.executable).name, *sys.argv]),

@@ -66,6 +66,24 @@ def test_every_committed_report_carries_its_provenance_and_only_measured_fields(
         assert bad == [], f"{p.name}: {bad}"
 
 
+def test_the_provenance_names_the_cpus_vector_extensions_from_its_flags_line(tmp_path):
+    """cpu_simd keeps the extensions of SIMD that the first CPU's flags (x86) or Features (Arm) line lists, in
+    SIMD's order, and nothing else; an unreadable file gives none. A fresh provenance block carries it."""
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import _report
+
+    x86 = tmp_path / "x86"
+    x86.write_text("processor\t: 0\nmodel name\t: Some CPU\nflags\t\t: fpu avx512f sse4_2 foo avx2 avx\n"
+                   "processor\t: 1\nflags\t\t: fpu avx512bw\n")
+    arm = tmp_path / "arm"
+    arm.write_text("processor\t: 0\nFeatures\t: fp asimd evtstrm sve\n")
+    assert _report.cpu_simd(x86) == ["sse4_2", "avx", "avx2", "avx512f"]
+    assert _report.cpu_simd(arm) == ["asimd", "sve"]
+    assert _report.cpu_simd(tmp_path / "missing") == []
+    prov = _report.provenance(["x"])
+    assert prov["cpu_simd"] == _report.cpu_simd() and set(prov["cpu_simd"]) <= set(_report.SIMD)
+
+
 _AGREEMENT = {  # what each benchmark must find: ours and its baseline give the same answers
     "bench_curvature": lambda r: r["same_answers"]["fraction_agreeing"] == 1.0,
     "bench_contact": lambda r: r["fps"]["same_points_chosen"] and r["ball_query"]["identical_indices"]

@@ -157,7 +157,9 @@ def test_the_recipe_remakes_the_shipped_data_and_first_steps_bit_for_bit(tmp_pat
                                       "packages/datagen/src", "pipelines"],
                                      cwd=ROOT, capture_output=True, text=True).stdout.strip()
             pytest.fail(f"the recipe no longer remakes the data of checkpoints/{name}.pt; refresh the files with "
-                        f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}")
+                        f"`make train-cpu SHIP=checkpoints`. Data code changed since {prov['commit'][:9]}:\n{changed}\n"
+                        "(with no data code changed, the CPU: physics labels differ between CPUs with and without "
+                        "AVX-512, checkpoints/README.md)")
     for name, prov in provs.items():
         run = tmp_path / name
         _run([str(ROOT / ".venv/bin/models"), "train", "--model", prov["model_type"], "--preset", prov["preset"],
