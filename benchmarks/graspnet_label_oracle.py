@@ -30,7 +30,7 @@ def label_oracle(views: str | Path, out: str | Path, label_depth: str = "floor",
     from grasplab_core.predictions import clear_predictions, write_manifest
     from grasplab_core.reader import ViewReader
     from grasplab_models.data import ViewDataset, collate_views
-    from grasplab_models.graspnet.net import PRESETS, GraspNet, decode, graspnet_labels
+    from grasplab_models.graspnet.net import PRESETS, GraspNet, decode, graspnet_labels, heads_from_labels
     from tqdm import tqdm
 
     cfg = PRESETS["cpu"].replace(label_depth=label_depth)  # the profile's input and seeds; only the depth rule matters here
@@ -43,20 +43,13 @@ def label_oracle(views: str | Path, out: str | Path, label_depth: str = "floor",
     clear_predictions(out)
     rng = np.random.default_rng(seed)
     counts = []
-    d, a = len(cfg.hmax), cfg.num_angle
     for i in tqdm(range(len(ds)), desc=f"graspnet label oracle ({label_depth})"):
         b = collate_views([ds[i]])
         with torch.no_grad():
             s1 = net.stage1(b["points"])
         lab = graspnet_labels(cfg, s1["seeds"], torch.gather(b["point_instance"], 1, s1["seed_idx"]), b["grasps"],
                               b["grasp_mask"])
-        m = s1["seeds"].shape[1]
-        score = torch.zeros(1, m, d, a)
-        score[0, torch.arange(m), lab["depth"][0], :] = 1.0
-        pred = {"seeds": s1["seeds"], "top_view": lab["view"], "score": score,
-                "objectness": torch.stack([(~lab["labelled"]).float(), lab["labelled"].float()], -1) * 10,
-                "angle_logits": torch.nn.functional.one_hot(lab["angle"], a).float()[:, :, None].repeat(1, 1, d, 1),
-                "width": lab["width"][:, :, None, None].repeat(1, 1, d, a), "tolerance": torch.full((1, m, d, a), 0.05)}
+        pred = heads_from_labels(cfg, s1["seeds"], lab)
         rows = decode(net, pred)[0]  # the objectness-positive seeds: the labelled ones
         cam_from_in = np.linalg.inv(b["in_from_cam"][0].double().numpy())
         rows[:, 4:13] = (cam_from_in[:3, :3] @ rows[:, 4:13].reshape(-1, 3, 3)).reshape(-1, 9)

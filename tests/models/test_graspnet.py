@@ -17,6 +17,7 @@ from grasplab_models.graspnet.net import (
     grasp_views,
     graspnet_labels,
     graspnet_losses,
+    heads_from_labels,
     view_angle_to_matrix,
 )
 from tiny_presets import GRASPNET_TINY
@@ -212,18 +213,6 @@ def test_training_on_a_graspnet_root_logs_every_step_and_reports_its_saved_model
         train_graspnet(None, tmp_path / "run2", preset=TINY, steps=1, progress=False)
 
 
-def _perfect_heads(cfg, seeds, lab):
-    """Stage-1/2 outputs that say exactly what the labels say (one-hot view, angle, depth; the label width)."""
-    m, d, a = seeds.shape[1], len(cfg.hmax), cfg.num_angle
-    score = torch.zeros(1, m, d, a)
-    score[0, torch.arange(m), lab["depth"][0], :] = 1.0
-    return {"seeds": seeds, "top_view": lab["view"],
-            "objectness": torch.stack([(~lab["labelled"]).float(), lab["labelled"].float()], -1) * 10,
-            "angle_logits": torch.nn.functional.one_hot(lab["angle"], a).float()[:, :, None].repeat(1, 1, d, 1),
-            "score": score, "width": lab["width"][:, :, None, None].repeat(1, 1, d, a),
-            "tolerance": torch.full((1, m, d, a), 0.05)}
-
-
 def test_labels_decoded_by_perfect_heads_give_back_the_labelled_grasps(rng):
     """The round trip graspnet_labels -> decode -> graspnet_to_pose: each labelled seed's decoded Panda pose
     has its grasp's approach within the view lattice's spacing, its closing axis within half an angle bin
@@ -250,7 +239,7 @@ def test_labels_decoded_by_perfect_heads_give_back_the_labelled_grasps(rng):
     lab = graspnet_labels(cfg, seeds, torch.ones(1, 6, dtype=torch.long), grasps, torch.ones(1, 6, dtype=torch.bool))
     assert lab["labelled"].all()
     model = GraspNet(cfg)
-    rows = decode(model, _perfect_heads(cfg, seeds, lab))[0]
+    rows = decode(model, heads_from_labels(cfg, seeds, lab))[0]
     pose, opening, _ = graspnet_to_pose(rows)
     spacing = np.degrees(np.sqrt(4 * np.pi / 300))  # the lattice's mean spacing, ~11.7 degrees
     approach_err = np.degrees(np.arccos(np.clip((pose[:, :3, 2] * poses[:, :3, 2]).sum(-1), -1, 1)))
@@ -301,7 +290,7 @@ def test_graspable_objectness_all_grasp_view_targets_and_their_decoding():
     # decode: every seed, ranked by P(graspable) x score x tolerance / 0.05
     gcfg = replace(cfg, objectness="graspable")
     model = GraspNet(gcfg)
-    pred = _perfect_heads(gcfg, seeds, both)
+    pred = heads_from_labels(gcfg, seeds, both)
     pred["objectness"] = torch.tensor([[[0.0, 2.0], [1.0, 0.0]]])
     rows = decode(model, pred)[0]
     p = torch.tensor([[0.0, 2.0], [1.0, 0.0]]).softmax(-1)[:, 1].numpy()

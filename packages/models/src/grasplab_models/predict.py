@@ -74,10 +74,11 @@ def _contact_predictor(checkpoint: str | Path, data: str | Path, n_grasps: int, 
 
 
 def _graspnet_predictor(checkpoint: str | Path, opening: float | str | None) -> tuple[Any, dict[str, Any]]:
+    from grasplab_models.contact.net import apply_opening
     from grasplab_models.graspnet.train import load_graspnet, predict_graspnet_view
 
-    if isinstance(opening, str) and opening not in ("predicted", "contact"):
-        raise ValueError(f"opening {opening!r}: an opening in m, 'predicted' or 'contact'")
+    if opening != "predicted":
+        apply_opening({"contact_width": np.zeros(0)}, opening)  # an unknown string fails here, before the model loads
     model = load_graspnet(checkpoint)
 
     def one(item: dict[str, Any], i: int) -> dict[str, np.ndarray]:
@@ -86,10 +87,9 @@ def _graspnet_predictor(checkpoint: str | Path, opening: float | str | None) -> 
         g["contact_width"] = g["opening"] / 1.2
         if opening == "predicted":  # the release's decoded width, 1.2 x the width head, at most 0.1
             return g
-        w = g["contact_width"].copy() if opening in (None, "contact") else np.full(len(g["opening"]), float(opening))
-        g["opening"] = w
+        g = apply_opening(g, opening)
         g["rows"] = g["rows"].copy()
-        g["rows"][:, 1] = w
+        g["rows"][:, 1] = g["opening"]
         return g
 
     return one, {"opening": opening}

@@ -388,6 +388,21 @@ def graspnet_losses(pred: dict[str, torch.Tensor], lab: dict[str, torch.Tensor],
             "width": l_width, "tolerance": l_tol}
 
 
+def heads_from_labels(cfg: GraspNetConfig, seeds: torch.Tensor, lab: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """Stage-1/2 outputs that say exactly what :func:`graspnet_labels` says, for :func:`decode`: objectness
+    logits +-10 on ``labelled``, the labelled view, one-hot angle logits at every depth, score 1 at the labelled
+    depth (every angle), the label's width and the largest tolerance. Seeds (B, M, 3); what a perfectly
+    trained GraspNet would output (``benchmarks/graspnet_label_oracle.py``, the round-trip test)."""
+    b, m = seeds.shape[:2]
+    d, a = len(cfg.hmax), cfg.num_angle
+    score = torch.zeros(b, m, d, a)
+    score.scatter_(2, lab["depth"][:, :, None, None].expand(b, m, 1, a), 1.0)
+    return {"seeds": seeds, "top_view": lab["view"], "score": score,
+            "objectness": torch.stack([(~lab["labelled"]).float(), lab["labelled"].float()], -1) * 10,
+            "angle_logits": nn.functional.one_hot(lab["angle"], a).float()[:, :, None].repeat(1, 1, d, 1),
+            "width": lab["width"][:, :, None, None].repeat(1, 1, d, a), "tolerance": torch.full((b, m, d, a), 0.05)}
+
+
 @torch.no_grad()
 def decode(model: GraspNet, pred: dict[str, torch.Tensor]) -> list[np.ndarray]:
     """Per batch item, (G, 17) GraspNet rows as released: best angle, best depth, width x 1.2,
